@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>fma_sim_camera</name>
+  <version>0.1.0</version>
+  <description>Simulated FMA gripper world and camera node (simulator, V4L2 device or video file source).</description>
+  <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>grasp_bringup</name>
+  <version>0.1.0</version>
+  <description>Bring-up of the visual grasping graph: demo, bag play and record, run reports, the shared Fast DDS profile.</description>
+  <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+
+  <test_depend>grasp_testing</test_depend>
+  <test_depend>python3-yaml</test_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

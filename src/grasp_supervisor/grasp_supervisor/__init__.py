@@ -1,0 +1,3 @@
+"""Supervisor that drives a soft pneumatic gripper through touch, grasp and extraction, checking
+each step by vision.
+"""

@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>grasp_supervisor</name>
+  <version>0.1.0</version>
+  <description>Supervisor that drives a soft pneumatic gripper through touch, grasp and extraction, checking each step by vision.</description>
+  <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

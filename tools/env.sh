@@ -1,0 +1,24 @@
+# shellcheck shell=bash
+# The environment every process of this workspace runs with. Source it:
+#     source tools/env.sh
+# The Makefile sources it in every target. Each value is a default: what you set wins.
+_grasp_ws="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+# DDS stays on this machine unless you say otherwise.
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# Camera frames need a shared-memory segment larger than Fast DDS's default (docs/dds.md).
+if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ] && [ -z "${FASTDDS_DEFAULT_PROFILES_FILE:-}" ]; then
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$_grasp_ws/src/grasp_bringup/config/fastdds_shm.xml"
+  export FASTDDS_DEFAULT_PROFILES_FILE="$FASTRTPS_DEFAULT_PROFILES_FILE"
+fi
+
+if [ -f "$_grasp_ws/.venv/bin/activate" ]; then
+  # shellcheck disable=SC1091
+  source "$_grasp_ws/.venv/bin/activate"
+fi
+if [ -f "$_grasp_ws/install/setup.bash" ]; then
+  # shellcheck disable=SC1091
+  source "$_grasp_ws/install/setup.bash"
+fi
+unset _grasp_ws
