@@ -8,8 +8,9 @@
   <license>Apache-2.0</license>
 
 
+  <test_depend>ament_index_python</test_depend>
   <test_depend>grasp_testing</test_depend>
-  <test_depend>python3-yaml</test_depend>
+  <test_depend>python3-catkin-pkg</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
