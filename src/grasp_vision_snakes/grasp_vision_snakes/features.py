@@ -1,0 +1,143 @@
+"""Image features near each snake: edge strength and the object-colour fraction.
+
+Work is done only in a region of interest around each snake (its bounding box plus a search
+margin), never on the whole frame, so the cost of a frame grows with the size of the objects
+and not with the size of the image. The maps of all snakes are flattened into one buffer so
+that every candidate of every snake is looked up with a single ``np.take``.
+
+Edge strength (the paper's |∂x| + |∂y| of the Sobel gradient), colour-aware: the Sobel
+gradient of each of the R, G and B channels, |∂x| + |∂y| per channel, and the largest of the
+three. An edge between two colours of equal brightness (a red finger on a green bolt) is as
+strong as a brightness edge, which a gray-level gradient would miss.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from grasp_vision_snakes.colour_model import HsvRange
+
+
+@dataclass(frozen=True)
+class Region:
+    """A rectangle of the image: x0 ≤ x < x1, y0 ≤ y < y1."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+
+    @property
+    def width(self) -> int:
+        return self.x1 - self.x0
+
+    @property
+    def height(self) -> int:
+        return self.y1 - self.y0
+
+    @classmethod
+    def around(cls, points: np.ndarray, margin: int, image_shape: tuple[int, ...]) -> Region:
+        """The bounding box of ``points`` grown by ``margin``, clipped to the image."""
+        h, w = image_shape[:2]
+        x0, y0 = np.floor(points.min(axis=0)).astype(int) - margin
+        x1, y1 = np.ceil(points.max(axis=0)).astype(int) + margin + 1
+        return cls(int(max(x0, 0)), int(max(y0, 0)), int(min(max(x1, 1), w)),
+                   int(min(max(y1, 1), h)))
+
+
+def edge_strength(rgb: np.ndarray, blur_sigma: float = 0.0) -> np.ndarray:
+    """max over the channels of |∂x| + |∂y| (3×3 Sobel), int16, same height and width.
+
+    The values stay below 2·4·255 = 2040, so int16 holds them; OpenCV's per-channel
+    max is much faster than numpy's reduction over a last axis of 3.
+    """
+    image = rgb
+    if blur_sigma > 0:
+        size = 2 * int(np.ceil(2 * blur_sigma)) + 1
+        image = cv2.GaussianBlur(image, (size, size), blur_sigma)
+    gx = cv2.Sobel(image, cv2.CV_16S, 1, 0, ksize=3)
+    gy = cv2.Sobel(image, cv2.CV_16S, 0, 1, ksize=3)
+    magnitude = cv2.add(cv2.absdiff(gx, 0), cv2.absdiff(gy, 0))
+    if magnitude.ndim == 2:
+        return magnitude
+    channels = cv2.split(magnitude)
+    strongest = channels[0]
+    for channel in channels[1:]:
+        strongest = cv2.max(strongest, channel)
+    return strongest
+
+
+def object_mask(rgb: np.ndarray, colour: HsvRange, closing_px: int = 0) -> np.ndarray:
+    """uint8 mask (255 = the object's colour); small holes (specular spots) closed."""
+    mask = colour.mask(cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV))
+    if closing_px > 0:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * closing_px + 1,) * 2)
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+    return mask
+
+
+@dataclass
+class FeatureMaps:
+    """Edge strength and object fraction of every snake's region, in one flat buffer."""
+
+    edge: np.ndarray  # (total,) int16 edge strength
+    fraction: np.ndarray  # (total,) float32: share of object pixels in the window
+    regions: list[Region]
+    masks: list[np.ndarray]  # (height, width) uint8 object mask of each region
+    offsets: np.ndarray  # (S,) start of each region in the buffers
+    widths: np.ndarray  # (S,)
+    heights: np.ndarray  # (S,)
+    x0: np.ndarray  # (S,)
+    y0: np.ndarray  # (S,)
+
+    def flat_index(self, snake: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """Buffer index of pixel ``xy`` (..., 2) of snake ``snake`` (broadcast), clamped."""
+        width, height = self.widths[snake], self.heights[snake]
+        x = np.clip(np.rint(xy[..., 0]).astype(np.intp) - self.x0[snake], 0, width - 1)
+        y = np.clip(np.rint(xy[..., 1]).astype(np.intp) - self.y0[snake], 0, height - 1)
+        return self.offsets[snake] + y * width + x
+
+
+def compute_feature_maps(
+    rgb: np.ndarray,
+    regions: list[Region],
+    colours: list[HsvRange],
+    window: int,
+    blur_sigma: float = 1.0,
+    closing_px: int = 2,
+) -> FeatureMaps:
+    """Edge and object-fraction maps of each region (one region and colour per snake).
+
+    ``rgb`` is an (H, W, 3) uint8 frame.
+    Each region is cut with a border of a few pixels so that neither the Sobel kernel nor
+    the fraction window sees the cut.
+    """
+    pad = window // 2 + 2 + int(np.ceil(2 * blur_sigma))
+    h, w = rgb.shape[:2]
+    edges, fractions, masks = [], [], []
+    for region, colour in zip(regions, colours, strict=True):
+        px0, py0 = max(region.x0 - pad, 0), max(region.y0 - pad, 0)
+        px1, py1 = min(region.x1 + pad, w), min(region.y1 + pad, h)
+        patch = np.ascontiguousarray(rgb[py0:py1, px0:px1])
+        inner = (slice(region.y0 - py0, region.y1 - py0), slice(region.x0 - px0, region.x1 - px0))
+        edges.append(edge_strength(patch, blur_sigma)[inner].ravel())
+        mask = object_mask(patch, colour, closing_px)
+        masks.append(mask[inner])
+        fraction = cv2.blur(mask.astype(np.float32) / 255.0, (window, window),
+                            borderType=cv2.BORDER_REPLICATE)
+        fractions.append(fraction[inner].ravel())
+    sizes = np.array([len(e) for e in edges], dtype=np.intp)
+    return FeatureMaps(
+        edge=np.concatenate(edges) if edges else np.zeros(0, np.int16),
+        fraction=np.concatenate(fractions) if fractions else np.zeros(0, np.float32),
+        regions=list(regions),
+        masks=masks,
+        offsets=np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.intp),
+        widths=np.array([r.width for r in regions], dtype=np.intp),
+        heights=np.array([r.height for r in regions], dtype=np.intp),
+        x0=np.array([r.x0 for r in regions], dtype=np.intp),
+        y0=np.array([r.y0 for r in regions], dtype=np.intp),
+    )

@@ -1,0 +1,188 @@
+"""Closed polygons in pixel coordinates: validation, winding, resampling, intersections.
+
+Coordinates are (x, y) floats, x to the right and y down, the first point not repeated.
+The tracker's convention is the paper's: traversing the points in order, the object lies on
+the left of the direction of travel *as seen on the screen*. With y pointing down that is a
+visually counter-clockwise order, whose shoelace area (:func:`signed_area`) is negative.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Points = np.ndarray  # (N, 2) float64, (x, y)
+
+
+class InvalidPolygonError(ValueError):
+    """A polygon that cannot be a snake: too few points, NaN, or no area."""
+
+
+def as_polygon(points, min_points: int = 3) -> Points:
+    """Validate and copy ``points`` (any (N, 2) or flat [x0, y0, x1, y1, ...] sequence).
+
+    Repeated consecutive points (and a repeated first point at the end) are dropped.
+    Raises :class:`InvalidPolygonError` with the reason.
+    """
+    array = np.asarray(points, dtype=np.float64)
+    if array.ndim == 1:
+        if array.size % 2:
+            raise InvalidPolygonError(f'a flat polygon needs an even count, got {array.size}')
+        array = array.reshape(-1, 2)
+    if array.ndim != 2 or array.shape[1] != 2:
+        raise InvalidPolygonError(f'polygon must be (N, 2) points, got shape {array.shape}')
+    if not np.all(np.isfinite(array)):
+        raise InvalidPolygonError('polygon has NaN or infinite coordinates')
+    if len(array):
+        array = array[np.any(array != np.roll(array, 1, axis=0), axis=1)]
+    if len(array) < min_points:
+        raise InvalidPolygonError(
+            f'polygon needs at least {min_points} distinct points, got {len(array)}'
+        )
+    if abs(signed_area(array)) < 1e-6:
+        raise InvalidPolygonError('polygon has no area (its points are collinear)')
+    return array.copy()
+
+
+def signed_area(points: Points) -> float:
+    """Shoelace area; negative for the tracker's winding (object on the left, y down)."""
+    x, y = points[:, 0], points[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def centroid(points: Points) -> np.ndarray:
+    """Area centroid of the polygon (the mean of its points where it has no area)."""
+    x, y = points[:, 0], points[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = cross.sum() / 2.0
+    if abs(area) < 1e-9:
+        return points.mean(axis=0)
+    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
+
+
+def object_on_left(points: Points) -> Points:
+    """The same polygon in the tracker's winding (reversed when it was the other way)."""
+    return points[::-1].copy() if signed_area(points) > 0 else points
+
+
+def vector_length(vectors: np.ndarray) -> np.ndarray:
+    """|v| of (..., 2) vectors (np.hypot: much cheaper than np.linalg.norm on small arrays)."""
+    return np.hypot(vectors[..., 0], vectors[..., 1])
+
+
+def turn_cosine(incoming: np.ndarray, outgoing: np.ndarray) -> np.ndarray:
+    """cos of the turn between (..., 2) direction vectors; −1 where one of them is zero."""
+    norms = vector_length(incoming) * vector_length(outgoing)
+    dot = incoming[..., 0] * outgoing[..., 0] + incoming[..., 1] * outgoing[..., 1]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.where(norms > 0, dot / norms, -1.0)
+
+
+def segment_lengths(points: Points) -> np.ndarray:
+    """Length of segment i, from point i to point i + 1 (closing segment last)."""
+    return vector_length(np.roll(points, -1, axis=0) - points)
+
+
+def resample(points: Points, min_length: float, max_length: float) -> Points:
+    """Insert and remove points so that every segment lies in [min_length, max_length].
+
+    A segment longer than ``max_length`` is split evenly; a point whose two segments add up
+    to less than ``2 * min_length`` is removed (one at a time around the contour, so that
+    neighbours of a removed point are kept). Never leaves fewer than 3 points.
+    """
+    if not 0 < min_length * 2 <= max_length:
+        raise ValueError(f'need 0 < 2 * min_length <= max_length, got {min_length}, {max_length}')
+    lengths = segment_lengths(points)
+    short = (lengths + np.roll(lengths, 1)) < 2 * min_length
+    if short.any() and len(points) > 3:
+        # Remove every other short point so that no two neighbours go at once.
+        remove = short & ~np.roll(short, 1)
+        if remove.all():
+            remove[1::2] = False
+        points = points[~remove] if len(points) - remove.sum() >= 3 else points
+        lengths = segment_lengths(points)
+    pieces = np.maximum(np.ceil(lengths / max_length).astype(int), 1)
+    if np.all(pieces == 1):
+        return points
+    nxt = np.roll(points, -1, axis=0)
+    owner = np.repeat(np.arange(len(points)), pieces)
+    fraction = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces))
+    fraction = fraction / pieces[owner]
+    return points[owner] + fraction[:, None] * (nxt[owner] - points[owner])
+
+
+def remove_folds(points: Points, max_turn_degrees: float = 120.0) -> Points:
+    """Drop spike points, where the contour turns back by more than ``max_turn_degrees``.
+
+    Removes every other such point per call (never two neighbours at once) and never goes
+    below 3 points.
+    """
+    cosines = turn_cosine(points - np.roll(points, 1, axis=0), np.roll(points, -1, axis=0) - points)
+    spikes = cosines < np.cos(np.radians(max_turn_degrees))
+    spikes &= ~np.roll(spikes, 1)
+    if not spikes.any() or len(points) - spikes.sum() < 3:
+        return points
+    return points[~spikes]
+
+
+def resample_evenly(points: Points, count: int) -> Points:
+    """``count`` points evenly spaced along the closed contour (arc length)."""
+    closed = np.vstack([points, points[:1]])
+    cumulative = np.concatenate([[0.0], np.cumsum(segment_lengths(points))])
+    targets = np.linspace(0.0, cumulative[-1], count, endpoint=False)
+    x = np.interp(targets, cumulative, closed[:, 0])
+    y = np.interp(targets, cumulative, closed[:, 1])
+    return np.column_stack([x, y])
+
+
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+def segments_intersect(
+    a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray
+) -> np.ndarray:
+    """Whether segments a0→a1 and b0→b1 intersect (touching and collinear overlap count).
+
+    Broadcasts over leading dimensions, so (N, 1, 2) against (1, M, 2) tests all pairs.
+    Each segment's endpoints lie on both sides of (or on) the other's line; for collinear
+    segments, where that always holds, their bounding boxes must overlap too.
+    """
+    ax0, ay0, ax1, ay1 = a0[..., 0], a0[..., 1], a1[..., 0], a1[..., 1]
+    bx0, by0, bx1, by1 = b0[..., 0], b0[..., 1], b1[..., 0], b1[..., 1]
+    dax, day, dbx, dby = ax1 - ax0, ay1 - ay0, bx1 - bx0, by1 - by0
+    d1 = _cross(dbx, dby, ax0 - bx0, ay0 - by0)
+    d2 = _cross(dbx, dby, ax1 - bx0, ay1 - by0)
+    d3 = _cross(dax, day, bx0 - ax0, by0 - ay0)
+    d4 = _cross(dax, day, bx1 - ax0, by1 - ay0)
+    straddle = (d1 * d2 <= 0) & (d3 * d4 <= 0)
+    boxes = (
+        (np.minimum(ax0, ax1) <= np.maximum(bx0, bx1))
+        & (np.minimum(bx0, bx1) <= np.maximum(ax0, ax1))
+        & (np.minimum(ay0, ay1) <= np.maximum(by0, by1))
+        & (np.minimum(by0, by1) <= np.maximum(ay0, ay1))
+    )
+    return straddle & boxes
+
+
+def self_intersecting_segments(points: Points) -> np.ndarray:
+    """Boolean (N,) mask of segments that cross a non-adjacent segment of the polygon."""
+    n = len(points)
+    start, end = points, np.roll(points, -1, axis=0)
+    hits = segments_intersect(start[:, None], end[:, None], start[None], end[None])
+    index = np.arange(n)
+    gap = np.abs(index[:, None] - index[None])
+    adjacent = (gap <= 1) | (gap == n - 1)
+    hits &= ~adjacent
+    return hits.any(axis=1)
+
+
+def points_in_polygon(points: np.ndarray, polygon: Points) -> np.ndarray:
+    """Even-odd rule, vectorised: which of ``points`` (M, 2) lie inside ``polygon``."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    x0, y0 = polygon[:, 0], polygon[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    straddles = (y0 > y) != (y1 > y)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        crossing_x = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+    return np.count_nonzero(straddles & (x < crossing_x), axis=1) % 2 == 1
