@@ -23,6 +23,9 @@ setup(
     ),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'driver = fma_gripper_driver.driver_node:main',
+            'fake_valve_board = fma_gripper_driver.fake_valve_board:main',
+        ],
     },
 )

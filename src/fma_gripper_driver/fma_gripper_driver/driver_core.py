@@ -1,0 +1,426 @@
+"""The driver's logic, without ROS: commands in, safe set-points out, the link kept alive.
+
+``DriverCore`` owns one :class:`~fma_gripper_driver.backends.Backend` and decides everything
+that matters for safety:
+
+* vent at start-up, on shutdown, on a lost link, on a command timeout, when disabled, when
+  the board reports a watchdog or over-pressure trip, and when the shell reports an exception;
+* clamp every set-point to ``[0, min(max_pressure_pa, board max)]`` and rate-limit it;
+* reject malformed commands (one log line, one count) without ever raising;
+* on a lost link: best-effort vent, close, reconnect with exponential back-off, vent first,
+  and only then accept commands again (commands that arrive meanwhile are dropped, not
+  replayed).
+
+The ROS node calls :meth:`step` from a timer and translates messages; time is passed in.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import enum
+import logging
+from typing import Protocol
+
+import numpy as np
+
+from fma_gripper_driver.backends.base import (
+    Backend,
+    BackendError,
+    BoardInfo,
+    BoardState,
+    LinkLostError,
+)
+from fma_gripper_driver.chambers import CHAMBER_COUNT, CommandError, apply_command
+from fma_gripper_driver.safety import CommandTimeout, RateLimiter, clamp_setpoints
+from fma_gripper_driver.serial_protocol import (
+    FLAG_OVER_PRESSURE,
+    FLAG_SUPPLY_LOW,
+    FLAG_WATCHDOG_VENTED,
+    flag_names,
+)
+
+MAX_STEP_S = 0.1  # a stalled loop must not turn into one big set-point jump
+
+
+class Logger(Protocol):
+    def info(self, message: str) -> object: ...
+    def warning(self, message: str) -> object: ...
+    def error(self, message: str) -> object: ...
+
+
+class LinkState(enum.Enum):
+    DISCONNECTED = 'disconnected'  # not connected, waiting for the next attempt
+    READY = 'ready'  # connected and vented: commands are accepted
+    CLOSED = 'closed'  # shut down
+
+
+@dataclass
+class DriverConfig:
+    max_pressure_pa: float = 250_000.0
+    command_timeout_s: float = 1.0
+    max_rate_pa_per_s: float = 500_000.0
+    link_timeout_s: float = 0.5
+    reconnect_min_s: float = 0.2
+    reconnect_max_s: float = 5.0
+    vent_timeout_s: float = 0.5
+    start_enabled: bool = True
+
+    def validate(self) -> None:
+        checks = {
+            'max_pressure_pa': self.max_pressure_pa > 0,
+            'command_timeout_s': self.command_timeout_s > 0,
+            'max_rate_pa_per_s': self.max_rate_pa_per_s > 0,
+            'link_timeout_s': self.link_timeout_s > 0,
+            'reconnect_min_s': self.reconnect_min_s > 0,
+            'vent_timeout_s': self.vent_timeout_s > 0,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f'{name} must be positive')
+        if self.reconnect_max_s < self.reconnect_min_s:
+            raise ValueError('reconnect_max_s must not be below reconnect_min_s')
+
+
+class Backoff:
+    """Exponential back-off between reconnection attempts."""
+
+    def __init__(self, minimum: float, maximum: float) -> None:
+        self.minimum = minimum
+        self.maximum = maximum
+        self._next = minimum
+
+    def reset(self) -> None:
+        self._next = self.minimum
+
+    def delay(self) -> float:
+        value = self._next
+        self._next = min(self._next * 2.0, self.maximum)
+        return value
+
+
+class _RepeatFilter:
+    """Lets a message through when it differs from the last one or ``period`` has passed."""
+
+    def __init__(self, period: float = 5.0) -> None:
+        self.period = period
+        self._last: tuple[str, float] | None = None
+        self.suppressed = 0
+
+    def allow(self, message: str, now: float) -> bool:
+        last = self._last
+        if last is not None and last[0] == message and now - last[1] < self.period:
+            self.suppressed += 1
+            return False
+        self._last = (message, now)
+        return True
+
+
+@dataclass
+class DriverDiagnostics:
+    """A snapshot for /diagnostics."""
+
+    backend: str
+    hardware_id: str
+    link_state: str
+    enabled: bool
+    holding_vented: str | None
+    firmware: str
+    board_max_pa: float
+    effective_max_pa: float
+    loop_rate_hz: float
+    state_age_s: float | None
+    pressures_pa: np.ndarray | None
+    setpoints_pa: np.ndarray
+    targets_pa: np.ndarray
+    board_flags: int | None
+    last_error: str
+    last_rejection: str
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+class DriverCore:
+    def __init__(
+        self,
+        backend: Backend,
+        config: DriverConfig,
+        logger: Logger | None = None,
+    ) -> None:
+        config.validate()
+        self.backend = backend
+        self.config = config
+        self.log: Logger = logger or logging.getLogger('fma_gripper_driver')
+        self.link = LinkState.DISCONNECTED
+        self.enabled = config.start_enabled
+        self.info: BoardInfo | None = None
+        self.target = np.zeros(CHAMBER_COUNT)
+        self.limiter = RateLimiter(config.max_rate_pa_per_s)
+        self.timeout = CommandTimeout(config.command_timeout_s)
+        self.backoff = Backoff(config.reconnect_min_s, config.reconnect_max_s)
+        self.holding_vented: str | None = 'start-up'
+        self.last_error = ''
+        self.last_rejection = ''
+        self.counts: Counter = Counter()
+        self._next_attempt = 0.0
+        self._ready_since = 0.0
+        self._last_step: float | None = None
+        self._loop_rate = 0.0
+        self._previous_flags: int | None = None
+        self._rejections = _RepeatFilter()
+        self._ignored = _RepeatFilter()
+        self._connect_failures = _RepeatFilter(period=30.0)
+
+    # ---- configuration -------------------------------------------------------------------
+
+    @property
+    def effective_max_pa(self) -> float:
+        board_max = self.info.max_pa if self.info is not None else self.config.max_pressure_pa
+        return min(self.config.max_pressure_pa, board_max)
+
+    def reconfigure(self, config: DriverConfig) -> None:
+        """Apply new limits at run time (validated first; the current targets re-clamped)."""
+        config.validate()
+        self.config = config
+        self.limiter.max_rate_pa_per_s = config.max_rate_pa_per_s
+        self.timeout.timeout_s = config.command_timeout_s
+        self.backoff.minimum = config.reconnect_min_s
+        self.backoff.maximum = config.reconnect_max_s
+        self.target, _ = clamp_setpoints(self.target, self.effective_max_pa)
+
+    # ---- life cycle ----------------------------------------------------------------------
+
+    def start(self, now: float) -> bool:
+        """Connect and vent; on failure keep retrying from :meth:`step`."""
+        return self._try_connect(now, first=True)
+
+    def shutdown(self) -> bool:
+        """Vent (and wait for the board to confirm), then close. Idempotent."""
+        if self.link is LinkState.CLOSED:
+            return True
+        vented = False
+        if self.link is LinkState.READY:
+            self.counts['vent_shutdown'] += 1
+            vented = self.backend.vent(self.config.vent_timeout_s)
+            if vented:
+                self.log.info('shutdown: board vented')
+            else:
+                self.log.error('shutdown: the board did not confirm the vent')
+                self.backend.emergency_vent()
+        self.backend.close()
+        self.link = LinkState.CLOSED
+        return vented
+
+    def _try_connect(self, now: float, first: bool = False) -> bool:
+        self.counts['connect_attempts'] += 1
+        try:
+            info = self.backend.connect()
+        except BackendError as error:
+            self._schedule_reconnect(now, str(error))
+            return False
+        self.info = info
+        self._reset_outputs()
+        if not self.backend.vent(self.config.vent_timeout_s):
+            self.backend.close()
+            self._schedule_reconnect(now, 'the board did not confirm the first vent')
+            return False
+        self.counts['vent_start-up' if first else 'vent_reconnect'] += 1
+        self.link = LinkState.READY
+        self._ready_since = now
+        self._previous_flags = None
+        self.backoff.reset()
+        self.holding_vented = 'start-up' if first else 'reconnected'
+        self.log.info(
+            f'{"connected to" if first else "reconnected to"} {self.backend.kind} board at '
+            f'{self.backend.hardware_id} (firmware {info.firmware}, max {info.max_pa:.0f} Pa); '
+            'vented; accepting commands'
+        )
+        return True
+
+    def _schedule_reconnect(self, now: float, reason: str, failure: bool = True) -> None:
+        self.link = LinkState.DISCONNECTED
+        delay = self.backoff.delay()
+        self._next_attempt = now + delay
+        self.last_error = reason
+        if failure:
+            self.counts['connect_failures'] += 1
+            if self._connect_failures.allow(reason, now):
+                self.log.error(f'{reason}; retrying in {delay:.1f} s')
+
+    def _reset_outputs(self) -> None:
+        self.target = np.zeros(CHAMBER_COUNT)
+        self.limiter.reset(0.0)
+        self.timeout.clear()
+
+    def _link_lost(self, now: float, reason: str) -> None:
+        self.counts['link_lost'] += 1
+        self.log.error(f'link to the board lost: {reason}; venting and reconnecting')
+        self.backend.emergency_vent()
+        self.backend.close()
+        self._reset_outputs()
+        self.holding_vented = 'lost link'
+        self.backoff.reset()
+        self._schedule_reconnect(now, f'link lost: {reason}', failure=False)
+
+    # ---- inputs --------------------------------------------------------------------------
+
+    def handle_command(self, names: Sequence[str], values: Sequence[float], now: float) -> bool:
+        """Take a command if it is valid and the driver accepts commands; never raises."""
+        try:
+            updated = apply_command(self.target, names, values)
+        except CommandError as error:
+            self.counts['rejected_commands'] += 1
+            self.last_rejection = str(error)
+            if self._rejections.allow(str(error), now):
+                self.log.warning(f'rejected command: {error}')
+            return False
+        if self.link is not LinkState.READY or not self.enabled:
+            self.counts['ignored_commands'] += 1
+            why = 'link not ready' if self.link is not LinkState.READY else 'disabled (/fma/enable)'
+            if self._ignored.allow(why, now):
+                self.log.warning(f'command ignored: {why}; holding vented')
+            return False
+        clamped, outside = clamp_setpoints(updated, self.effective_max_pa)
+        if outside:
+            self.counts['clamped_values'] += outside
+        self.target = clamped
+        self.timeout.feed(now)
+        self.holding_vented = None
+        self.counts['accepted_commands'] += 1
+        return True
+
+    def vent(self, reason: str, now: float) -> bool:
+        """Vent every chamber now; commands after it are accepted again (unless disabled)."""
+        self._reset_outputs()
+        self.holding_vented = reason
+        self.counts[f'vent_{reason.replace(" ", "_")}'] += 1
+        if self.link is not LinkState.READY:
+            return False
+        confirmed = self.backend.vent(self.config.vent_timeout_s)
+        if not confirmed:
+            self.log.error(f'vent ({reason}) not confirmed by the board')
+        return confirmed
+
+    def set_enabled(self, enabled: bool, now: float) -> bool:
+        """Enable accepts commands; disable vents and holds vented. Returns vent success."""
+        self.enabled = enabled
+        if enabled:
+            self.log.info('enabled: accepting commands')
+            return True
+        self.log.info('disabled: venting and holding vented')
+        return self.vent('disabled', now)
+
+    def fault(self, error: BaseException, now: float) -> None:
+        """An unexpected exception in the shell or the core: vent, never propagate."""
+        self.counts['exceptions'] += 1
+        self.last_error = f'{type(error).__name__}: {error}'
+        self.log.error(f'unexpected error, venting: {self.last_error}')
+        try:
+            if not self.vent('exception', now):
+                self.backend.emergency_vent()
+        except Exception as second:
+            self.log.error(f'vent after the error failed too: {second}')
+            self.backend.emergency_vent()
+
+    # ---- the loop ------------------------------------------------------------------------
+
+    def step(self, now: float) -> None:
+        """One control cycle: link health, board alarms, timeout, rate limit, send."""
+        dt = 0.0 if self._last_step is None else min(max(now - self._last_step, 0.0), MAX_STEP_S)
+        if self._last_step is not None and now > self._last_step:
+            rate = 1.0 / (now - self._last_step)
+            self._loop_rate = rate if self._loop_rate == 0.0 else 0.9 * self._loop_rate + 0.1 * rate
+        self._last_step = now
+        if self.link is LinkState.CLOSED:
+            return
+        if self.link is not LinkState.READY:
+            if now >= self._next_attempt:
+                self._try_connect(now)
+            return
+        reason = self.backend.lost_reason()
+        if reason is not None:
+            self._link_lost(now, reason)
+            return
+        state = self.backend.read_state()
+        if state is None or now - state.received_at > self.config.link_timeout_s:
+            if now - self._ready_since > self.config.link_timeout_s:
+                self._link_lost(
+                    now, f'no state from the board for more than {self.config.link_timeout_s} s'
+                )
+                return
+        else:
+            self._check_flags(state, now)
+        if self.timeout.expired(now):
+            self.counts['command_timeouts'] += 1
+            self.log.warning(
+                f'no command for {self.config.command_timeout_s} s: venting until the next one'
+            )
+            self.vent('command timeout', now)
+        output = self.limiter.step(self.target, dt)
+        if self.limiter.limiting(self.target):
+            self.counts['rate_limited_steps'] += 1
+        try:
+            self.backend.send_setpoints(output)
+        except LinkLostError as error:
+            self._link_lost(now, str(error))
+
+    def _check_flags(self, state: BoardState, now: float) -> None:
+        previous = self._previous_flags
+        self._previous_flags = state.flags
+        if previous is None:
+            return
+        rising = state.flags & ~previous
+        if rising & FLAG_WATCHDOG_VENTED:
+            self.counts['board_watchdog_trips'] += 1
+            self.log.warning('the board vented by its watchdog (link stalled): holding vented')
+            self.vent('board watchdog', now)
+        if rising & FLAG_OVER_PRESSURE:
+            self.counts['board_over_pressure_trips'] += 1
+            self.log.error('the board reports over-pressure and vented: holding vented')
+            self.vent('board over-pressure', now)
+        if rising & FLAG_SUPPLY_LOW:
+            self.counts['board_supply_low'] += 1
+            self.log.warning('the board reports supply pressure too low for the set-points')
+
+    # ---- outputs -------------------------------------------------------------------------
+
+    def fresh_state(self, now: float) -> BoardState | None:
+        """The board's latest reading if the link is up and the reading is recent."""
+        if self.link is not LinkState.READY:
+            return None
+        state = self.backend.read_state()
+        if state is None or now - state.received_at > self.config.link_timeout_s:
+            return None
+        return state
+
+    def diagnostics(self, now: float) -> DriverDiagnostics:
+        state = self.backend.read_state() if self.link is LinkState.READY else None
+        counts = dict(self.counts)
+        counts.update(self.backend.counters.as_dict())
+        counts['suppressed_log_lines'] = self._rejections.suppressed + self._ignored.suppressed
+        return DriverDiagnostics(
+            backend=self.backend.kind,
+            hardware_id=self.backend.hardware_id,
+            link_state=self.link.value,
+            enabled=self.enabled,
+            holding_vented=self.holding_vented,
+            firmware=self.info.firmware if self.info else '',
+            board_max_pa=self.info.max_pa if self.info else float('nan'),
+            effective_max_pa=self.effective_max_pa,
+            loop_rate_hz=self._loop_rate,
+            state_age_s=None if state is None else now - state.received_at,
+            pressures_pa=None if state is None else state.pressures_pa.copy(),
+            setpoints_pa=self.limiter.output.copy(),
+            targets_pa=self.target.copy(),
+            board_flags=None if state is None else state.flags,
+            last_error=self.last_error,
+            last_rejection=self.last_rejection,
+            counts=counts,
+        )
+
+
+def describe_flags(flags: int | None) -> str:
+    if flags is None:
+        return 'unknown'
+    names = flag_names(flags)
+    return ', '.join(names) if names else 'none'

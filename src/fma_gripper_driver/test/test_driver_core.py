@@ -1,0 +1,284 @@
+"""The driver core with the sim backend and a stepped clock: safety without ROS."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fma_gripper_driver.backends.base import BackendError
+from fma_gripper_driver.backends.sim import SimBackend
+from fma_gripper_driver.board_model import BoardConfig
+from fma_gripper_driver.chambers import CHAMBER_NAMES
+from fma_gripper_driver.driver_core import DriverConfig, DriverCore, LinkState
+from fma_gripper_driver.pneumatics import PneumaticConfig
+from fma_gripper_driver.serial_protocol import FLAG_WATCHDOG_VENTED
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def info(self, message: str) -> None:
+        self.lines.append(('info', message))
+
+    def warning(self, message: str) -> None:
+        self.lines.append(('warning', message))
+
+    def error(self, message: str) -> None:
+        self.lines.append(('error', message))
+
+
+def _core(clock: Clock, tau: float = 0.15, **config) -> tuple[DriverCore, SimBackend, Recorder]:
+    board = BoardConfig(pneumatics=PneumaticConfig(time_constant_s=tau))
+    backend = SimBackend(board, clock=clock)
+    log = Recorder()
+    core = DriverCore(backend, DriverConfig(**config), logger=log)
+    assert core.start(clock())
+    return core, backend, log
+
+
+def _run(core: DriverCore, clock: Clock, seconds: float, dt: float = 0.02, command=None) -> None:
+    for _ in range(round(seconds / dt)):
+        clock.now += dt
+        if command is not None:
+            core.handle_command(*command, clock.now)
+        core.step(clock.now)
+
+
+ALL = list(CHAMBER_NAMES)
+
+
+def test_start_vents_the_board():
+    clock = Clock()
+    core, backend, _ = _core(clock)
+    assert core.link is LinkState.READY
+    assert backend.board.vent_commands == 1
+    assert core.counts['vent_start-up'] == 1
+
+
+@pytest.mark.parametrize('tau', [0.05, 0.3])
+def test_sim_step_response_has_the_configured_time_constant(tau):
+    """A set-point step at t0: the chambers follow p = P (1 - exp(-(t - t0) / tau))."""
+    clock = Clock()
+    board = BoardConfig(pneumatics=PneumaticConfig(time_constant_s=tau))
+    backend = SimBackend(board, clock=clock)
+    backend.connect()
+    clock.now = 1.0
+    backend.send_setpoints(np.full(9, 100_000.0))
+    for _ in range(round(3 * tau / 0.01)):
+        clock.now += 0.01
+        backend.send_setpoints(np.full(9, 100_000.0))  # keeps the watchdog fed
+        pressure = backend.read_state().pressures_pa
+        expected = 100_000.0 * (1 - math.exp(-(clock.now - 1.0) / tau))
+        assert pressure == pytest.approx(np.full(9, expected), rel=1e-6)
+    # one time constant after a fresh step: 63.2 % of it
+    backend.vent(0.0)
+    clock.now += 2.0
+    backend.send_setpoints(np.zeros(9))
+    start = clock.now
+    backend.send_setpoints(np.full(9, 100_000.0))
+    clock.now = start + tau
+    assert backend.read_state().pressures_pa[0] == pytest.approx(63_212.1, rel=1e-4)
+
+
+def test_setpoints_are_clamped_and_rate_limited():
+    clock = Clock()
+    core, backend, _ = _core(clock, max_pressure_pa=200_000.0, max_rate_pa_per_s=100_000.0)
+    command = (['finger1_a', 'finger2_a'], [999_999.0, -50.0])
+    core.handle_command(*command, clock.now)
+    assert core.counts['clamped_values'] == 2
+    assert core.target[0] == 200_000.0 and core.target[3] == 0.0
+    _run(core, clock, 0.5, command=command)
+    assert backend.board.setpoints[0] == pytest.approx(50_000.0, abs=2_100.0)
+    _run(core, clock, 2.0, command=command)
+    assert backend.board.setpoints[0] == pytest.approx(200_000.0)
+
+
+def test_board_limit_below_the_parameter_wins():
+    clock = Clock()
+    board = BoardConfig(max_setpoint_pa=120_000)
+    core = DriverCore(SimBackend(board, clock=clock), DriverConfig(max_pressure_pa=250_000.0))
+    core.start(0.0)
+    assert core.effective_max_pa == 120_000.0
+    core.handle_command(['finger1_a'], [200_000.0], 0.0)
+    assert core.target[0] == 120_000.0
+
+
+def test_bad_commands_are_counted_and_logged_once_without_raising():
+    clock = Clock()
+    core, _, log = _core(clock)
+    core.handle_command(['finger1_a'], [10_000.0], 0.0)
+    for _ in range(5):
+        assert not core.handle_command(['finger1_a'], [float('nan')], 0.1)
+    assert not core.handle_command(['thumb'], [1.0], 0.2)
+    assert core.counts['rejected_commands'] == 6
+    warnings = [m for level, m in log.lines if level == 'warning']
+    assert warnings == [
+        "rejected command: pressure for 'finger1_a' is nan (must be finite)",
+        "rejected command: unknown chamber name 'thumb' (expected some of "
+        + ', '.join(CHAMBER_NAMES) + ')',
+    ]
+    assert core.target[0] == 10_000.0  # the last good command still stands
+
+
+def test_command_timeout_vents_until_the_next_command():
+    clock = Clock()
+    core, backend, _ = _core(clock, command_timeout_s=0.5, max_rate_pa_per_s=1e9)
+    core.handle_command(ALL, [80_000.0] * 9, clock.now)
+    _run(core, clock, 0.4)
+    assert backend.board.setpoints[0] == 80_000.0
+    _run(core, clock, 0.2)
+    assert core.counts['command_timeouts'] == 1
+    assert backend.board.vented and not backend.board.setpoints.any()
+    assert core.holding_vented == 'command timeout'
+    _run(core, clock, 1.0)
+    assert core.counts['command_timeouts'] == 1  # once, not every cycle
+    core.handle_command(ALL, [30_000.0] * 9, clock.now)
+    _run(core, clock, 0.1)
+    assert backend.board.setpoints[0] == 30_000.0
+
+
+def test_disable_vents_and_holds_vented():
+    clock = Clock()
+    core, backend, _ = _core(clock, max_rate_pa_per_s=1e9)
+    core.handle_command(ALL, [50_000.0] * 9, 0.0)
+    _run(core, clock, 0.1)
+    assert core.set_enabled(False, clock.now)
+    assert backend.board.vented
+    assert not core.handle_command(ALL, [50_000.0] * 9, clock.now)
+    _run(core, clock, 0.1)
+    assert not backend.board.setpoints.any()
+    core.set_enabled(True, clock.now)
+    assert core.handle_command(ALL, [50_000.0] * 9, clock.now)
+
+
+def test_a_stalled_loop_trips_the_sim_board_watchdog_and_the_core_holds_vented():
+    clock = Clock()
+    core, backend, _ = _core(clock, max_rate_pa_per_s=1e9, command_timeout_s=5.0)
+    command = (ALL, [60_000.0] * 9)
+    _run(core, clock, 0.3, command=command)
+    clock.now += 0.7  # nobody calls the backend for 700 ms
+    core.step(clock.now)
+    assert backend.board.watchdog_trips == 1
+    assert core.counts['board_watchdog_trips'] == 1
+    assert core.holding_vented == 'board watchdog'
+    assert not core.target.any()
+    assert core.fresh_state(clock.now).flags & FLAG_WATCHDOG_VENTED
+
+
+def test_shutdown_vents_and_is_idempotent():
+    clock = Clock()
+    core, backend, _ = _core(clock, max_rate_pa_per_s=1e9)
+    core.handle_command(ALL, [50_000.0] * 9, 0.0)
+    _run(core, clock, 0.1)
+    vents = backend.board.vent_commands
+    assert core.shutdown()
+    assert backend.board.vent_commands == vents + 1
+    assert core.link is LinkState.CLOSED
+    assert core.shutdown()
+    assert backend.board.vent_commands == vents + 1
+
+
+def test_an_exception_vents():
+    clock = Clock()
+    core, backend, _ = _core(clock, max_rate_pa_per_s=1e9)
+    core.handle_command(ALL, [50_000.0] * 9, 0.0)
+    _run(core, clock, 0.1)
+    core.fault(RuntimeError('boom'), clock.now)
+    assert backend.board.vented
+    assert core.counts['exceptions'] == 1
+    assert 'RuntimeError: boom' in core.last_error
+
+
+class FlakyBackend(SimBackend):
+    """A sim board whose link can be broken and whose connects can be refused."""
+
+    def __init__(self, clock) -> None:
+        super().__init__(clock=clock)
+        self.refuse = 0
+        self.events: list[str] = []
+
+    def connect(self):
+        if self.refuse:
+            self.refuse -= 1
+            self.events.append('refused')
+            raise BackendError('cable unplugged')
+        self.events.append('connect')
+        return super().connect()
+
+    def vent(self, timeout):
+        self.events.append('vent')
+        return super().vent(timeout)
+
+    def send_setpoints(self, pressures_pa):
+        if self.lost_reason() is None:
+            self.events.append('set')
+        super().send_setpoints(pressures_pa)
+
+    def close(self):
+        self.events.append('close')
+        super().close()
+
+
+def test_lost_link_vents_reconnects_with_backoff_and_vents_first():
+    clock = Clock()
+    backend = FlakyBackend(clock)
+    core = DriverCore(backend, DriverConfig(reconnect_min_s=0.2, reconnect_max_s=1.0))
+    core.start(0.0)
+    command = (ALL, [40_000.0] * 9)
+    _run(core, clock, 0.2, command=command)
+    backend.refuse = 3
+    backend.events.clear()
+    backend._mark_lost('unplugged')
+    detected = clock.now + 0.02  # by the next step
+    attempts = []
+    for _ in range(200):  # 4 s
+        clock.now += 0.02
+        before = len(backend.events)
+        link_before = core.link
+        accepted = core.handle_command(*command, clock.now)
+        if link_before is LinkState.DISCONNECTED:
+            assert not accepted
+        core.step(clock.now)
+        if len(backend.events) > before and backend.events[before] in ('refused', 'connect'):
+            attempts.append(clock.now)
+    assert backend.events[:2] == ['vent', 'close']  # best-effort vent, then close
+    # back-off 0.2, 0.4, 0.8, 1.0 (capped) between attempts
+    gaps = np.diff([detected, *attempts])
+    assert gaps[:4] == pytest.approx([0.2, 0.4, 0.8, 1.0], abs=0.03)
+    assert core.link is LinkState.READY
+    after = backend.events[backend.events.index('connect') :]
+    assert after[:2] == ['connect', 'vent']  # vent before anything else
+    assert core.counts['link_lost'] == 1
+    assert core.counts['vent_reconnect'] == 1
+
+
+def test_commands_are_not_replayed_after_a_reconnect():
+    clock = Clock()
+    backend = FlakyBackend(clock)
+    core = DriverCore(backend, DriverConfig(reconnect_min_s=0.1, max_rate_pa_per_s=1e9))
+    core.start(0.0)
+    core.handle_command(ALL, [40_000.0] * 9, 0.0)
+    _run(core, clock, 0.1)
+    backend._mark_lost('unplugged')
+    _run(core, clock, 0.5)
+    assert core.link is LinkState.READY
+    assert not core.target.any()
+    assert not backend.board.setpoints.any()
+
+
+def test_invalid_configuration_is_refused():
+    with pytest.raises(ValueError, match='max_pressure_pa'):
+        DriverConfig(max_pressure_pa=0.0).validate()
+    with pytest.raises(ValueError, match='reconnect_max_s'):
+        DriverConfig(reconnect_min_s=2.0, reconnect_max_s=1.0).validate()
