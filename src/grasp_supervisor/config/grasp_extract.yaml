@@ -13,6 +13,7 @@ supervisor:
     grasp.margin_fraction: 0.2
     grasp.margin_increase_fraction: 0.25
     grasp.max_attempts: 3
-    extract.lift_height_m: 0.03
+    # the simulated arm reaches z = 0.03 m at most: stay inside its range
+    extract.lift_height_m: 0.025
     extract.lift_rate_m_s: 0.01
     contact_threshold_px: 1.0

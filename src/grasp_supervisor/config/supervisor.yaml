@@ -1,8 +1,10 @@
-# Defaults of every parameter of the supervisor node (grasp_supervisor/parameters.py).
-# Scenario files (touch.yaml, grasp_extract.yaml) override only what differs.
+# Defaults of every parameter of the supervisor node (grasp_supervisor/parameters.py;
+# a test checks that this file repeats them). Scenario files (touch.yaml,
+# grasp_extract.yaml, slip.yaml) override only what differs.
 # Floats keep their decimal point: ROS refuses 1 for a float parameter.
 supervisor:
   ros__parameters:
+    # ---- general
     # Phases to run in order: calibrate (optional, first), touch, grasp, extract (after grasp)
     tasks: [calibrate, touch]
     # Start the tasks by themselves once every input is live
@@ -26,18 +28,20 @@ supervisor:
     driver_status_prefixes: [driver, fma_gripper_driver]
     # A /diagnostics status with one of these hardware_ids is the driver's
     driver_hardware_ids: [fma_valve_board]
+    # ---- calibration
     # Pressure of each calibration pulse (Pa)
     calibration.pulse_pa: 30000.0
     # Duration of each calibration pulse (s)
     calibration.pulse_s: 0.5
     # Vented time after each pulse, to return (s)
     calibration.settle_s: 0.7
-    # A pulse moving a finger less than this (px) says nothing about its chamber
+    # Chambers must move the finger at least this far towards the target in a pulse (px)
     calibration.min_motion_px: 1.0
-    # Cosine between a chamber's motion and the direction to the target needed to use it
+    # Cosine between the chambers' motion and the direction to the target needed to use them
     calibration.min_alignment: 0.5
     # Calibration gives up after this (s)
     calibration.timeout_s: 20.0
+    # ---- touch
     # Finger that touches (its snake and chambers share the name)
     touch.finger: finger1
     # Object the finger touches
@@ -52,6 +56,7 @@ supervisor:
     touch.slow_fraction: 0.25
     # Touch gives up after this (s)
     touch.timeout_s: 30.0
+    # ---- grasp
     # The two fingers that close on the target
     grasp.fingers: [finger1, finger2]
     # Object to grasp (and extract)
@@ -86,6 +91,7 @@ supervisor:
     grasp.max_attempts: 3
     # Each grasp attempt gives up after this (s)
     grasp.timeout_s: 30.0
+    # ---- extract
     # Lift the gripper this high (m)
     extract.lift_height_m: 0.03
     # Lift speed of /arm/z_command (m/s)

@@ -9,5 +9,6 @@ supervisor:
     touch.target: block
     # used only if calibration cannot tell which chamber moves finger1 towards the block
     touch.chambers: [finger1_a]
-    touch.ramp_pa_per_frame: 500.0
+    # the simulated finger needs about 110 kPa to reach the block
+    touch.ramp_pa_per_frame: 800.0
     contact_threshold_px: 1.0

@@ -156,7 +156,10 @@ class SupervisorNode(Node):
                     successful=False,
                     reason=f'cannot change {", ".join(structural)} while '
                            f'{self.logic.phase.value} is running; abort first')
-        errors = config_errors(values)
+        # refuse what a change breaks, not what was broken before it (so a user can fix a
+        # bad start-up configuration one parameter at a time)
+        before = set(config_errors(self._values))
+        errors = [e for e in config_errors(values) if e not in before]
         if errors:
             return SetParametersResult(successful=False, reason='; '.join(errors))
         return SetParametersResult(successful=True)

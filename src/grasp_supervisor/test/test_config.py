@@ -26,7 +26,7 @@ def test_supervisor_yaml_repeats_every_default_exactly():
     assert _yaml('supervisor.yaml') == defaults()
 
 
-@pytest.mark.parametrize('scenario', ['touch.yaml', 'grasp_extract.yaml'])
+@pytest.mark.parametrize('scenario', ['touch.yaml', 'grasp_extract.yaml', 'slip.yaml'])
 def test_scenario_files_are_valid_and_typed_like_the_defaults(scenario):
     values = _yaml(scenario)
     assert set(values) <= set(defaults()), set(values) - set(defaults())

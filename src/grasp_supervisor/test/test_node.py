@@ -277,3 +277,17 @@ def test_malformed_input_is_ignored_without_a_crash(ros_graph, world_kit):
         inputs.publish(world.observe())
         time.sleep(0.03)
     assert commands.wait_for(1, predicate=lambda m: any(m.effort))
+
+
+def test_a_bad_start_up_configuration_is_reported_and_can_be_fixed_at_run_time(ros_graph):
+    node = ros_graph.add_node(SupervisorNode, parameter_overrides=overrides(
+        tasks=['touch'], touch__chambers=['finger2_a'], extract__contact_open_px=0.5))
+    refused = ros_graph.call(Trigger, 'supervisor/start', Trigger.Request())
+    assert not refused.success and 'invalid configuration' in refused.message
+    assert 'touch.chambers' in refused.message and 'contact_open_px' in refused.message
+    assert node.set_parameters([Parameter('extract.contact_open_px', value=3.0)])[0].successful
+    still = ros_graph.call(Trigger, 'supervisor/start', Trigger.Request())
+    assert not still.success and 'contact_open_px' not in still.message
+    assert node.set_parameters([Parameter('touch.chambers', value=['finger1_b'])])[0].successful
+    assert ros_graph.call(Trigger, 'supervisor/start', Trigger.Request()).success
+    assert node.logic.choices[('touch', 'finger1')].chambers == ('finger1_b',)
