@@ -17,6 +17,8 @@ supervisor:
     max_lead_pa: 20000.0
     # An active phase fails when no complete frame arrived for this long (s)
     vision_timeout_s: 1.0
+    # Act on frames in which a needed snake is WARN (degraded); by default they are skipped
+    use_degraded_frames: false
     # Re-send the last command when no frame caused a new one for this long (s), so the driver's
     # command watchdog does not vent a held grasp
     keepalive_period_s: 0.2

@@ -92,6 +92,7 @@ class SupervisorConfig:
     max_pressure_pa: float
     max_lead_pa: float
     vision_timeout_s: float
+    use_degraded_frames: bool
     calibration: CalibrationConfig
     touch: TouchConfig
     grasp: GraspConfig

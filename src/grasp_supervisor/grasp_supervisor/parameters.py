@@ -59,6 +59,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
        0.0, 1.0e6),
     _S('vision_timeout_s', 1.0,
        'An active phase fails when no complete frame arrived for this long (s)', 0.05, 60.0),
+    _S('use_degraded_frames', False,
+       'Act on frames in which a needed snake is WARN (degraded); by default they are skipped'),
     _S('keepalive_period_s', 0.2,
        'Re-send the last command when no frame caused a new one for this long (s), so the '
        "driver's command watchdog does not vent a held grasp", 0.01, 10.0),
@@ -178,6 +180,7 @@ def build_config(values: Mapping[str, Any]) -> SupervisorConfig:
         max_pressure_pa=float(v['max_pressure_pa']),
         max_lead_pa=float(v['max_lead_pa']),
         vision_timeout_s=float(v['vision_timeout_s']),
+        use_degraded_frames=bool(v['use_degraded_frames']),
         calibration=CalibrationConfig(
             pulse_pa=float(v['calibration.pulse_pa']),
             pulse_s=float(v['calibration.pulse_s']),

@@ -21,7 +21,7 @@ from grasp_supervisor.calibration import ChamberChoice, chamber_gain, choose_cha
 from grasp_supervisor.chambers import CHAMBER_INDEX, CHAMBER_SUFFIXES, CHAMBERS, finger_of
 from grasp_supervisor.config import RampConfig, SupervisorConfig
 from grasp_supervisor.geometry import centroid, direction_towards, polygon_distance
-from grasp_supervisor.observation import ERROR, OK, Health, Observation, pair_key
+from grasp_supervisor.observation import ERROR, OK, WARN, Health, Observation, pair_key
 from grasp_supervisor.phases import (
     ACTIVE_PHASES,
     PHASE_OF_TASK,
@@ -351,12 +351,12 @@ class Supervisor:
         return f'distances: {distances or "none seen"}; highest set-point {top:.0f} Pa'
 
     def _usable(self, obs: Observation) -> bool:
-        """A frame is used only when every needed snake is in it and tracked (not degraded)."""
+        """Every needed snake is in the frame and tracked (degraded too, if so configured)."""
+        accepted = (OK, WARN) if self.config.use_degraded_frames else (OK,)
         for name in self.needed_objects():
             if name not in obs.snakes:
                 return False
-            level = self._statuses.get(name, Health(OK)).level
-            if level != OK:
+            if self._statuses.get(name, Health(OK)).level not in accepted:
                 return False
         return True
 

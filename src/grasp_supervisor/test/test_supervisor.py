@@ -376,6 +376,23 @@ def test_degraded_frames_pause_the_ramp(world_kit):
     assert sup.phase is Phase.DONE
 
 
+def test_degraded_frames_are_used_when_so_configured(world_kit):
+    sup = world_kit.make_supervisor(tasks=['touch'], use_degraded_frames=True)
+    world = world_kit.touch_world()
+    sup.start(0.0, 0)
+    warn = {'finger1': Health(WARN), 'block': Health(OK)}
+    pressures = []
+    for _ in range(3):
+        command = sup.step(world.observe(statuses=warn))
+        world.apply(command)
+        pressures.append(command.setpoints[0])
+    assert pressures == sorted(pressures) and pressures[-1] > pressures[0]
+    assert sup.degraded_frames == 0
+    # a STALE status is still not trusted
+    stale = sup.step(world.observe(statuses={'finger1': Health(3), 'block': Health(OK)}))
+    assert stale.setpoints[0] == pressures[-1] and sup.degraded_frames == 1
+
+
 def test_a_warn_on_an_object_the_phase_does_not_need_is_ignored(world_kit):
     sup = world_kit.make_supervisor(tasks=['touch'])
     world = world_kit.touch_world()
