@@ -23,6 +23,10 @@ setup(
     ),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'snake_tracker = grasp_vision_snakes.snake_tracker_node:main',
+            'contact_monitor = grasp_vision_snakes.contact_monitor_node:main',
+            'track_bag = grasp_vision_snakes.track_bag:main',
+        ],
     },
 )

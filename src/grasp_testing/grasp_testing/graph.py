@@ -116,6 +116,20 @@ class RosTestGraph:
                 )
             time.sleep(0.02)
 
+    def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 10.0) -> None:
+        """Wait until ``count`` publishers of ``topic`` are known to this graph.
+
+        Before that, what they publish reliably is lost for subscribers they have not
+        discovered yet: wait for this before sending the input that makes them publish.
+        """
+        name = self.helper.resolve_topic_name(topic)
+        deadline = time.monotonic() + timeout
+        while self.helper.count_publishers(name) < count:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'{name}: {self.helper.count_publishers(name)} publishers '
+                                   f'after {timeout} s, wanted {count}')
+            time.sleep(0.02)
+
     def call(self, srv_type: type, name: str, request: Any, timeout: float = 10.0) -> Any:
         """Call a service and wait for its response."""
         client = self.helper.create_client(srv_type, name)

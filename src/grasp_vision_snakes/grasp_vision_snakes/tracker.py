@@ -161,6 +161,15 @@ class SnakeTracker:
             raise KeyError(f'unknown object {name!r}; tracking {self.names}')
         self._states[name].pending_polygon = object_on_left(as_polygon(polygon))
 
+    def set_colour(self, name: str, colour: HsvRange | None) -> None:
+        """Use ``colour`` from now on; None goes back to learning it inside the polygon."""
+        if name not in self._states:
+            raise KeyError(f'unknown object {name!r}; tracking {self.names}')
+        state = self._states[name]
+        state.spec = replace(state.spec, colour=colour)
+        if colour is not None:
+            state.colour = colour
+
     def reinitialise(self, names: list[str] | None = None) -> list[str]:
         """Re-run automatic initialisation from colour; returns the objects that can't."""
         without_colour = []

@@ -1,0 +1,54 @@
+# Defaults of the snake_tracker node: the simulator's touch scenario (fma_sim_camera).
+#   ros2 run grasp_vision_snakes snake_tracker --ros-args --params-file snake_tracker.yaml
+# Weights and thresholds can be changed at run time (ros2 param set /snake_tracker gamma 1.5).
+snake_tracker:
+  ros__parameters:
+    objects: [finger1, block]
+    # Per object: polygon (pixels on the first frame, flat [x0, y0, x1, y1, ...], either
+    # winding) and/or color_range (OpenCV HSV: [h_lo, s_lo, v_lo, h_hi, s_hi, v_hi], H 0..179,
+    # S and V 0..255; h_lo > h_hi wraps through red). Without a polygon the snake starts on
+    # the largest region of the colour; without a colour range it is learned inside the
+    # polygon.
+    finger1:
+      color_range: [170, 90, 60, 10, 255, 255]   # red
+    block:
+      color_range: [55, 90, 60, 75, 255, 255]    # green
+    image_transport: raw          # or compressed (camera/image_raw/compressed)
+    publish_debug_image: true     # only drawn while someone subscribes
+    # The paper's snake (section IV-C)
+    alpha: 1.0                    # continuity
+    beta: 1.0                     # curvature
+    gamma: 1.1                    # image (edge strength)
+    delta: 1.0                    # balloon
+    window: 5                     # 5 x 5 search window
+    balloon_threshold: 0.9        # epsilon
+    max_iterations: 20
+    # Normalisation and stopping (docs/snake_algorithm.md)
+    min_energy_gain: 0.05
+    continuity_floor: 1.0
+    curvature_floor: 0.5
+    image_floor: 20.0
+    # Beyond the paper
+    corner_relaxation: true
+    corner_curvature: 1.0
+    corner_edge: 60.0
+    min_spacing: 0.5
+    max_turn_degrees: 120.0
+    search_margin_px: 24
+    edge_blur_sigma: 1.0
+    mask_closing_px: 2
+    resample: true
+    min_segment_px: 3.0
+    max_segment_px: 12.0
+    point_spacing_px: 8.0
+    auto_reinitialize: true
+    motion_prediction: true
+    velocity_smoothing: 0.5
+    reference_area_rate: 0.05
+    loss:
+      min_area_px: 30.0
+      collapse_ratio: 0.25
+      growth_warn_ratio: 2.5
+      lost_colour_fraction: 0.35
+      warn_colour_fraction: 0.7
+      lost_border_fraction: 0.5

@@ -1,0 +1,81 @@
+"""ROS shell of the contact monitor: snakes in, pairwise distances out on ``contacts``.
+
+Subscribes ``snakes/<object>`` for every object of the configured pairs and publishes, per
+image stamp, one sensor_msgs/JointState: ``name`` "a|b", ``position`` the distance in px
+(0 when touching or overlapping), ``velocity`` its rate in px/s (negative when closing),
+stamped like the image. The logic is :class:`grasp_vision_snakes.contacts.ContactMonitor`.
+"""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import PolygonStamped
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+
+from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.geometry import InvalidPolygonError
+from grasp_vision_snakes.messages import contacts_message, polygon_points
+
+RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class ContactMonitorNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('contact_monitor', **kwargs)
+        objects = list(self.declare_parameter(
+            'objects', Parameter.Type.STRING_ARRAY,
+            ParameterDescriptor(description='objects whose snakes to compare', read_only=True),
+        ).value or [])
+        pair_names = list(self.declare_parameter(
+            'pairs', Parameter.Type.STRING_ARRAY,
+            ParameterDescriptor(description='pairs "a|b" to measure; empty: every pair of '
+                                'objects', read_only=True),
+        ).value or [])
+        self.monitor: ContactMonitor | None = None
+        try:
+            self.monitor = ContactMonitor(parse_pairs(pair_names, objects))
+        except ValueError as error:
+            self.get_logger().error(f'not measuring contacts: {error}')
+        self.publisher = self.create_publisher(JointState, 'contacts', RELIABLE_10)
+        if self.monitor is not None:
+            for name in self.monitor.objects:
+                self.create_subscription(
+                    PolygonStamped, f'snakes/{name}',
+                    lambda message, name=name: self._on_snake(name, message), RELIABLE_10,
+                )
+
+    def _on_snake(self, name: str, message: PolygonStamped) -> None:
+        try:
+            polygon = polygon_points(message)
+        except InvalidPolygonError as error:
+            self.get_logger().error(f'ignoring snakes/{name}: {error}',
+                                    throttle_duration_sec=5.0)
+            return
+        stamp = Time.from_msg(message.header.stamp).nanoseconds
+        for frame in self.monitor.add(name, stamp, polygon):
+            header = Header(stamp=Time(nanoseconds=frame.stamp_ns).to_msg(),
+                            frame_id=message.header.frame_id)
+            self.publisher.publish(contacts_message(frame, header))
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = ContactMonitorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

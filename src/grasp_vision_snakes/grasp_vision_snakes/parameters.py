@@ -1,0 +1,191 @@
+"""The tracker's tunable parameters: one table for the node, ``track_bag`` and the docs.
+
+Each entry names the ROS parameter, the field of :class:`TrackerParameters` it sets, its
+default, a description and its valid range. The node declares them with descriptors and
+checks run-time changes against the ranges; ``track_bag`` reads the same names from a
+``snake_tracker: ros__parameters:`` YAML file. No ROS here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from grasp_vision_snakes.colour_model import HsvRange
+from grasp_vision_snakes.contacts import PAIR_SEPARATOR
+from grasp_vision_snakes.geometry import as_polygon
+from grasp_vision_snakes.greedy import GreedyParameters
+from grasp_vision_snakes.track_status import LossThresholds
+from grasp_vision_snakes.tracker import ObjectSpec, TrackerParameters
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    name: str  # ROS parameter name
+    group: str  # 'greedy', 'loss' or 'tracker': which dataclass holds it
+    description: str
+    low: float | None = None
+    high: float | None = None
+
+    @property
+    def default(self) -> Any:
+        holder = {'greedy': GreedyParameters, 'loss': LossThresholds,
+                  'tracker': TrackerParameters}[self.group]
+        return {f.name: f.default for f in fields(holder)}[self.field]
+
+    @property
+    def field(self) -> str:
+        return self.name.removeprefix('loss.')
+
+    def check(self, value: Any) -> str | None:
+        """Why ``value`` is not acceptable, or None when it is."""
+        default = self.default
+        if isinstance(default, bool):
+            return None if isinstance(value, bool) else f'{self.name} must be true or false'
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f'{self.name} must be a number, got {value!r}'
+        if isinstance(default, int) and not float(value).is_integer():
+            return f'{self.name} must be an integer, got {value!r}'
+        if value != value:  # NaN
+            return f'{self.name} must not be NaN'
+        if self.low is not None and value < self.low:
+            return f'{self.name} must be at least {self.low}, got {value}'
+        if self.high is not None and value > self.high:
+            return f'{self.name} must be at most {self.high}, got {value}'
+        if self.name == 'window' and int(value) % 2 == 0:
+            return f'window must be odd (a window × window neighbourhood), got {value}'
+        return None
+
+
+SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('alpha', 'greedy', 'weight of E_cont, continuity (paper: 1.0)', 0.0, 100.0),
+    ParameterSpec('beta', 'greedy', 'weight of E_curv, curvature (paper: 1.0)', 0.0, 100.0),
+    ParameterSpec('gamma', 'greedy', 'weight of E_image, edge strength (paper: 1.1)', 0.0, 100.0),
+    ParameterSpec('delta', 'greedy', 'weight of E_balloon, colour balloon (paper: 1.0)',
+                  0.0, 100.0),
+    ParameterSpec('window', 'greedy', 'search window of each point, window × window pixels, '
+                  'odd (paper: 5)', 3, 15),
+    ParameterSpec('balloon_threshold', 'greedy', 'ε: share of object-coloured pixels that '
+                  'makes a neighbourhood INSIDE (1 − ε: OUTSIDE) (paper: 0.9)', 0.5, 1.0),
+    ParameterSpec('max_iterations', 'greedy', 'greedy iterations per frame at most (paper: 20)',
+                  1, 200),
+    ParameterSpec('min_energy_gain', 'greedy', 'a point moves only when that lowers its '
+                  'energy by more than this (stops noise-driven swinging)', 0.0, 2.0),
+    ParameterSpec('continuity_floor', 'greedy', 'floor (px) on max − min of E_cont over a '
+                  'window when normalising', 1e-6, 100.0),
+    ParameterSpec('curvature_floor', 'greedy', 'floor on max − min of E_curv over a window '
+                  'when normalising', 1e-6, 4.0),
+    ParameterSpec('image_floor', 'greedy', 'floor on max − min of the edge strength over a '
+                  'window when normalising (edge units: Sobel |dx|+|dy| of 8-bit images)',
+                  1e-6, 2040.0),
+    ParameterSpec('corner_relaxation', 'greedy', 'β = 0 at sharp corners on strong edges '
+                  '(Williams & Shah)'),
+    ParameterSpec('corner_curvature', 'greedy', 'E_curv above which a local maximum is a '
+                  'corner (1.0: a 60° turn)', 0.0, 4.0),
+    ParameterSpec('corner_edge', 'greedy', 'edge strength a corner must lie on', 0.0, 2040.0),
+    ParameterSpec('min_spacing', 'greedy', 'px: neighbouring points closer than this '
+                  'coincide (the move is refused)', 0.0, 10.0),
+    ParameterSpec('max_turn_degrees', 'greedy', 'a move that makes the contour turn back by '
+                  'more than this is refused (folds)', 90.0, 180.0),
+    ParameterSpec('search_margin_px', 'tracker', 'px around each snake in which image '
+                  'features are computed', 4, 200),
+    ParameterSpec('edge_blur_sigma', 'tracker', 'Gaussian blur (px) before the Sobel gradient',
+                  0.0, 5.0),
+    ParameterSpec('mask_closing_px', 'tracker', 'closes holes (specular spots) in the colour '
+                  'mask, px', 0, 20),
+    ParameterSpec('resample', 'tracker', 'insert and remove points to keep segment lengths '
+                  'within [min_segment_px, max_segment_px]'),
+    ParameterSpec('min_segment_px', 'tracker', 'shortest segment kept by resampling, px',
+                  0.5, 100.0),
+    ParameterSpec('max_segment_px', 'tracker', 'longest segment kept by resampling, px '
+                  '(at least 2 × min_segment_px)', 1.0, 200.0),
+    ParameterSpec('point_spacing_px', 'tracker', 'point spacing of snakes initialised from '
+                  'colour, px', 1.0, 100.0),
+    ParameterSpec('auto_reinitialize', 'tracker', 're-initialise a lost snake from its colour'),
+    ParameterSpec('motion_prediction', 'tracker', "start each frame's fit shifted by the "
+                  "object's velocity (beyond the paper)"),
+    ParameterSpec('velocity_smoothing', 'tracker', 'weight of the newest displacement in the '
+                  'velocity estimate', 0.0, 1.0),
+    ParameterSpec('reference_area_rate', 'tracker', 'how fast the reference area (for '
+                  'collapse detection) follows a good track', 0.0, 1.0),
+    ParameterSpec('loss.min_area_px', 'loss', 'a snake smaller than this (px²) is lost',
+                  0.0, 1e7),
+    ParameterSpec('loss.collapse_ratio', 'loss', 'lost when the area falls below this share '
+                  'of the reference area', 0.0, 1.0),
+    ParameterSpec('loss.growth_warn_ratio', 'loss', 'degraded when the area changes by more '
+                  'than this factor', 1.0, 100.0),
+    ParameterSpec('loss.lost_colour_fraction', 'loss', 'lost when less than this share of '
+                  'the inside has the object colour', 0.0, 1.0),
+    ParameterSpec('loss.warn_colour_fraction', 'loss', 'degraded below this share', 0.0, 1.0),
+    ParameterSpec('loss.lost_border_fraction', 'loss', 'lost when more than this share of the '
+                  'points lie on the image border', 0.0, 1.0),
+)
+SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
+
+
+def validate(values: Mapping[str, Any]) -> list[str]:
+    """Every problem with ``values`` (unknown names, bad types, out of range)."""
+    problems = []
+    for name, value in values.items():
+        spec = SPEC_BY_NAME.get(name)
+        if spec is None:
+            problems.append(f'unknown tracker parameter {name!r}')
+            continue
+        problem = spec.check(value)
+        if problem:
+            problems.append(problem)
+    return problems
+
+
+def tracker_parameters(
+    values: Mapping[str, Any], base: TrackerParameters | None = None
+) -> TrackerParameters:
+    """``base`` (defaults) with ``values`` applied; raises ValueError listing every problem."""
+    problems = validate(values)
+    base = base or TrackerParameters()
+    changes: dict[str, dict[str, Any]] = {'greedy': {}, 'loss': {}, 'tracker': {}}
+    for name, value in values.items():
+        spec = SPEC_BY_NAME.get(name)
+        if spec is not None and not spec.check(value):
+            kind = type(spec.default)
+            changes[spec.group][spec.field] = kind(value)
+    greedy = replace(base.greedy, **changes['greedy'])
+    loss = replace(base.loss, **changes['loss'])
+    params = replace(base, greedy=greedy, loss=loss, **changes['tracker'])
+    if params.max_segment_px < 2 * params.min_segment_px:
+        problems.append(
+            f'max_segment_px ({params.max_segment_px}) must be at least 2 × min_segment_px '
+            f'({params.min_segment_px})'
+        )
+    if params.loss.warn_colour_fraction < params.loss.lost_colour_fraction:
+        problems.append('loss.warn_colour_fraction must not be below loss.lost_colour_fraction')
+    if problems:
+        raise ValueError('; '.join(problems))
+    return params
+
+
+def parameter_values(params: TrackerParameters) -> dict[str, Any]:
+    """The ROS parameter values of ``params`` (the inverse of :func:`tracker_parameters`)."""
+    holders = {'greedy': params.greedy, 'loss': params.loss, 'tracker': params}
+    return {spec.name: getattr(holders[spec.group], spec.field) for spec in SPECS}
+
+
+def object_spec(name: str, polygon: Any = None, color_range: Any = None) -> ObjectSpec:
+    """An object from its parameters: ``<name>.polygon`` (flat [x0, y0, ...] or [[x, y], ...])
+    and/or ``<name>.color_range`` ([h_lo, s_lo, v_lo, h_hi, s_hi, v_hi], OpenCV HSV).
+
+    Empty values count as not given. Raises ValueError naming the object and the problem.
+    """
+    if not name or '/' in name or PAIR_SEPARATOR in name:
+        raise ValueError(f'object name {name!r} must be non-empty, without "/" or "|"')
+    polygon = None if polygon is None or len(polygon) == 0 else polygon
+    color_range = None if color_range is None or len(color_range) == 0 else color_range
+    try:
+        points = None if polygon is None else as_polygon(polygon)
+        colour = None if color_range is None else HsvRange.from_list(color_range)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'object {name!r}: {error}') from None
+    if points is None and colour is None:
+        raise ValueError(f'object {name!r} needs {name}.polygon and/or {name}.color_range')
+    return ObjectSpec(name, points, colour)

@@ -1,0 +1,59 @@
+"""One image message in, the tracker's messages out: the code path of node and track_bag.
+
+The ``snake_tracker`` node publishes what :meth:`TrackingPipeline.track` returns; the
+``contact_monitor`` node feeds the polygons it hears to a :class:`ContactMonitor`;
+``track_bag`` does both in one process, with the same classes. No rclpy here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PolygonStamped
+from sensor_msgs.msg import CompressedImage, Image
+
+from grasp_vision_snakes.debug_image import draw_snakes
+from grasp_vision_snakes.messages import (
+    image_message_to_rgb,
+    polygon_message,
+    rgb_image_message,
+    status_message,
+)
+from grasp_vision_snakes.tracker import ObjectResult, ObjectSpec, SnakeTracker, TrackerParameters
+
+
+@dataclass
+class TrackedFrame:
+    """The messages of one frame, all stamped with the image's header."""
+
+    polygons: dict[str, PolygonStamped]  # objects not lost
+    status: DiagnosticArray
+    results: list[ObjectResult]
+    debug_image: Image | None = None
+    process_seconds: float = 0.0
+
+
+@dataclass
+class TrackingPipeline:
+    objects: list[ObjectSpec]
+    params: TrackerParameters = field(default_factory=TrackerParameters)
+
+    def __post_init__(self) -> None:
+        self.tracker = SnakeTracker(self.objects, self.params)
+
+    def track(self, image: Image | CompressedImage, debug_image: bool = False) -> TrackedFrame:
+        """Track one frame; raises ImageDecodeError (a ValueError) for an unusable image."""
+        started = time.perf_counter()
+        rgb = image_message_to_rgb(image)
+        results = self.tracker.process(rgb)
+        header = image.header
+        polygons = {
+            r.name: polygon_message(r.polygon, header) for r in results if r.polygon is not None
+        }
+        frame = TrackedFrame(polygons, status_message(results, header), results)
+        if debug_image:
+            frame.debug_image = rgb_image_message(draw_snakes(rgb, results), header)
+        frame.process_seconds = time.perf_counter() - started
+        return frame

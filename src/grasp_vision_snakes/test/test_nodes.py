@@ -1,0 +1,263 @@
+"""The snake_tracker and contact_monitor nodes, in-process and as installed executables."""
+
+from __future__ import annotations
+
+import time
+
+from builtin_interfaces.msg import Time as TimeMsg
+import cv2
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Point32, PolygonStamped
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CompressedImage, Image, JointState
+from std_srvs.srv import Trigger
+
+from grasp_vision_snakes.contact_monitor_node import ContactMonitorNode
+from grasp_vision_snakes.snake_tracker_node import SnakeTrackerNode
+
+WIDTH, HEIGHT = 240, 180
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def disc_frame(cx: float, cy: float = 90.0, radius: int = 30) -> np.ndarray:
+    frame = np.full((HEIGHT, WIDTH, 3), 45, np.uint8)
+    cv2.circle(frame, (int(cx * 16), int(cy * 16)), radius * 16, (40, 190, 70), -1,
+               cv2.LINE_AA, shift=4)
+    return frame
+
+
+def circle(cx: float, cy: float, r: float, n: int = 24) -> list[float]:
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.column_stack([cx + r * np.cos(t), cy + r * np.sin(t)]).ravel().tolist()
+
+
+def image_message(frame: np.ndarray, stamp_sec: int, encoding: str = 'rgb8') -> Image:
+    if encoding == 'bgr8':
+        data = cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)
+    elif encoding == 'mono8':
+        data = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
+    else:
+        data = frame
+    channels = 1 if data.ndim == 2 else 3
+    message = Image(height=HEIGHT, width=WIDTH, encoding=encoding, step=WIDTH * channels)
+    message.header.stamp = TimeMsg(sec=stamp_sec, nanosec=0)
+    message.header.frame_id = 'camera_optical_frame'
+    message.data = data.tobytes()
+    return message
+
+
+def tracker_parameters(**extra) -> list[Parameter]:
+    values = {'objects': ['disc'], 'disc.polygon': circle(100, 90, 20), **extra}
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+def boundary_error(polygon: PolygonStamped, cx: float, cy: float = 90.0, r: float = 30.0):
+    points = np.array([(p.x, p.y) for p in polygon.polygon.points])
+    return float(np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r).mean())
+
+
+@pytest.fixture
+def tracker(ros_graph):
+    node = ros_graph.add_node(SnakeTrackerNode, parameter_overrides=tracker_parameters())
+    images = ros_graph.publisher(Image, 'camera/image_raw', RELIABLE)
+    ros_graph.wait_for_subscribers(images)
+    return node, images
+
+
+def test_tracks_and_copies_the_image_header(ros_graph, tracker):
+    _, images = tracker
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    status = ros_graph.record(DiagnosticArray, 'snakes/status')
+    for second in range(1, 6):
+        images.publish(image_message(disc_frame(100 + 2 * second), second))
+        snakes.wait_for(second, timeout=10.0)
+    last = snakes.messages[-1]
+    assert [m.header.stamp.sec for m in snakes.messages] == [1, 2, 3, 4, 5]
+    assert last.header.frame_id == 'camera_optical_frame'
+    assert boundary_error(last, cx=110) < 1.0
+    assert all(p.z == 0.0 for p in last.polygon.points)
+    report = status.wait_for(5, timeout=10.0)[-1]
+    disc = next(s for s in report.status if s.hardware_id == 'disc')
+    assert disc.name == 'snake_tracker/disc'
+    assert disc.level == DiagnosticStatus.OK
+    assert {v.key for v in disc.values} >= {'iterations', 'points_moved', 'area', 'energy'}
+    assert report.header.stamp.sec == 5
+
+
+@pytest.mark.parametrize('encoding', ['bgr8', 'mono8'])
+def test_accepts_other_encodings(ros_graph, encoding):
+    # mono8: the colour is gone, so give a grey range that matches the disc's brightness.
+    grey = cv2.cvtColor(np.uint8([[[40, 190, 70]]]), cv2.COLOR_RGB2GRAY)[0, 0]
+    extra = {'disc.color_range': [0, 0, int(grey) - 30, 179, 40, int(grey) + 30]} \
+        if encoding == 'mono8' else {}
+    ros_graph.add_node(SnakeTrackerNode, parameter_overrides=tracker_parameters(**extra))
+    images = ros_graph.publisher(Image, 'camera/image_raw', RELIABLE)
+    ros_graph.wait_for_subscribers(images)
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    for second in range(1, 4):
+        images.publish(image_message(disc_frame(100), second, encoding))
+        snakes.wait_for(second, timeout=10.0)
+    assert boundary_error(snakes.messages[-1], cx=100) < 1.0
+
+
+def test_compressed_transport(ros_graph):
+    ros_graph.add_node(SnakeTrackerNode,
+                       parameter_overrides=tracker_parameters(image_transport='compressed'))
+    images = ros_graph.publisher(CompressedImage, 'camera/image_raw/compressed', RELIABLE)
+    ros_graph.wait_for_subscribers(images)
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    ok, png = cv2.imencode('.png', cv2.cvtColor(disc_frame(100), cv2.COLOR_RGB2BGR))
+    assert ok
+    for second in range(1, 4):
+        message = CompressedImage(format='png', data=png.tobytes())
+        message.header.stamp.sec = second
+        images.publish(message)
+        snakes.wait_for(second, timeout=10.0)
+    assert boundary_error(snakes.messages[-1], cx=100) < 1.0
+
+
+def test_a_bad_image_is_skipped_not_fatal(ros_graph, tracker):
+    node, images = tracker
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    wrong = image_message(disc_frame(100), 1)
+    wrong.encoding = '32FC1'
+    images.publish(wrong)
+    short = image_message(disc_frame(100), 2)
+    short.data = short.data[:100]
+    images.publish(short)
+    images.publish(image_message(disc_frame(100), 3))
+    assert snakes.wait_for(1, timeout=10.0)[0].header.stamp.sec == 3
+    assert node.decode_errors == 2
+
+
+def test_init_topic_moves_the_snake_and_bad_polygons_are_refused(ros_graph, tracker):
+    _, images = tracker
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    init = ros_graph.publisher(PolygonStamped, 'snakes/disc/init', RELIABLE)
+    ros_graph.wait_for_subscribers(init)
+    images.publish(image_message(disc_frame(100), 1))
+    snakes.wait_for(1, timeout=10.0)
+    bad = PolygonStamped()
+    bad.polygon.points = [Point32(x=1.0, y=1.0), Point32(x=float('nan'), y=2.0)]
+    init.publish(bad)
+    # The disc jumps far away (beyond any window); a hand-given polygon brings the snake.
+    hand = PolygonStamped()
+    hand.polygon.points = [Point32(x=float(x), y=float(y)) for x, y in
+                           np.array(circle(170, 90, 22)).reshape(-1, 2)[::-1]]
+    init.publish(hand)
+    time.sleep(0.3)
+    images.publish(image_message(disc_frame(170), 2))
+    snakes.wait_for(2, timeout=10.0)
+    assert boundary_error(snakes.messages[-1], cx=170) < 1.0
+
+
+def test_reinitialize_service_finds_the_object_by_colour(ros_graph, tracker):
+    _, images = tracker
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    images.publish(image_message(disc_frame(100), 1))
+    snakes.wait_for(1, timeout=10.0)
+    response = ros_graph.call(Trigger, 'snakes/reinitialize', Trigger.Request())
+    assert response.success, response.message
+    images.publish(image_message(disc_frame(180, 110), 2))
+    snakes.wait_for(2, timeout=10.0)
+    assert boundary_error(snakes.messages[-1], cx=180, cy=110) < 1.0
+
+
+def test_weights_change_at_run_time_and_bad_values_are_refused(ros_graph, tracker):
+    node, _ = tracker
+    request = SetParameters.Request(parameters=[
+        Parameter('gamma', value=2.0).to_parameter_msg(),
+        Parameter('window', value=4).to_parameter_msg(),
+        Parameter('alpha', value='strong').to_parameter_msg(),
+    ])
+    results = ros_graph.call(SetParameters, 'snake_tracker/set_parameters', request).results
+    assert results[0].successful
+    assert not results[1].successful and 'odd' in results[1].reason
+    assert not results[2].successful
+    assert node.pipeline.tracker.params.greedy.gamma == 2.0
+    assert node.pipeline.tracker.params.greedy.window == 5
+
+
+def test_misconfigured_tracker_stays_up_and_says_why(ros_graph):
+    ros_graph.add_node(SnakeTrackerNode, parameter_overrides=[
+        Parameter('objects', value=['ghost'])])
+    images = ros_graph.publisher(Image, 'camera/image_raw', RELIABLE)
+    ros_graph.wait_for_subscribers(images)
+    status = ros_graph.record(DiagnosticArray, 'snakes/status')
+    images.publish(image_message(disc_frame(100), 1))
+    report = status.wait_for(1, timeout=10.0)[0]
+    assert report.status[0].level == DiagnosticStatus.ERROR
+    assert 'ghost' in report.status[0].message
+
+
+def test_debug_image_is_published_while_subscribed(ros_graph, tracker):
+    _, images = tracker
+    debug = ros_graph.record(Image, 'snakes/debug_image')
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    time.sleep(0.5)  # discovery of the debug subscriber
+    images.publish(image_message(disc_frame(100), 7))
+    snakes.wait_for(1, timeout=10.0)
+    frame = debug.wait_for(1, timeout=10.0)[0]
+    assert (frame.width, frame.height, frame.encoding) == (WIDTH, HEIGHT, 'rgb8')
+    assert frame.header.stamp.sec == 7
+
+
+def square(x0: float, y0: float, size: float) -> PolygonStamped:
+    polygon = PolygonStamped()
+    polygon.polygon.points = [Point32(x=float(x), y=float(y)) for x, y in
+                              [(x0, y0), (x0, y0 + size), (x0 + size, y0 + size), (x0 + size, y0)]]
+    return polygon
+
+
+def test_contact_monitor_pairs_by_stamp(ros_graph):
+    ros_graph.add_node(ContactMonitorNode, parameter_overrides=[
+        Parameter('objects', value=['finger', 'block'])])
+    finger = ros_graph.publisher(PolygonStamped, 'snakes/finger', RELIABLE)
+    block = ros_graph.publisher(PolygonStamped, 'snakes/block', RELIABLE)
+    ros_graph.wait_for_subscribers(finger)
+    ros_graph.wait_for_subscribers(block)
+    contacts = ros_graph.record(JointState, 'contacts')
+    for second, gap in ((1, 10.0), (2, 4.0), (3, 0.0)):
+        f = square(0, 0, 10)
+        b = square(10 + gap, 0, 10)
+        for polygon in (f, b):
+            polygon.header.stamp.sec = second
+            polygon.header.frame_id = 'camera_optical_frame'
+        finger.publish(f)
+        block.publish(b)
+        contacts.wait_for(second, timeout=10.0)
+    frames = contacts.messages
+    assert [m.name for m in frames] == [['finger|block']] * 3
+    assert [m.position[0] for m in frames] == pytest.approx([10.0, 4.0, 0.0])
+    assert frames[1].velocity[0] == pytest.approx(-6.0)  # px/s, closing
+    assert [m.header.stamp.sec for m in frames] == [1, 2, 3]
+    assert frames[0].header.frame_id == 'camera_optical_frame'
+
+
+def test_installed_tracker_with_a_params_file(node_processes, ros_graph, tmp_path):
+    params = tmp_path / 'tracker.yaml'
+    params.write_text(
+        'snake_tracker:\n  ros__parameters:\n    objects: [disc]\n'
+        f'    disc:\n      polygon: {circle(100, 90, 20)}\n    gamma: 1.2\n'
+    )
+    images = ros_graph.publisher(Image, 'camera/image_raw', RELIABLE)
+    snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
+    process = node_processes.start('grasp_vision_snakes', 'snake_tracker', params_files=[params])
+    ros_graph.wait_for_subscribers(images, timeout=30.0)
+    ros_graph.wait_for_publishers('snakes/disc', timeout=30.0)
+    # A camera streams: the best-effort subscription may miss the first frames after
+    # discovery, so keep sending until three have been tracked.
+    deadline = time.monotonic() + 20.0
+    second = 0
+    while len(snakes.messages) < 3 and time.monotonic() < deadline:
+        second += 1
+        images.publish(image_message(disc_frame(100), second))
+        time.sleep(0.1)
+    assert len(snakes.messages) >= 3
+    assert boundary_error(snakes.messages[-1], cx=100) < 1.0
+    assert process.running()
+    assert process.stop() in (0, -2)
