@@ -170,6 +170,7 @@ class DriverCore:
         self._rejections = _RepeatFilter()
         self._ignored = _RepeatFilter()
         self._connect_failures = _RepeatFilter(period=30.0)
+        self._faults = _RepeatFilter()
 
     # ---- configuration -------------------------------------------------------------------
 
@@ -314,7 +315,8 @@ class DriverCore:
         """An unexpected exception in the shell or the core: vent, never propagate."""
         self.counts['exceptions'] += 1
         self.last_error = f'{type(error).__name__}: {error}'
-        self.log.error(f'unexpected error, venting: {self.last_error}')
+        if self._faults.allow(self.last_error, now):
+            self.log.error(f'unexpected error, venting: {self.last_error}')
         try:
             if not self.vent('exception', now):
                 self.backend.emergency_vent()
@@ -397,7 +399,9 @@ class DriverCore:
         state = self.backend.read_state() if self.link is LinkState.READY else None
         counts = dict(self.counts)
         counts.update(self.backend.counters.as_dict())
-        counts['suppressed_log_lines'] = self._rejections.suppressed + self._ignored.suppressed
+        counts['suppressed_log_lines'] = (
+            self._rejections.suppressed + self._ignored.suppressed + self._faults.suppressed
+        )
         return DriverDiagnostics(
             backend=self.backend.kind,
             hardware_id=self.backend.hardware_id,

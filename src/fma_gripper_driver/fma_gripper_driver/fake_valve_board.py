@@ -23,6 +23,7 @@ import signal
 import sys
 import threading
 import time
+from typing import TextIO
 
 from fma_gripper_driver.board_model import DEFAULT_FIRMWARE, BoardConfig, BoardCore
 from fma_gripper_driver.chambers import CHAMBER_NAMES, CommandError, chamber_index
@@ -113,7 +114,12 @@ def strip_ros_arguments(argv: Sequence[str]) -> list[str]:
 class Controller:
     """Applies run-time commands (stdin lines, scheduled events) to a running emulator."""
 
-    def __init__(self, emulator, server, out=sys.stderr) -> None:
+    def __init__(
+        self,
+        emulator: SerialBoardEmulator | CanBoardEmulator,
+        server: PtyBoardServer | CanBoardServer,
+        out: TextIO = sys.stderr,
+    ) -> None:
         self.emulator = emulator
         self.server = server
         self.out = out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+import contextlib
 import time
 import uuid
 
@@ -28,6 +29,27 @@ def _wait_until(predicate: Callable[[], object], timeout: float = 5.0, interval:
 @pytest.fixture
 def wait_until():
     return _wait_until
+
+
+def _serve(backend, setpoints, until: Callable[[], object], timeout: float = 5.0):
+    """Act as the driver's control loop: send ``setpoints`` every 20 ms until ``until()``."""
+    from fma_gripper_driver.backends.base import BackendError
+
+    deadline = time.monotonic() + timeout
+    while True:
+        with contextlib.suppress(BackendError):  # the link is down: keep checking
+            backend.send_setpoints(setpoints)
+        value = until()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'condition not met within {timeout} s')
+        time.sleep(0.02)
+
+
+@pytest.fixture
+def serve():
+    return _serve
 
 
 @pytest.fixture

@@ -282,3 +282,17 @@ def test_invalid_configuration_is_refused():
         DriverConfig(max_pressure_pa=0.0).validate()
     with pytest.raises(ValueError, match='reconnect_max_s'):
         DriverConfig(reconnect_min_s=2.0, reconnect_max_s=1.0).validate()
+
+
+def test_a_board_over_pressure_trip_makes_the_core_hold_vented():
+    clock = Clock()
+    core, backend, log = _core(clock, max_rate_pa_per_s=1e9, command_timeout_s=10.0)
+    backend.board.stuck_open[2] = True  # this valve fills to the supply whatever it is told
+    core.handle_command(ALL, [10_000.0] * 9, clock.now)
+    _run(core, clock, 1.5)
+    assert backend.board.over_pressure_trips == 1  # once: nothing re-inflates it
+    assert core.counts['board_over_pressure_trips'] == 1
+    assert core.holding_vented == 'board over-pressure'
+    assert not core.target.any() and not backend.board.setpoints.any()
+    assert backend.board.pressures(clock.now).max() == 0.0
+    assert ('error', 'the board reports over-pressure and vented: holding vented') in log.lines

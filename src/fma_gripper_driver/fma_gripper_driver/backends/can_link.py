@@ -5,7 +5,8 @@ the link is up while board frames (state 0x181..0x183 or heartbeat 0x701) keep a
 lost after ``link_timeout`` without one or at the first bus error. The writer thread sends the
 host heartbeat (0x700) every ``heartbeat_period`` and the set-points whenever they change (with
 a new seq) and again with every heartbeat (same seq), so a lost frame heals itself while a
-board that tripped can tell a repeat from a new command.
+board that tripped can tell a repeat from a new command. The heartbeat is only sent while the
+driver's control loop keeps calling :meth:`send_setpoints`: a hung driver lets the board vent.
 """
 
 from __future__ import annotations
@@ -54,8 +55,11 @@ class CanBackend(Backend):
         link_timeout: float = 0.5,
         clock: Callable[[], float] = time.monotonic,
         bus_factory: Callable[[str, str, int], Any] = open_bus,
+        loop_timeout: float = 0.25,
     ) -> None:
         super().__init__()
+        self.loop_timeout = loop_timeout
+        self._last_service = clock()
         self.interface = interface
         self.channel = channel
         self.bitrate = bitrate
@@ -93,6 +97,7 @@ class CanBackend(Backend):
                 f'cannot open CAN bus {self.interface}:{self.channel}: {error}'
             ) from None
         self._stop.clear()
+        self._last_service = self.clock()
         self._heard.clear()
         self._last_heard = None
         self._assembler.reset()
@@ -132,6 +137,7 @@ class CanBackend(Backend):
             raise LinkLostError(reason or 'not connected')
         wanted = np.asarray(pressures_pa, dtype=float)
         with self._work:
+            self._last_service = self.clock()
             if not np.array_equal(wanted, self._wanted):
                 self._wanted = wanted.copy()
                 self._dirty = True
@@ -196,7 +202,14 @@ class CanBackend(Backend):
                 wanted = self._wanted.copy()
                 changed = self._dirty
                 self._dirty = False
-            heartbeat_due = self.clock() >= next_heartbeat
+            now = self.clock()
+            heartbeat_due = now >= next_heartbeat
+            if heartbeat_due and now - self._last_service > self.loop_timeout:
+                # The driver's loop has stopped calling: no heartbeat, the board vents.
+                heartbeat_due = False
+                next_heartbeat = now + 0.02
+                if not changed:
+                    continue
             try:
                 with self._tx_lock:
                     if heartbeat_due:

@@ -6,7 +6,8 @@ Two threads per connection:
   latest ``STA`` and hands replies to the request that waits for them;
 * the writer sends what is due, newest first: a pending VENT, else changed set-points, else a
   PING when nothing else was sent for ``heartbeat_period`` (the board's watchdog wants a valid
-  line every 500 ms).
+  line every 500 ms). The PING is only sent while the driver's control loop keeps calling
+  :meth:`send_setpoints`: a driver whose loop hangs stops the heartbeat, and the board vents.
 
 Every request waits ``ack_timeout`` for its ACK (same seq) and is resent up to ``max_retries``
 times (a NAK CHK is resent at once); after that the link counts as lost. A read or write error
@@ -54,6 +55,7 @@ from fma_gripper_driver.serial_protocol import (
 
 READ_TIMEOUT_S = 0.02
 WRITE_TIMEOUT_S = 0.5
+LOOP_TIMEOUT_S = 0.25  # no send_setpoints() for this long: the driver's loop is stuck
 
 
 class BoardRejectedError(BackendError):
@@ -72,8 +74,11 @@ class SerialBackend(Backend):
         heartbeat_period: float = 0.1,
         clock: Callable[[], float] = time.monotonic,
         serial_factory: Callable[..., Any] = serial.serial_for_url,
+        loop_timeout: float = LOOP_TIMEOUT_S,
     ) -> None:
         super().__init__()
+        self.loop_timeout = loop_timeout
+        self._last_service = clock()
         self.port = port
         self.baudrate = baudrate
         self.ack_timeout = ack_timeout
@@ -131,6 +136,7 @@ class SerialBackend(Backend):
         with self._work:
             self._wanted = None
             self._sent = None
+            self._last_service = self.clock()
         self._reader = threading.Thread(target=self._read_loop, name='serial-reader', daemon=True)
         self._reader.start()
         try:
@@ -176,6 +182,7 @@ class SerialBackend(Backend):
             raise LinkLostError(reason or 'not connected')
         wanted = np.round(np.asarray(pressures_pa, dtype=float)).astype(int)
         with self._work:
+            self._last_service = self.clock()
             if self._wanted is None or not np.array_equal(wanted, self._wanted):
                 self._wanted = wanted
                 self._work.notify_all()
@@ -284,10 +291,15 @@ class SerialBackend(Backend):
                         job = 'set'
                         wanted = self._wanted.copy()
                         break
-                    remaining = next_heartbeat - self.clock()
+                    now = self.clock()
+                    remaining = next_heartbeat - now
                     if remaining <= 0:
-                        job = 'ping'
-                        break
+                        if now - self._last_service <= self.loop_timeout:
+                            job = 'ping'
+                            break
+                        # The driver's loop has stopped calling: stop the heartbeat too, so
+                        # the board's watchdog vents as if the host were gone.
+                        remaining = 0.02
                     self._work.wait(remaining)
             try:
                 if job == 'vent':

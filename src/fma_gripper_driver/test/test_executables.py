@@ -1,0 +1,192 @@
+"""The installed executables, started as ``ros2 run`` would: signals, watchdog, end to end."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+import os
+from pathlib import Path
+import select
+import signal
+import subprocess
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import pytest
+from sensor_msgs.msg import JointState
+
+from fma_gripper_driver.serial_protocol import InfoRequest, Vent
+from grasp_testing.processes import installed_executable
+
+pytestmark = pytest.mark.integration
+
+
+def _command(name: str, pressure: float) -> JointState:
+    return JointState(name=[name], effort=[pressure])
+
+
+def _drive(publisher, message, until, timeout: float = 15.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        publisher.publish(message)
+        value = until()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise TimeoutError(f'condition not met within {timeout} s')
+
+
+def _values(array: DiagnosticArray) -> dict[str, str]:
+    return {kv.key: kv.value for kv in array.status[0].values}
+
+
+class BoardProcess:
+    """fake_valve_board with a pipe to its stdin (run-time misbehaviour) and its stdout."""
+
+    def __init__(self, arguments: list[str], log: Path) -> None:
+        self._log = open(log, 'wb')  # noqa: SIM115  closed in stop()
+        self.log_path = log
+        self.process = subprocess.Popen(
+            [str(installed_executable('fma_gripper_driver', 'fake_valve_board')), *arguments],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._log,
+            start_new_session=True,
+        )
+
+    def read_line(self, timeout: float = 10.0) -> str:
+        deadline = time.monotonic() + timeout
+        line = b''
+        while not line.endswith(b'\n'):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or self.process.poll() is not None:
+                raise TimeoutError(f'no line from fake_valve_board; got {line!r}')
+            ready, _, _ = select.select([self.process.stdout], [], [], remaining)
+            if ready:
+                line += os.read(self.process.stdout.fileno(), 1)
+        return line.decode().strip()
+
+    def tell(self, command: str) -> None:
+        self.process.stdin.write(command.encode() + b'\n')
+        self.process.stdin.flush()
+
+    def stop(self) -> int:
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait(timeout=5.0)
+        self._log.close()
+        return self.process.returncode
+
+
+@pytest.fixture
+def board_process(tmp_path) -> Iterator:
+    started: list[BoardProcess] = []
+
+    def start(*arguments: str) -> BoardProcess:
+        board = BoardProcess(list(arguments), tmp_path / f'fake_valve_board-{len(started)}.log')
+        started.append(board)
+        return board
+
+    yield start
+    for board in started:
+        board.stop()
+
+
+def test_driver_and_fake_board_processes_end_to_end_with_a_replug(
+    board_process, node_processes, ros_graph, tmp_path
+):
+    link = tmp_path / 'board'
+    board = board_process('--link', str(link))
+    assert board.read_line() == str(link)
+    assert link.is_symlink() and os.readlink(link).startswith('/dev/pts/')
+    states = ros_graph.record(JointState, '/fma/state')
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    driver = node_processes.start(
+        'fma_gripper_driver',
+        'driver',
+        parameters={'backend': 'serial', 'port': str(link), 'reconnect_backoff_min': 0.1},
+    )
+    states.wait_for(1, timeout=20.0)
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher, timeout=10.0)
+    command = _command('finger2_c', 60_000.0)
+    _drive(publisher, command, lambda: states.messages[-1].effort[5] > 55_000.0)
+
+    board.tell('disconnect 0.5')  # unplug for half a second
+    found = diagnostics.wait_for(
+        1,
+        timeout=10.0,
+        predicate=lambda m: _values(m).get('link_lost') == '1'
+        and _values(m)['link_state'] == 'ready',
+    )
+    assert _values(found[-1]).get('vent_reconnect') == '1'
+    # after the replug the chambers were vented and the old command is not replayed ...
+    count = len(states.messages)
+    states.wait_for(count + 1, timeout=5.0, predicate=lambda m: m.effort[5] < 1000.0)
+    # ... and new commands are accepted again
+    _drive(publisher, command, lambda: states.messages[-1].effort[5] > 55_000.0)
+    assert driver.stop() == 0
+    assert 'shutdown: board vented' in driver.output()
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_vents_the_board_before_the_process_exits(
+    pty_board, node_processes, ros_graph, sig
+):
+    board = pty_board()
+    driver = node_processes.start(
+        'fma_gripper_driver', 'driver', parameters={'backend': 'serial', 'port': board.port}
+    )
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+    core = board.emulator.core
+    _drive(publisher, _command('finger1_a', 80_000.0), lambda: core.setpoints[0] == 80_000.0)
+    vents = core.vent_commands
+    os.kill(driver.pid, sig)
+    assert driver.process.wait(timeout=10.0) == 0
+    # right after the exit: the board got a VENT from the driver, not from its own watchdog
+    assert isinstance(board.emulator.received[-1], Vent)
+    assert core.vent_commands == vents + 1
+    assert core.vented and not core.watchdog_tripped
+    assert 'shutdown: board vented' in driver.output()
+
+
+def test_a_killed_driver_is_caught_by_the_board_watchdog(pty_board, node_processes, ros_graph):
+    board = pty_board()
+    driver = node_processes.start(
+        'fma_gripper_driver', 'driver', parameters={'backend': 'serial', 'port': board.port}
+    )
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+    core = board.emulator.core
+    _drive(publisher, _command('finger3_b', 80_000.0), lambda: core.setpoints[7] == 80_000.0)
+    vents = core.vent_commands
+    os.kill(driver.pid, signal.SIGKILL)
+    driver.process.wait(timeout=10.0)
+    killed = time.monotonic()
+    while not core.watchdog_tripped and time.monotonic() - killed < 2.0:
+        time.sleep(0.01)
+    assert core.watchdog_tripped and core.vented
+    assert core.vent_commands == vents  # nobody sent a VENT: the board did it alone
+    assert isinstance(board.emulator.received[0], InfoRequest)
+
+
+def test_a_wrong_parameter_stops_the_driver_with_one_clear_error(node_processes):
+    driver = node_processes.start('fma_gripper_driver', 'driver', parameters={'backend': 'seral'})
+    assert driver.process.wait(timeout=20.0) == 2
+    output = driver.output()
+    assert "cannot start: parameter backend is 'seral'; use one of sim, serial, can" in output
+    assert 'Traceback' not in output
+
+
+def test_fake_board_on_a_virtual_can_bus_and_bad_options(board_process):
+    board = board_process('--can-interface', 'virtual', '--can-channel', 'cli', '--duration', '0.3')
+    assert board.read_line() == 'can:virtual:cli'
+    assert board.process.wait(timeout=10.0) == 0
+    bad = board_process('--drop-acks', '2')
+    assert bad.process.wait(timeout=10.0) == 2
+    bad.stop()
+    assert 'not a probability' in bad.log_path.read_text()
