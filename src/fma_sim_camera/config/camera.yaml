@@ -1,0 +1,18 @@
+# Defaults of the `camera` node (fma_sim_camera). Load with
+#   ros2 run fma_sim_camera camera --ros-args --params-file <this file>
+camera:
+  ros__parameters:
+    source: sim                    # sim | device | file (read-only)
+    scenario: touch                # sim: touch, grasp_extract, slip, or a path to a YAML file
+    seed: 0                        # sim: 0 = as written, N > 0 = randomised variant N (and noise seed)
+    video_device: /dev/video0      # device: V4L2 path or OpenCV index "0"
+    file: ''                       # file: video file or image folder
+    loop: true                     # file: start again at the end
+    framerate: 30.0                # Hz
+    image_width: 640               # sim: rendered size; device: requested size
+    image_height: 480
+    frame_id: camera_optical_frame
+    publish_ground_truth: true     # sim: /sim/ground_truth/<object>
+    fourcc: ''                     # device: e.g. MJPG or YUYV; '' = driver default
+    retry_initial: 0.5             # device: first retry delay (s), doubles after each failure
+    retry_max: 8.0                 # device: longest retry delay (s)

@@ -1,0 +1,129 @@
+"""Frames from a video file or a folder of images, for replaying recorded footage.
+
+A folder plays its images (png, jpg, jpeg, bmp, tif, tiff) in name order. Frames come out
+RGB; pacing is the caller's (the camera node plays at ``framerate``). At the end the source
+either starts again (``loop``) or reports that it has ended.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+IMAGE_SUFFIXES = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff')
+
+
+class SourceError(RuntimeError):
+    """A frame source that cannot be opened; the message says why and what to do."""
+
+
+def _rgb(frame: np.ndarray) -> np.ndarray:
+    if frame.ndim == 2:
+        return cv2.cvtColor(frame, cv2.COLOR_GRAY2RGB)
+    if frame.shape[2] == 4:
+        return cv2.cvtColor(frame, cv2.COLOR_BGRA2RGB)
+    return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+
+
+class FileSource:
+    """Plays ``path`` (a video file or an image folder) frame by frame."""
+
+    def __init__(self, path: str | Path, loop: bool = True) -> None:
+        text = str(path).strip()
+        if not text:
+            raise SourceError('no file given: set `file` to a video file or an image folder')
+        self.path = Path(text).expanduser()
+        self.loop = loop
+        self.frames_read = 0
+        self.loops = 0
+        self.skipped: list[str] = []
+        self._capture: cv2.VideoCapture | None = None
+        self._images: list[Path] = []
+        self._position = 0
+        if self.path.is_dir():
+            self._images = sorted(p for p in self.path.iterdir()
+                                  if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
+            if not self._images:
+                raise SourceError(f'image folder {self.path} holds no '
+                                  f'{"/".join(s[1:] for s in IMAGE_SUFFIXES)} images')
+            if self._read_image(self._images[0]) is None:
+                raise SourceError(f'cannot read the image {self._images[0]}')
+        elif self.path.is_file():
+            self._open_video()
+        else:
+            raise SourceError(f'file {self.path} does not exist')
+
+    @property
+    def is_folder(self) -> bool:
+        return bool(self._images)
+
+    def _open_video(self) -> None:
+        capture = cv2.VideoCapture(str(self.path))
+        ok = capture.isOpened()
+        if ok:
+            ok, _ = capture.read()
+            capture.release()
+            capture = cv2.VideoCapture(str(self.path))
+        if not ok:
+            capture.release()
+            raise SourceError(f'cannot decode {self.path} as a video (OpenCV/FFmpeg could not '
+                              'read a frame); give a video file or a folder of images')
+        self._capture = capture
+
+    @staticmethod
+    def _read_image(path: Path) -> np.ndarray | None:
+        frame = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if frame is None:
+            return None
+        if frame.dtype != np.uint8:
+            frame = cv2.convertScaleAbs(frame, alpha=255.0 / max(float(frame.max()), 1.0))
+        return _rgb(frame)
+
+    @property
+    def nominal_rate(self) -> float | None:
+        """The rate recorded in a video file (frames/s), if it has one."""
+        if self._capture is None:
+            return None
+        fps = float(self._capture.get(cv2.CAP_PROP_FPS))
+        return fps if fps > 0.0 else None
+
+    def next_frame(self) -> np.ndarray | None:
+        """The next RGB frame, or None once the end is reached without ``loop``."""
+        for _attempt in range(2):
+            frame = self._next_video() if self._capture is not None else self._next_image()
+            if frame is not None:
+                self.frames_read += 1
+                return frame
+            if not self.loop or self.frames_read == 0:
+                return None
+            self.loops += 1
+            self._rewind()
+        return None
+
+    def _next_video(self) -> np.ndarray | None:
+        assert self._capture is not None
+        ok, frame = self._capture.read()
+        return _rgb(frame) if ok else None
+
+    def _next_image(self) -> np.ndarray | None:
+        while self._position < len(self._images):
+            path = self._images[self._position]
+            self._position += 1
+            frame = self._read_image(path)
+            if frame is not None:
+                return frame
+            self.skipped.append(str(path))
+        return None
+
+    def _rewind(self) -> None:
+        if self._capture is not None:
+            self._capture.release()
+            self._capture = cv2.VideoCapture(str(self.path))
+        self._position = 0
+
+    def close(self) -> None:
+        if self._capture is not None:
+            self._capture.release()
+            self._capture = None

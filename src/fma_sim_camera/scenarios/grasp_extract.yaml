@@ -1,0 +1,71 @@
+# The grasping and extraction experiment of the paper (section VI): two fingers close on a
+# bolt from both sides, then the arm lifts it.
+#
+# Units as in touch.yaml. Chamber a of each finger faces away from the bolt: inflating
+# finger1_a and finger2_a closes the grasp (contact at about 40 kPa). The bolt is light and
+# its rubber contact grips well: a grasp a little firmer than first contact lifts it.
+name: grasp_extract
+description: finger1 and finger2 close on the yellow bolt (inflate chamber a); the arm lifts it.
+
+camera:
+  width: 640
+  height: 480
+  pixels_per_metre: 4000.0
+  distance: 0.16
+
+render:
+  background_top: [34, 36, 42]
+  background_bottom: [52, 54, 60]
+  noise_std: 2.0
+  blur_sigma: 0.0
+  shading: 0.2
+  lighting_drift: 0.0
+  drift_period: 10.0
+
+table:
+  top: -0.045
+  color: [84, 84, 88]
+
+arm:
+  x: 0.0
+  palm_bottom: 0.02
+  palm_size: [0.06, 0.01]
+  arm_width: 0.016
+  color: [128, 128, 128]
+  max_speed: 0.02
+  z_range: [-0.005, 0.03]
+
+finger_defaults:
+  length: 0.045
+  radius: 0.004
+  chamber_offset: 0.002
+  stiffness: 150.0
+  strain:
+    gain_per_pa: 6.0e-7
+    max_strain: 0.1
+
+fingers:
+  finger1:
+    base_x: -0.019
+    mount_angle_deg: 180     # bends right, towards the bolt
+    color: [220, 50, 50]
+  finger2:
+    base_x: 0.019
+    mount_angle_deg: 0       # bends left, towards the bolt
+    color: [50, 100, 230]
+
+objects:
+  bolt:
+    kind: free               # slides vertically: gravity against the fingers' friction
+    center: [0.0, -0.0225]   # standing on the table
+    size: [0.014, 0.045]     # 56 x 180 px
+    chamfer: 0.0015
+    mass: 0.02               # kg
+    friction: 1.0            # coefficient between finger and bolt
+    color: [230, 190, 40]
+
+randomization:
+  position: 0.002
+  size: 0.1
+  hue_deg: 6.0
+  noise_std: [1.0, 4.0]
