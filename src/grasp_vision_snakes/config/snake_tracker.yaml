@@ -45,6 +45,7 @@ snake_tracker:
     motion_prediction: true
     velocity_smoothing: 0.5
     reference_area_rate: 0.05
+    settling_frames: 5
     loss:
       min_area_px: 30.0
       collapse_ratio: 0.25

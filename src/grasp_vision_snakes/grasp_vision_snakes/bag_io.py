@@ -78,7 +78,18 @@ class BagReader:
             self._files = sorted(self.path.glob('*.mcap'))
         else:
             raise BagError(f'{self.path}: not a rosbag2 directory or an .mcap file')
-        self.topics = self._topics()
+        self.warnings: list[str] = []
+        try:
+            self.topics = self._topics()
+        except BagError as error:
+            mcap_files = sorted(self.path.glob('*.mcap')) if self.path.is_dir() else []
+            if self._kind != 'rosbag2' or not mcap_files:
+                raise
+            # A recording cut short (no summary, no end magic) still has its first messages:
+            # read its MCAP files front to back instead.
+            self.warnings.append(f'{error}; reading the MCAP files without their index')
+            self._kind, self._files = 'mcap', mcap_files
+            self.topics = self._topics()
 
     def _topics(self) -> list[TopicInfo]:
         try:
@@ -101,29 +112,47 @@ class BagReader:
         from mcap.reader import make_reader
 
         counts: dict[tuple[str, str], int] = {}
+
+        def count(schema, channel, number: int) -> None:
+            key = (_normalise_topic(channel.topic), _normalise_type(schema.name if schema else ''))
+            counts[key] = counts.get(key, 0) + number
+
         for file in self._files:
             with open(file, 'rb') as stream:
-                reader = make_reader(stream)
-                summary = reader.get_summary()
+                try:
+                    summary = make_reader(stream).get_summary()
+                except Exception:  # a truncated file has no readable summary
+                    summary = None
                 if summary is not None and summary.statistics is not None:
                     for channel_id, channel in summary.channels.items():
-                        schema = summary.schemas.get(channel.schema_id)
-                        key = (_normalise_topic(channel.topic),
-                               _normalise_type(schema.name if schema else ''))
-                        count = summary.statistics.channel_message_counts.get(channel_id, 0)
-                        counts[key] = counts.get(key, 0) + count
+                        count(summary.schemas.get(channel.schema_id), channel,
+                              summary.statistics.channel_message_counts.get(channel_id, 0))
                     continue
-                for schema, channel, _ in reader.iter_messages():  # no summary: scan
-                    key = (_normalise_topic(channel.topic),
-                           _normalise_type(schema.name if schema else ''))
-                    counts[key] = counts.get(key, 0) + 1
+            for schema, channel, _ in self._stream_file(file):  # no summary: scan
+                count(schema, channel, 1)
         return [TopicInfo(t, m, c) for (t, m), c in counts.items()]
 
-    def messages(self, topics: Sequence[str]) -> Iterator[RawMessage]:
-        """The messages of ``topics`` in log-time order (per file for split MCAP files).
+    def _stream_file(self, file: Path):
+        """Messages of one MCAP file front to back, stopping quietly where it is cut off."""
+        from mcap.reader import NonSeekingReader
 
-        Raises BagError when the bag turns out corrupt part-way; the messages before that
-        have been yielded.
+        with open(file, 'rb') as stream:
+            messages = NonSeekingReader(stream).iter_messages(log_time_order=False)
+            while True:
+                try:
+                    yield next(messages)
+                except StopIteration:
+                    return
+                except Exception as error:  # the rest of the file is unreadable
+                    self.warnings.append(f'{file.name}: cut off: {error}')
+                    return
+
+    def messages(self, topics: Sequence[str]) -> Iterator[RawMessage]:
+        """The messages of ``topics``: in log-time order from a rosbag2 directory, in file
+        order from bare MCAP files (as they were recorded).
+
+        A file cut off part-way ends early with a note in :attr:`warnings`; a bag that turns
+        out corrupt raises BagError, after the messages before that have been yielded.
         """
         wanted = {_normalise_topic(t) for t in topics}
         count = 0
@@ -139,17 +168,13 @@ class BagReader:
                                          _normalise_type(connection.msgtype), timestamp,
                                          bytes(data))
                 return
-            from mcap.reader import make_reader
-
             for file in self._files:
-                with open(file, 'rb') as stream:
-                    for schema, channel, message in make_reader(stream).iter_messages(
-                            log_time_order=True):
-                        topic = _normalise_topic(channel.topic)
-                        if topic in wanted:
-                            count += 1
-                            yield RawMessage(topic, _normalise_type(schema.name if schema else ''),
-                                             message.log_time, bytes(message.data))
+                for schema, channel, message in self._stream_file(file):
+                    topic = _normalise_topic(channel.topic)
+                    if topic in wanted:
+                        count += 1
+                        yield RawMessage(topic, _normalise_type(schema.name if schema else ''),
+                                         message.log_time, bytes(message.data))
         except Exception as error:  # the reader libraries raise many kinds
             raise BagError(f'{self.path}: unreadable after {count} messages: {error}') from error
 

@@ -109,6 +109,8 @@ SPECS: tuple[ParameterSpec, ...] = (
                   'velocity estimate', 0.0, 1.0),
     ParameterSpec('reference_area_rate', 'tracker', 'how fast the reference area (for '
                   'collapse detection) follows a good track', 0.0, 1.0),
+    ParameterSpec('settling_frames', 'tracker', 'frames after an initialisation during which '
+                  'the reference area is the snake\'s own (it settles onto the outline)', 0, 1000),
     ParameterSpec('loss.min_area_px', 'loss', 'a snake smaller than this (px²) is lost',
                   0.0, 1e7),
     ParameterSpec('loss.collapse_ratio', 'loss', 'lost when the area falls below this share '

@@ -28,10 +28,11 @@ from grasp_vision_snakes.bag_io import BagError, BagReader, BagWriter
 from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.image_codec import ImageDecodeError
 from grasp_vision_snakes.messages import contacts_message
-from grasp_vision_snakes.parameters import object_spec, tracker_parameters
+from grasp_vision_snakes.parameters import SPEC_BY_NAME, object_spec, tracker_parameters
 from grasp_vision_snakes.pipeline import TrackingPipeline
 from grasp_vision_snakes.track_status import TrackLevel
 
+NODE_ONLY_PARAMETERS = {'objects', 'image_transport', 'publish_debug_image'}
 IMAGE_TYPES = {'sensor_msgs/msg/Image': Image, 'sensor_msgs/msg/CompressedImage': CompressedImage}
 
 
@@ -89,6 +90,9 @@ def build_pipeline(args: argparse.Namespace) -> tuple[TrackingPipeline, list[str
     params_file = args.params or _installed_params_file()
     values = load_tracker_yaml(params_file) if params_file else {}
     init = load_init_yaml(args.init) if args.init else {}
+    # The installed defaults describe the simulator's objects: with --init, only a file the
+    # user names may add colours to INIT.yaml's objects.
+    object_values = values if (args.params or not init) else {}
     names = list(init) or list(values.get('objects') or [])
     if not names:
         raise UsageError('no objects: give --init INIT.yaml, or --params with "objects"')
@@ -97,15 +101,19 @@ def build_pipeline(args: argparse.Namespace) -> tuple[TrackingPipeline, list[str
         given = init.get(name, {})
         polygon = given.get('polygon') if isinstance(given, dict) else None
         colour = (given.get('color_range') if isinstance(given, dict) else None) \
-            or values.get(f'{name}.color_range')
-        if polygon is None and not args.init:
-            polygon = values.get(f'{name}.polygon')
+            or object_values.get(f'{name}.color_range')
+        if polygon is None and not init:
+            polygon = object_values.get(f'{name}.polygon')
         try:
             specs.append(object_spec(name, polygon, colour))
         except ValueError as error:
             raise UsageError(str(error)) from None
-    tuning = {k: v for k, v in values.items() if k not in ('objects', 'image_transport',
-              'publish_debug_image') and k.split('.', 1)[0] not in names}
+    tuning = {k: v for k, v in values.items() if k in SPEC_BY_NAME}
+    configured = set(names) | set(values.get('objects') or [])
+    for key in sorted(set(values) - set(tuning) - NODE_ONLY_PARAMETERS):
+        if key.split('.', 1)[0] not in configured:
+            print(f'track_bag: ignoring unknown parameter {key!r} of {params_file}',
+                  file=sys.stderr)
     try:
         params = tracker_parameters(tuning)
     except ValueError as error:
@@ -178,6 +186,8 @@ def run(args: argparse.Namespace) -> int:
                 progress.update()
         except BagError as error:
             truncated = str(error)
+        if reader.warnings and truncated is None:
+            truncated = '; '.join(reader.warnings)
         counts = dict(out.counts)
     progress.close()
     elapsed = time.perf_counter() - started

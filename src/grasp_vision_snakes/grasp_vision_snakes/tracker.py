@@ -50,6 +50,7 @@ class TrackerParameters:
     point_spacing_px: float = 8.0  # spacing of automatically initialised snakes
     auto_reinitialize: bool = True
     reference_area_rate: float = 0.05  # how fast the reference area follows a good track
+    settling_frames: int = 5  # after an initialisation the reference area is the snake's
     motion_prediction: bool = True  # start each frame's fit shifted by the object's velocity
     velocity_smoothing: float = 0.5  # weight of the newest displacement in the velocity
 
@@ -88,12 +89,18 @@ class _ObjectState:
     pending_colour_init: bool = False
     lost_reason: str = 'not initialised yet'
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # px per frame
+    frames_since_start: int = 0
 
     def start(self, polygon: Points) -> None:
-        """A fresh snake: its own reference area, no motion yet."""
+        """A fresh snake: its own reference area, no motion yet.
+
+        A hand-placed or colour-found polygon is only roughly the object: while the snake
+        settles onto the outline, its reference area follows it.
+        """
         self.snake = polygon
         self.reference_area = abs(signed_area(polygon))
         self.velocity = np.zeros(2)
+        self.frames_since_start = 0
 
 
 def _validated_frame(rgb: np.ndarray) -> np.ndarray:
@@ -252,6 +259,9 @@ class SnakeTracker:
             snake = resample(snake, params.min_segment_px, params.max_segment_px)
         height, width = rgb.shape[:2]
         area = abs(signed_area(snake))
+        state.frames_since_start += 1
+        if state.frames_since_start <= params.settling_frames:
+            state.reference_area = area
         colour_fraction = colour_fraction_inside(snake, mask, region)
         on_border = (
             (snake[:, 0] <= 0) | (snake[:, 1] <= 0)
