@@ -286,6 +286,8 @@ class DriverNode(Node):
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         self.core.reconfigure(config)
+        if hasattr(self.backend, 'link_timeout'):
+            self.backend.link_timeout = config.link_timeout_s
         board = getattr(self.backend, 'config', None)
         if isinstance(board, BoardConfig):
             board.pneumatics.time_constant_s = pneumatics.time_constant_s

@@ -172,3 +172,26 @@ def test_clear_errors_for_wrong_ports(tmp_path, backends, pty_board):
     backends(board.port).connect()
     with pytest.raises(BackendError, match='exclusively lock'):
         backends(board.port).connect()
+
+
+class _ExplodingPort:
+    """A port object whose reads hit a bug (not a serial error)."""
+
+    def reset_input_buffer(self) -> None:
+        pass
+
+    @property
+    def in_waiting(self) -> int:
+        raise RuntimeError('bug in a driver')
+
+    def write(self, data: bytes) -> int:
+        return len(data)
+
+    def close(self) -> None:
+        pass
+
+
+def test_an_unexpected_error_in_a_link_thread_is_a_lost_link_not_silence(backends):
+    backend = backends('fake://', serial_factory=lambda *args, **kwargs: _ExplodingPort())
+    with pytest.raises(BackendError, match='internal error in the reader thread'):
+        backend.connect()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import abc
 from collections import Counter
+from collections.abc import Callable
 import contextlib
 from dataclasses import dataclass, field
 import threading
@@ -130,6 +131,17 @@ class Backend(abc.ABC):
         with self._lost_lock:
             if self._lost_reason is None:
                 self._lost_reason = reason
+
+    def _guarded(self, body: Callable[[], None], name: str) -> Callable[[], None]:
+        """A thread body that turns an unexpected exception into a lost link, not silence."""
+
+        def run() -> None:
+            try:
+                body()
+            except Exception as error:
+                self._mark_lost(f'internal error in the {name} thread: {error!r}')
+
+        return run
 
     def _clear_lost(self) -> None:
         with self._lost_lock:

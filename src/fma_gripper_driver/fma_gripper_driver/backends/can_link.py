@@ -103,9 +103,13 @@ class CanBackend(Backend):
         self._assembler.reset()
         with self._state_lock:
             self._state = None
-        self._reader = threading.Thread(target=self._read_loop, name='can-reader', daemon=True)
+        self._reader = threading.Thread(
+            target=self._guarded(self._read_loop, 'reader'), name='can-reader', daemon=True
+        )
         self._reader.start()
-        self._writer = threading.Thread(target=self._write_loop, name='can-writer', daemon=True)
+        self._writer = threading.Thread(
+            target=self._guarded(self._write_loop, 'writer'), name='can-writer', daemon=True
+        )
         self._writer.start()
         if not self._heard.wait(self.link_timeout):
             self.close()

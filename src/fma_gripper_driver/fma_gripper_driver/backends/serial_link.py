@@ -137,7 +137,9 @@ class SerialBackend(Backend):
             self._wanted = None
             self._sent = None
             self._last_service = self.clock()
-        self._reader = threading.Thread(target=self._read_loop, name='serial-reader', daemon=True)
+        self._reader = threading.Thread(
+            target=self._guarded(self._read_loop, 'reader'), name='serial-reader', daemon=True
+        )
         self._reader.start()
         try:
             info = self._transact(InfoRequest)
@@ -155,7 +157,9 @@ class SerialBackend(Backend):
                 f'this driver drives {CHAMBER_COUNT}'
             )
         self.board_info = BoardInfo(info.firmware, info.chambers, float(info.max_pa))
-        self._writer = threading.Thread(target=self._write_loop, name='serial-writer', daemon=True)
+        self._writer = threading.Thread(
+            target=self._guarded(self._write_loop, 'writer'), name='serial-writer', daemon=True
+        )
         self._writer.start()
         self.counters.connects += 1
         return self.board_info
