@@ -129,6 +129,23 @@ def solve_finger(
             lo, pose_lo, polygon_lo = mid, pose_mid, polygon_mid
         else:
             hi, hit = mid, found
+    if hi > lo:
+        # Snap to the largest clear multiple of T_TOLERANCE, so that the answer depends on
+        # the inputs only, not on the path of the search (a hint or not): unchanged inputs
+        # give the identical polygon, which the world's cache relies on.
+        k = math.floor(lo / T_TOLERANCE + 1e-9)
+        if (k + 1) * T_TOLERANCE < hi:
+            pose_k, polygon_k = shape((k + 1) * T_TOLERANCE)
+            found = _first_overlap(polygon_k, obstacles)
+            if found is None:
+                k += 1
+                lo, pose_lo, polygon_lo = k * T_TOLERANCE, pose_k, polygon_k
+            else:
+                hit = found
+        if k * T_TOLERANCE != lo:
+            pose_k, polygon_k = shape(k * T_TOLERANCE)
+            if _first_overlap(polygon_k, obstacles) is None:
+                lo, pose_lo, polygon_lo = k * T_TOLERANCE, pose_k, polygon_k
     obstacle = hit
     force, normal = _contact_force(scene, finger, free_pose, pose_lo, polygon_lo,
                                    obstacles[obstacle], z)

@@ -164,6 +164,21 @@ class Scenario:
         """RGB colour of every tracked part (for the tracker's colour ranges)."""
         return {p.name: p.color for p in (*self.fingers, *self.objects)}
 
+    def color_ranges(self, hue_tolerance: int = 10, min_saturation: int = 90,
+                     min_value: int = 60) -> dict[str, list[int]]:
+        """Each part's colour as an OpenCV HSV range [h_lo, s_lo, v_lo, h_hi, s_hi, v_hi].
+
+        H is 0..179 (h_lo > h_hi wraps through red), S and V 0..255: the ``color_range`` a
+        colour tracker can be configured with. The tolerance leaves room for the shading
+        and the noise of the renderer; the hues of two parts are at least 15 apart.
+        """
+        ranges = {}
+        for name, color in self.colors.items():
+            hue = round(_hsv(color)[0] * 180.0) % 180
+            ranges[name] = [(hue - hue_tolerance) % 180, min_saturation, min_value,
+                            (hue + hue_tolerance) % 180, 255, 255]
+        return ranges
+
     def finger(self, name: str) -> FingerSpec:
         for finger in self.fingers:
             if finger.name == name:

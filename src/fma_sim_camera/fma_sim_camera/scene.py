@@ -104,6 +104,11 @@ class SceneGeometry:
             if (polygon[:, 0].min() < 0.0 or polygon[:, 1].min() < 0.0
                     or polygon[:, 0].max() > width - 1 or polygon[:, 1].max() > height - 1):
                 return f'{name} is not entirely inside the {width}×{height} image'
+        finger_names = list(rest)
+        for i, name in enumerate(finger_names):
+            for other in finger_names[i + 1:]:
+                if polygons_overlap(rest[name], rest[other]):
+                    return f'{name} and {other} touch at rest: move their bases apart'
         for name, polygon in rest.items():
             for other, shape in objects.items():
                 if polygons_overlap(polygon, shape):

@@ -274,22 +274,27 @@ class World:
     def _solve_fingers(self) -> dict[str, FingerState]:
         """Every finger's shape and contact, reusing the last answer when nothing changed.
 
-        A finger's answer depends only on its strains and on where the obstacles within its
-        reach are relative to its base; so a finger holding a bolt that rises with it is not
-        solved again, only moved.
+        Fingers are solved in order; each one stops at the objects, the table and the
+        fingers around it (those solved this step where they are now, the others where they
+        were), so fingers never pass through each other either. A finger's answer depends
+        only on its strains and on the obstacles within its reach relative to its base, so a
+        finger holding a bolt that rises with it is not solved again, only moved.
         """
         obstacles = self._object_polygons()
         if self._table is not None:
             obstacles[TABLE] = self._table
-        fingers = {}
+        fingers: dict[str, FingerState] = {}
         for finger in self.scenario.fingers:
+            others = {n: f.polygon for n, f in {**self._fingers, **fingers}.items()
+                      if n != finger.name}
             chambers = [self._pressures[c] for c in finger.chambers]
             strains = self._strain_models[finger.name].strain(np.asarray(chambers))
             base = self.scene.finger_base(finger, self._z)
-            near = {n: p for n, p in obstacles.items()
-                    if not boxes_apart(bounding_box(p), self._reach_box(finger, base))}
+            reach = self._reach_box(finger, base)
+            near = {n: p for n, p in {**obstacles, **others}.items()
+                    if not boxes_apart(bounding_box(p), reach)}
             key = (strains.tobytes(), tuple(
-                (n, tuple(np.round(p[0] - base, 6))) for n, p in sorted(near.items())))
+                (n, np.round(p - base, 6).tobytes()) for n, p in sorted(near.items())))
             cached = self._solved.get(finger.name)
             if cached is not None and cached[0] == key:
                 state = cached[2]

@@ -106,6 +106,21 @@ def test_touch_makes_real_contact_and_pushes_harder_with_more_pressure():
     assert 0.0 < forces[0] < forces[1] < forces[2]
 
 
+def test_fingers_do_not_pass_through_each_other():
+    world = World.from_scenario('grasp_extract')
+    # Lift the open gripper above the bolt, then close it hard on nothing.
+    for _ in range(50):
+        world.advance(DT, z=0.03)
+    for pressure in np.linspace(0.0, 170e3, 18):
+        world.advance(DT, {'finger1_a': pressure, 'finger2_a': pressure})
+        truth = world.truth()
+        assert not polygons_overlap(truth['finger1'], truth['finger2'])
+    contacts = {f.contact.obstacle for f in world.state().fingers.values()}
+    assert contacts & {'finger1', 'finger2'}  # they met
+    assert outline_distance(world.truth()['finger1'], world.truth()['finger2']) < 1.0
+    assert_no_penetration(world)
+
+
 def test_finger_stops_on_the_table_too():
     data = yaml.safe_load(scenario_path('touch').read_text())
     del data['objects']['block']

@@ -80,10 +80,10 @@ def test_largest_region_of_each_colour_is_the_object(name, seed):
     chambers = {f'{f.name}_a': 70e3 for f in world.scenario.fingers}
     frame = world.step(DT, chambers)  # fingers bent, touching the objects
     hsv = cv2.cvtColor(frame.image, cv2.COLOR_RGB2HSV)
-    for part, color in world.scenario.colors.items():
-        hue = colorsys.rgb_to_hsv(*(c / 255 for c in color))[0] * 180.0
-        distance = np.abs((hsv[..., 0].astype(float) - hue + 90.0) % 180.0 - 90.0)
-        mask = ((distance < 8.0) & (hsv[..., 1] > 100) & (hsv[..., 2] > 60)).astype(np.uint8)
+    for part, (h_lo, s_lo, v_lo, h_hi, _, _) in world.scenario.color_ranges().items():
+        hue = hsv[..., 0]
+        in_hue = (hue >= h_lo) & (hue <= h_hi) if h_lo <= h_hi else (hue >= h_lo) | (hue <= h_hi)
+        mask = (in_hue & (hsv[..., 1] >= s_lo) & (hsv[..., 2] >= v_lo)).astype(np.uint8)
         _, labels, stats, _ = cv2.connectedComponentsWithStats(mask)
         largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
         region = labels == largest
@@ -91,3 +91,12 @@ def test_largest_region_of_each_colour_is_the_object(name, seed):
         cv2.fillPoly(truth, [np.round(frame.truth[part]).astype(np.int32)], 1)
         # The palm hides nothing of the truth: the truth starts at the palm's edge.
         assert iou(region, truth.astype(bool)) > 0.9, part
+        assert mask.sum() < 1.1 * truth.sum()  # nothing else has its colour
+
+
+def test_colour_ranges_for_a_tracker():
+    ranges = load_scenario('touch').color_ranges()
+    assert ranges['finger1'] == [170, 90, 60, 10, 255, 255]  # red wraps through 0
+    h_lo, _, _, h_hi, _, _ = ranges['block']
+    hue = colorsys.rgb_to_hsv(*(c / 255 for c in load_scenario('touch').object('block').color))
+    assert h_lo < hue[0] * 180 < h_hi
