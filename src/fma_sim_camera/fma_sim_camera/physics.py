@@ -1,9 +1,10 @@
 """Contact, friction and the arm: what keeps the simulated fingers out of the objects.
 
-* A finger never passes through an obstacle. Its shape is the constant-curvature pose of
-  the strains t·ε, where ε are the strains its pressures ask for and t ∈ [0, 1] the share
-  it actually reaches; t is the largest value whose silhouette does not overlap anything
-  (first overlap found on a coarse scan, then bisection), so the outlines end up touching.
+* A finger never passes through an obstacle (an object, the table, another finger). Its
+  shape is the constant-curvature pose of the strains t·ε, where ε are the strains its
+  pressures ask for and t ∈ [0, 1] the share it actually reaches: the largest multiple of
+  10⁻⁴ whose silhouette overlaps nothing (first overlap found on a coarse scan or around a
+  hint, then bisection), so the outlines end up about 0.02 px apart.
 * The pressure beyond what was needed to reach the surface becomes a normal force: the
   compliant finger is a spring of stiffness k at its contact point, compressed by how far
   that point would have gone past the surface along the contact normal:
