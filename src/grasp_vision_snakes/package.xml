@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
@@ -22,7 +23,9 @@
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-mcap-ros2-support</exec_depend>
 
+  <test_depend>builtin_interfaces</test_depend>
   <test_depend>grasp_testing</test_depend>
+  <test_depend>python3-skimage</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -38,6 +38,7 @@ ROSDEP_KEYS = {
     'rosbags': 'python3-rosbags',
     'zstandard': 'python3-zstandard',
     'lz4': 'python3-lz4',
+    'skimage': 'python3-skimage',
 }
 MESSAGE_PACKAGE = re.compile(r'.*_(msgs|srvs|interfaces)$')
 

@@ -71,17 +71,17 @@ def polygon_mask(shape: tuple[int, int], polygon: Points, offset=(0, 0)) -> np.n
 def learn_hsv_range(
     rgb: np.ndarray,
     polygon: Points,
-    hue_margin: float = 8.0,
-    saturation_margin: float = 50.0,
-    value_margin: float = 70.0,
+    hue_margin: float = 4.0,
+    saturation_margin: float = 40.0,
+    value_margin: float = 60.0,
     grey_saturation: float = 40.0,
     erode_px: int = 2,
 ) -> HsvRange:
     """Learn an object's HSV box from the pixels inside its initial contour.
 
-    The 2nd–98th percentiles of the object's pixels (hue taken around its circular mean)
-    widened by the margins; brighter and more saturated than seen is still the object, so
-    the upper S and V bounds are open. Greyish pixels (S below ``grey_saturation``) and
+    The 5th–95th percentiles of the object's hue (taken around its circular mean) and the
+    10th percentiles of its S and V, widened by the margins; brighter and more saturated than
+    seen is still the object, so the upper S and V bounds are open. Greyish pixels (S below ``grey_saturation``) and
     pixels far from the dominant hue are left out: a hand-placed contour catches some
     background. A greyish object (most pixels below ``grey_saturation``) has no reliable
     hue: its range spans every hue and is closed above in S instead.
@@ -118,9 +118,11 @@ def learn_hsv_range(
     dominant = np.abs(deviation) <= max(3.0 * np.median(np.abs(deviation)), hue_margin)
     if dominant.sum() >= 5:
         deviation, sat, val = deviation[dominant], sat[dominant], val[dominant]
-    s_floor = int(np.clip(np.percentile(sat, 2) - saturation_margin, 0, 255))
-    v_floor = int(np.clip(np.percentile(val, 2) - value_margin, 0, 255))
-    d_lo, d_hi = np.percentile(deviation, [2, 98])
+    # Low percentiles, not minima: specular spots (low S) and deep shadows (low V) of a real
+    # object are a few per cent of its pixels, and taking them in would take in half the scene.
+    s_floor = int(np.clip(np.percentile(sat, 10) - saturation_margin, 0, 255))
+    v_floor = int(np.clip(np.percentile(val, 10) - value_margin, 0, 255))
+    d_lo, d_hi = np.percentile(deviation, [5, 95])
     h_lo = round(mean + d_lo - hue_margin) % 180
     h_hi = round(mean + d_hi + hue_margin) % 180
     if d_hi - d_lo + 2 * hue_margin >= 179:

@@ -143,3 +143,14 @@ def test_object_specs_from_parameters():
             object_spec('bolt', polygon, colour)
     with pytest.raises(ValueError, match='name'):
         object_spec('a|b', None, [0, 0, 0, 10, 255, 255])
+
+
+def test_every_parameter_is_documented_in_the_readme_and_the_config():
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parents[1]
+    readme = (package / 'README.md').read_text()
+    config = (package / 'config' / 'snake_tracker.yaml').read_text()
+    for spec in SPECS:
+        assert f'`{spec.name}`' in readme, spec.name
+        assert spec.name.split('.')[-1] + ':' in config, spec.name
