@@ -1,0 +1,97 @@
+"""Collision distance between two snakes (paper, section IV-B) on hand-built geometry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grasp_vision_snakes.collision import (
+    point_to_segment_distances,
+    polygons_overlap,
+    snake_distance,
+)
+from grasp_vision_snakes.geometry import object_on_left
+from grasp_vision_snakes.synthetic import disc_outline
+
+
+def box(x0, y0, x1, y1):
+    return object_on_left(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float))
+
+
+A = box(0, 0, 10, 10)
+
+
+@pytest.mark.parametrize(('b', 'expected'), [
+    (box(10, 0, 20, 10), 0.0),  # touching along a side
+    (box(10, 10, 20, 20), 0.0),  # touching at a corner
+    (box(5, 5, 15, 15), 0.0),  # overlapping
+    (box(2, 2, 8, 8), 0.0),  # inside
+    (box(-5, -5, 15, 15), 0.0),  # around
+    (box(-5, 3, 15, 7), 0.0),  # crossing, no vertex of either inside the other
+    (box(13, 0, 20, 10), 3.0),  # parallel sides 3 px apart
+    (box(12.5, -20, 20, 30), 2.5),  # parallel, the nearest points are interior to both sides
+    (box(13, 14, 20, 20), 5.0),  # corner to corner, a 3-4-5 triangle
+])
+def test_snake_distance(b, expected):
+    assert snake_distance(A, b) == pytest.approx(expected)
+    assert snake_distance(b, A) == pytest.approx(expected)  # symmetric
+
+
+def test_point_on_a_segment_is_at_distance_zero():
+    # the paper's figure 9: a point of the finger snake lies on a segment of the block snake
+    triangle = object_on_left(np.array([[5, 10], [0, 20], [10, 20]], float))
+    assert snake_distance(A, triangle) == 0.0
+    assert snake_distance(triangle, A) == 0.0
+
+
+def test_a_vertex_nearest_a_segment_interior_uses_point_to_segment():
+    # The tip (5, 13) is 3 px below the middle of A's bottom side; the nearest vertices of A
+    # are √34 ≈ 5.83 px away, the nearest other vertices further still.
+    wedge = object_on_left(np.array([[5, 13], [-5, 30], [15, 30]], float))
+    assert snake_distance(A, wedge) == pytest.approx(3.0)  # segment to point
+    assert snake_distance(wedge, A) == pytest.approx(3.0)  # point to segment
+    vertex_to_vertex = np.linalg.norm(A[:, None] - wedge[None], axis=2).min()
+    assert vertex_to_vertex == pytest.approx(np.sqrt(34))
+
+
+def test_segment_to_point_and_point_to_segment_are_the_two_directions():
+    wedge = object_on_left(np.array([[5, 13], [-5, 30], [15, 30]], float))
+    assert point_to_segment_distances(wedge, A).min() == pytest.approx(3.0)
+    assert point_to_segment_distances(A, wedge).min() > 3.0  # A's corners to the wedge
+
+
+def test_point_to_segment_distances_hand_values():
+    segment_square = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    points = np.array([[5, -2], [-3, -4], [12, 5], [5, 5]], float)
+    distances = point_to_segment_distances(points, segment_square)
+    assert distances.shape == (4, 4)
+    assert distances[0, 0] == pytest.approx(2.0)  # beside the interior of segment 0
+    assert distances[1, 0] == pytest.approx(5.0)  # beyond its end: to the endpoint (0, 0)
+    assert distances[2, 1] == pytest.approx(2.0)
+    assert distances[3] == pytest.approx([5.0, 5.0, 5.0, 5.0])
+
+
+def test_distance_is_symmetric_on_random_convex_snakes():
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        a = disc_outline(rng.uniform(0, 50, 2), rng.uniform(3, 10), int(rng.integers(5, 20)))
+        b = disc_outline(rng.uniform(0, 50, 2), rng.uniform(3, 10), int(rng.integers(5, 20)))
+        assert snake_distance(a, b) == pytest.approx(snake_distance(b, a))
+        if not polygons_overlap(a, b):
+            # the brute-force definition: the minimum over both point-to-segment sets
+            brute = min(point_to_segment_distances(a, b).min(),
+                        point_to_segment_distances(b, a).min())
+            assert snake_distance(a, b) == pytest.approx(brute)
+            assert snake_distance(a, b) > 0
+
+
+def test_distance_of_two_discs_matches_geometry():
+    a = disc_outline((0, 0), 10, 360)
+    b = disc_outline((30, 0), 10, 360)
+    assert snake_distance(a, b) == pytest.approx(10.0, abs=1e-9)  # vertices at (±10, 0)
+
+
+def test_polygons_overlap():
+    assert polygons_overlap(A, box(2, 2, 8, 8)) and polygons_overlap(box(2, 2, 8, 8), A)
+    assert polygons_overlap(A, box(10, 0, 20, 10))
+    assert not polygons_overlap(A, box(11, 0, 20, 10))
