@@ -44,7 +44,10 @@ class FrameAssembler:
         if stamp_ns <= self._last_released:
             self.stale += 1
             return []
-        self._frame(stamp_ns).snakes[name] = polygon
+        frame = self._frame(stamp_ns)
+        if frame is None:
+            return []
+        frame.snakes[name] = polygon
         # a newer snake means the tracker has moved on: older frames wait no longer
         ready = [s for s, f in self._pending.items()
                  if s < stamp_ns and self._has_snakes(f)]
@@ -59,11 +62,18 @@ class FrameAssembler:
             self.stale += 1
             return []
         frame = self._frame(stamp_ns)
+        if frame is None:
+            return []
         frame.contacts = dict(contacts)
         return self._release([stamp_ns] if self._complete(frame) else [])
 
-    def _frame(self, stamp_ns: int) -> Frame:
+    def _frame(self, stamp_ns: int) -> Frame | None:
+        """The pending frame of ``stamp_ns``, new if need be; None when it is older than
+        every frame kept and there is no room (it would be dropped at once)."""
         if stamp_ns not in self._pending:
+            if len(self._pending) >= self.max_pending and stamp_ns < min(self._pending):
+                self.dropped += 1
+                return None
             self._pending[stamp_ns] = Frame(stamp_ns)
             while len(self._pending) > self.max_pending:
                 del self._pending[min(self._pending)]

@@ -77,3 +77,17 @@ def test_messages_that_do_not_advance_the_stamp_are_counted_as_stale():
     for _ in range(3):
         assert asm.add_snake('finger1', 0, POLY) == []
     assert asm.stale == 3
+
+
+def test_a_late_message_older_than_every_pending_frame_is_dropped_not_fatal():
+    import numpy as np
+
+    from grasp_supervisor.frames import FrameAssembler
+
+    assembler = FrameAssembler(['a', 'b'], [('a', 'b')], max_pending=2)
+    square = np.array([[0, 0], [0, 1], [1, 1], [1, 0]], float)
+    assembler.add_snake('a', 10, square)
+    assembler.add_snake('a', 11, square)  # two frames wait for b and the contacts
+    assert assembler.add_snake('b', 5, square) == []  # older than both: dropped
+    assert assembler.add_contacts(4, {}) == []
+    assert assembler.dropped == 2
