@@ -81,10 +81,11 @@ def learn_hsv_range(
 
     The 5th–95th percentiles of the object's hue (taken around its circular mean) and the
     10th percentiles of its S and V, widened by the margins; brighter and more saturated than
-    seen is still the object, so the upper S and V bounds are open. Greyish pixels (S below ``grey_saturation``) and
-    pixels far from the dominant hue are left out: a hand-placed contour catches some
-    background. A greyish object (most pixels below ``grey_saturation``) has no reliable
-    hue: its range spans every hue and is closed above in S instead.
+    seen is still the object, so the upper S and V bounds are open. Greyish pixels (S below
+    ``grey_saturation``) and pixels far from the dominant hue are left out: a hand-placed
+    contour catches some background. A greyish object (most pixels below
+    ``grey_saturation``) has no reliable hue: its range spans every hue and is closed above
+    in S instead.
     Raises ValueError when the contour holds no pixels.
     """
     h, w = rgb.shape[:2]

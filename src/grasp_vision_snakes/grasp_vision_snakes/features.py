@@ -44,8 +44,9 @@ class Region:
         h, w = image_shape[:2]
         x0, y0 = np.floor(points.min(axis=0)).astype(int) - margin
         x1, y1 = np.ceil(points.max(axis=0)).astype(int) + margin + 1
-        return cls(int(max(x0, 0)), int(max(y0, 0)), int(min(max(x1, 1), w)),
-                   int(min(max(y1, 1), h)))
+        # Never empty, even for points wholly outside the image.
+        x0, y0 = int(np.clip(x0, 0, w - 1)), int(np.clip(y0, 0, h - 1))
+        return cls(x0, y0, int(np.clip(x1, x0 + 1, w)), int(np.clip(y1, y0 + 1, h)))
 
 
 def edge_strength(rgb: np.ndarray, blur_sigma: float = 0.0) -> np.ndarray:

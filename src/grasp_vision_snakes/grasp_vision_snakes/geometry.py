@@ -86,21 +86,61 @@ def segment_lengths(points: Points) -> np.ndarray:
 def resample(points: Points, min_length: float, max_length: float) -> Points:
     """Insert and remove points so that every segment lies in [min_length, max_length].
 
-    A segment longer than ``max_length`` is split evenly; a point whose two segments add up
-    to less than ``2 * min_length`` is removed (one at a time around the contour, so that
-    neighbours of a removed point are kept). Never leaves fewer than 3 points.
+    Short segments go first (:func:`remove_short_segments`), then every segment longer than
+    ``max_length`` is split evenly (points on a segment cannot make the contour cross itself).
+    Never leaves fewer than 3 points; a segment whose removal would make the contour cross
+    itself is kept, so the bounds hold wherever the contour allows.
     """
     if not 0 < min_length * 2 <= max_length:
         raise ValueError(f'need 0 < 2 * min_length <= max_length, got {min_length}, {max_length}')
-    lengths = segment_lengths(points)
-    short = (lengths + np.roll(lengths, 1)) < 2 * min_length
-    if short.any() and len(points) > 3:
-        # Remove every other short point so that no two neighbours go at once.
-        remove = short & ~np.roll(short, 1)
-        if remove.all():
-            remove[1::2] = False
-        points = points[~remove] if len(points) - remove.sum() >= 3 else points
+    return split_long_segments(remove_short_segments(points, min_length), max_length)
+
+
+def _chord_crosses(points: Points, before: int, after: int) -> bool:
+    """Would the chord points[before] → points[after] cross a segment not touching them?"""
+    n = len(points)
+    starts, ends = points, np.roll(points, -1, axis=0)
+    hits = segments_intersect(points[before][None], points[after][None], starts, ends)
+    index = np.arange(n)
+    touching = np.isin(index, [before, after]) | np.isin((index + 1) % n, [before, after])
+    return bool((hits & ~touching).any())
+
+
+def remove_short_segments(points: Points, min_length: float) -> Points:
+    """Drop points until no segment is shorter than ``min_length`` (or 3 points are left).
+
+    The shortest segment goes first: of its two endpoints, the one whose removal leaves the
+    shorter chord between its neighbours is dropped, unless that chord would cross the
+    contour (then the other one, or neither).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    kept: set[tuple[float, ...]] = set()  # segments that cannot go (by their endpoints)
+    while len(points) > 3:
         lengths = segment_lengths(points)
+        order = np.argsort(lengths)
+        shortest = next((int(i) for i in order if lengths[i] < min_length
+                         and tuple(points[i]) + tuple(points[(i + 1) % len(points)]) not in kept),
+                        None)
+        if shortest is None:
+            break
+        n = len(points)
+        a, b = shortest, (shortest + 1) % n
+        options = sorted(
+            [(a, (a - 1) % n, b), (b, a, (b + 1) % n)],
+            key=lambda option: vector_length(points[option[2]] - points[option[1]]),
+        )
+        for victim, before, after in options:
+            if not _chord_crosses(points, before, after):
+                points = np.delete(points, victim, axis=0)
+                break
+        else:
+            kept.add(tuple(points[a]) + tuple(points[b]))
+    return points
+
+
+def split_long_segments(points: Points, max_length: float) -> Points:
+    """Split every segment longer than ``max_length`` into equal pieces (vectorised)."""
+    lengths = segment_lengths(points)
     pieces = np.maximum(np.ceil(lengths / max_length).astype(int), 1)
     if np.all(pieces == 1):
         return points

@@ -229,8 +229,11 @@ class SnakeTracker:
         results: dict[str, ObjectResult] = {}
         starts = [s.snake for s in active]
         if self.params.motion_prediction:
+            # Whole pixels: the fit moves points by whole pixels, so a sub-pixel shift could
+            # never be taken back, and a residual velocity would never decay (a snake on a
+            # still object would creep for ever).
             limit = self.params.search_margin_px / 2
-            starts = [s.snake + np.clip(s.velocity, -limit, limit) for s in active]
+            starts = [s.snake + np.round(np.clip(s.velocity, -limit, limit)) for s in active]
         if active:
             regions = [Region.around(s, self.params.search_margin_px, rgb.shape) for s in starts]
             maps = compute_feature_maps(

@@ -143,19 +143,11 @@ def test_resample_checks_its_bounds():
         resample(SQUARE, 0.0, 8.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'BUG: geometry.resample removes a point only when its two segments add up to less '
-    'than 2·min_length, so a short segment between two long ones is kept (its docstring '
-    'promises every segment in [min_length, max_length])'), raises=AssertionError)
 def test_resample_removes_a_short_segment_between_long_ones():
     polygon = np.array([[0, 0], [10, 0], [11, 0], [21, 0], [21, 20], [0, 20]], float)
     assert segment_lengths(resample(polygon, 3.0, 12.0)).min() >= 3.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'BUG: geometry.resample removes "short & ~roll(short, 1)" points: when every point is '
-    'short none is removed (the "remove.all()" branch cannot be reached), so a uniformly '
-    'dense snake is never thinned'), raises=AssertionError)
 def test_resample_thins_a_uniformly_dense_snake():
     dense = disc_outline((0, 0), 6.0, 40)  # 40 points 0.94 px apart
     out = dense

@@ -12,7 +12,6 @@ from functools import cache
 import itertools
 
 import numpy as np
-import pytest
 
 from grasp_vision_snakes.synthetic import disc_outline, draw_disc, ellipse_outline, iou
 from grasp_vision_snakes.tracker import (
@@ -124,12 +123,5 @@ def test_without_motion_prediction_a_snake_on_a_static_object_comes_to_rest():
     assert settled(NO_PREDICTION)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'BUG: motion prediction never lets a snake on a static object come to rest: the velocity '
-    'is the centroid displacement of the result from the previous snake, and that includes '
-    'the predicted shift itself. When the fit moves nothing (dead zones, min_energy_gain) '
-    'the displacement equals the velocity, so v <- (1-r)v + r*v = v: any residual velocity '
-    'persists for ever and the snake creeps, jumping back by a pixel every few frames'),
-    raises=AssertionError)
 def test_with_motion_prediction_a_snake_on_a_static_object_comes_to_rest():
     assert settled(TrackerParameters())

@@ -180,11 +180,6 @@ def test_a_generous_initial_polygon_is_tracked_ok_once_settled():
         assert mean_boundary_distance(results[-1].polygon, disc_outline((80, 60), 18)) < 1.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'BUG: an initial polygon beyond the right or bottom edge of the image (with a given '
-    'colour) crashes process() with cv2.error: features.Region.around clips x1/y1 to the '
-    'image but not x0/y0, so the region has a negative size and GaussianBlur gets an '
-    'empty patch'), raises=cv2.error)
 def test_an_initial_polygon_outside_the_image_is_reported_lost():
     tracker = SnakeTracker([ObjectSpec('bolt', polygon=square_outline((300, 200), 20),
                                        colour=RED_RANGE)])

@@ -192,11 +192,6 @@ def test_tracker_output_is_valid_on_a_noisy_moving_l():
         assert signed_area(result.polygon) < 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'BUG: geometry.resample removes a crowded point without checking that the chord '
-    'between its neighbours crosses no other segment; seen in the tracker as a '
-    'self-intersecting output after an object jumped, which the next fits then keep'),
-    raises=AssertionError)
 def test_resample_does_not_make_a_valid_polygon_cross_itself():
     # B = (2, 2) is crowded (2.8 px to each neighbour); a spike of the contour reaches up to
     # (2, 1), between B and the chord A–C that removing B leaves.
