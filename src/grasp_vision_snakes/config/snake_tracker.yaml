@@ -53,3 +53,4 @@ snake_tracker:
       lost_colour_fraction: 0.35
       warn_colour_fraction: 0.7
       lost_border_fraction: 0.5
+      warn_edge_fraction: 0.5

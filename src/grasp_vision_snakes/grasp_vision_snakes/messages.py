@@ -41,6 +41,7 @@ def status_message(results: list[ObjectResult], header: Header) -> DiagnosticArr
             'area': f'{result.area:.1f}',
             'energy': f'{result.energy:.4f}',
             'colour_fraction': f'{result.colour_fraction:.3f}',
+            'edge_fraction': f'{result.edge_fraction:.3f}',
         }
         array.status.append(DiagnosticStatus(
             level=bytes([int(result.level)]),

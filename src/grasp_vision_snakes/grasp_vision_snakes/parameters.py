@@ -120,6 +120,8 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('loss.lost_colour_fraction', 'loss', 'lost when less than this share of '
                   'the inside has the object colour', 0.0, 1.0),
     ParameterSpec('loss.warn_colour_fraction', 'loss', 'degraded below this share', 0.0, 1.0),
+    ParameterSpec('loss.warn_edge_fraction', 'loss', 'degraded when less than this share of '
+                  'the points have a mixed (edge) neighbourhood', 0.0, 1.0),
     ParameterSpec('loss.lost_border_fraction', 'loss', 'lost when more than this share of the '
                   'points lie on the image border', 0.0, 1.0),
 )

@@ -3,6 +3,9 @@
 Three signs that a snake has lost its object, each with its own threshold: the area
 collapses (or the snake degenerates), the snake is pushed against the image border (the
 object leaves the image), or what the snake encloses no longer has the object's colour.
+Signs that it is degraded: less of the inside has the colour, the area changed a lot, or few
+of its points sit on an edge (neighbourhoods neither all object nor all background: a snake
+shrunk inside its object, or strayed off it, has uniform ones).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ class LossThresholds:
     lost_colour_fraction: float = 0.35  # share of object colour inside, below: lost
     warn_colour_fraction: float = 0.7  # below: degraded
     lost_border_fraction: float = 0.5  # share of points on the image border, above: lost
+    warn_edge_fraction: float = 0.5  # share of points on the object's edge, below: degraded
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,7 @@ def assess_track(
     colour_fraction: float,
     border_fraction: float,
     thresholds: LossThresholds,
+    edge_fraction: float = 1.0,
 ) -> TrackAssessment:
     """The level of a snake after a frame, with the reason in words."""
     if area < thresholds.min_area_px:
@@ -62,6 +67,10 @@ def assess_track(
     if colour_fraction < thresholds.warn_colour_fraction:
         return TrackAssessment(
             TrackLevel.WARN, f'degraded: {colour_fraction:.0%} of the inside has the colour'
+        )
+    if edge_fraction < thresholds.warn_edge_fraction:
+        return TrackAssessment(
+            TrackLevel.WARN, f'degraded: only {edge_fraction:.0%} of the points on an edge'
         )
     ratio = area / reference_area if reference_area > 0 else 1.0
     if ratio > thresholds.growth_warn_ratio or ratio < 1.0 / thresholds.growth_warn_ratio:

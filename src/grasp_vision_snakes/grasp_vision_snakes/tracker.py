@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range, polygon_mask
-from grasp_vision_snakes.features import Region, compute_feature_maps
+from grasp_vision_snakes.features import FeatureMaps, Region, compute_feature_maps
 from grasp_vision_snakes.geometry import (
     InvalidPolygonError,
     Points,
@@ -77,6 +77,7 @@ class ObjectResult:
     area: float = 0.0
     energy: float = 0.0
     colour_fraction: float = 0.0
+    edge_fraction: float = 0.0  # share of points whose neighbourhood straddles the outline
 
 
 @dataclass
@@ -243,7 +244,7 @@ class SnakeTracker:
             fit = fit_snakes(starts, maps, self.params.greedy, (width, height))
             for index, state in enumerate(active):
                 results[state.spec.name] = self._judge(
-                    state, rgb, fit.snakes[index], maps.masks[index], regions[index],
+                    state, rgb, fit.snakes[index], maps, index,
                     int(fit.iterations[index]), int(fit.points_moved[index]),
                     float(fit.energy[index]), notes[state.spec.name],
                 )
@@ -253,8 +254,8 @@ class SnakeTracker:
         ]
 
     def _judge(
-        self, state: _ObjectState, rgb: np.ndarray, snake: Points, mask: np.ndarray,
-        region: Region, iterations: int, moved: int, energy: float, note: str | None,
+        self, state: _ObjectState, rgb: np.ndarray, snake: Points, maps: FeatureMaps,
+        index: int, iterations: int, moved: int, energy: float, note: str | None,
     ) -> ObjectResult:
         params = self.params
         snake = remove_folds(snake, params.greedy.max_turn_degrees)
@@ -265,13 +266,19 @@ class SnakeTracker:
         state.frames_since_start += 1
         if state.frames_since_start <= params.settling_frames:
             state.reference_area = area
-        colour_fraction = colour_fraction_inside(snake, mask, region)
+        colour_fraction = colour_fraction_inside(snake, maps.masks[index], maps.regions[index])
+        # The balloon's own test: a snake on its outline has mixed neighbourhoods (EDGE); one
+        # that collapsed inside its object, or drifted off it, has uniform ones.
+        share = maps.fraction[maps.flat_index(np.full(len(snake), index), snake)]
+        threshold = params.greedy.balloon_threshold
+        edge_fraction = float(np.mean((share >= 1 - threshold) & (share <= threshold)))
         on_border = (
             (snake[:, 0] <= 0) | (snake[:, 1] <= 0)
             | (snake[:, 0] >= width - 1) | (snake[:, 1] >= height - 1)
         )
         assessment = assess_track(
-            area, state.reference_area, colour_fraction, float(on_border.mean()), params.loss
+            area, state.reference_area, colour_fraction, float(on_border.mean()), params.loss,
+            edge_fraction,
         )
         level, message = assessment.level, assessment.message
         if level == TrackLevel.ERROR:
@@ -282,7 +289,7 @@ class SnakeTracker:
             else:
                 state.snake, state.lost_reason = None, message
                 return ObjectResult(state.spec.name, None, level, message, iterations, moved,
-                                    area, energy, colour_fraction)
+                                    area, energy, colour_fraction, edge_fraction)
         else:
             rate = params.velocity_smoothing
             displacement = centroid(snake) - centroid(state.snake)
@@ -294,7 +301,7 @@ class SnakeTracker:
         if note:
             message = f'{note}; {message}'
         return ObjectResult(state.spec.name, snake.copy(), level, message, iterations, moved,
-                            area, energy, colour_fraction)
+                            area, energy, colour_fraction, edge_fraction)
 
 
 def with_greedy(params: TrackerParameters, **changes) -> TrackerParameters:

@@ -154,3 +154,26 @@ def test_every_parameter_is_documented_in_the_readme_and_the_config():
     for spec in SPECS:
         assert f'`{spec.name}`' in readme, spec.name
         assert spec.name.split('.')[-1] + ':' in config, spec.name
+
+
+def test_a_snake_shrunk_inside_its_object_is_reported_degraded():
+    from grasp_vision_snakes.colour_model import HsvRange
+    from grasp_vision_snakes.synthetic import disc_outline, draw_disc
+    from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackLevel, with_greedy
+
+    # A darker ring inside the disc (same hue: same object) is an interior edge that a snake
+    # without its balloon settles on, as scikit-image's does on real footage.
+    frame, _ = draw_disc((120, 90), 60, (40, 180, 60), size=(240, 180))
+    cv2.circle(frame, (120, 90), 26, (30, 120, 40), -1, cv2.LINE_AA)
+    params = with_greedy(TrackerParameters(motion_prediction=False), delta=0.0)
+    inside = SnakeTracker([ObjectSpec('disc', polygon=disc_outline((120, 90), 26, 16),
+                                      colour=HsvRange.from_list([50, 90, 60, 70, 255, 255]))],
+                          params)
+    result = inside.process(frame)[0]
+    assert result.level == TrackLevel.WARN and 'edge' in result.message
+    assert result.edge_fraction < 0.5
+    on_it = SnakeTracker([ObjectSpec('disc', polygon=disc_outline((120, 90), 50, 40),
+                                     colour=HsvRange.from_list([50, 90, 60, 70, 255, 255]))])
+    for _ in range(4):
+        result = on_it.process(frame)[0]
+    assert result.level == TrackLevel.OK and result.edge_fraction > 0.9
