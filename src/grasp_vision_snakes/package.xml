@@ -22,6 +22,7 @@
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
 
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>grasp_testing</test_depend>
