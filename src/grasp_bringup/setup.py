@@ -23,6 +23,9 @@ setup(
     ),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'bag_play = grasp_bringup.bag_play:main',
+            'bag_record = grasp_bringup.bag_record:main',
+        ],
     },
 )
