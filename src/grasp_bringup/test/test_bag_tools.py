@@ -1,8 +1,8 @@
 """bag_play and bag_record as users run them (the installed commands), with track_bag.
 
 Round trip record → play → track; play's options (topics, remap, rate, start offset,
-restamp, loop, recorded QoS); record's QoS adaptation, topics that never appear, SIGTERM
-and SIGKILL; bad bags.
+restamp, loop, recorded QoS); record's QoS adaptation, topics that never appear,
+SIGINT, SIGTERM and SIGKILL; bad bags.
 """
 
 from __future__ import annotations
@@ -254,8 +254,9 @@ def test_play_refuses_bad_bags_and_arguments_with_one_message(tmp_path):
 # -- bag_record -----------------------------------------------------------------------------
 
 
-def test_record_matches_each_publishers_qos_and_closes_on_sigterm(
-        node_processes, ros_graph, tmp_path):
+@pytest.mark.parametrize('stop', [signal.SIGTERM, signal.SIGINT])
+def test_record_matches_each_publishers_qos_and_closes_on_a_signal(
+        node_processes, ros_graph, tmp_path, stop):
     sensor = ros_graph.publisher(JointState, '/sensor', qos_profile_sensor_data)
     latched = ros_graph.publisher(String, '/latched', QoSProfile(
         depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -275,7 +276,7 @@ def test_record_matches_each_publishers_qos_and_closes_on_sigterm(
         time.sleep(0.02)
     recorder.wait_for_output('no publisher of /never seen within 1.5 s', timeout=10.0)
     time.sleep(0.5)
-    os.killpg(recorder.pid, signal.SIGTERM)
+    os.killpg(recorder.pid, stop)
     assert wait_exit(recorder) == 0
     assert 'wrote' in recorder.output() and 'Traceback' not in recorder.output()
 
