@@ -156,7 +156,8 @@ def run(args: argparse.Namespace) -> int:
                 try:
                     image = deserialize_message(raw.data, image_type)
                     frame = pipeline.track(image, debug_image=args.debug_image)
-                except (ImageDecodeError, ValueError, TypeError) as error:
+                except (ImageDecodeError, ValueError, TypeError, RuntimeError) as error:
+                    # rclpy raises RMWError (a RuntimeError) for CDR that does not decode
                     decode_errors += 1
                     if decode_errors <= 5:
                         progress.write(f'skipped a frame at {raw.log_time_ns} ns: {error}')
@@ -190,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
             truncated = '; '.join(reader.warnings)
         counts = dict(out.counts)
     progress.close()
+    for note in reader.notes:
+        print(f'track_bag: note: {note}', file=sys.stderr)
     elapsed = time.perf_counter() - started
     _summary(args, topic, frames, decode_errors, elapsed, levels, closest, counts, truncated)
     return 1 if truncated else 0

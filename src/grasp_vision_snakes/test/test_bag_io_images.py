@@ -193,10 +193,6 @@ def test_compressed_images_that_do_not_decode_are_skipped(tmp_path, init_file):
     assert 'could not decode' in stderr and '503 bytes' in stderr
 
 
-@pytest.mark.xfail(strict=True, raises=RuntimeError,
-                   reason='track_bag catches ImageDecodeError, ValueError and TypeError '
-                          'around deserialize_message, but rclpy raises RMWError '
-                          '(a RuntimeError) for CDR that does not decode')
 def test_a_message_that_does_not_decode_is_skipped_by_track_bag(tmp_path, init_file):
     bag = write_bag(tmp_path / 'bag', 'rgb8',
                     damage=lambda index, data: data[:40] if index == 2 else data)
