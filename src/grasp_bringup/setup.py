@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -26,6 +27,8 @@ setup(
         'console_scripts': [
             'bag_play = grasp_bringup.bag_play:main',
             'bag_record = grasp_bringup.bag_record:main',
+            'demo = grasp_bringup.demo:main',
+            'report = grasp_bringup.report:main',
         ],
     },
 )

@@ -39,6 +39,9 @@ ROSDEP_KEYS = {
     'zstandard': 'python3-zstandard',
     'lz4': 'python3-lz4',
     'skimage': 'python3-skimage',
+    'matplotlib': 'python3-matplotlib',
+    'launch': 'launch',
+    'launch_ros': 'launch_ros',
 }
 MESSAGE_PACKAGE = re.compile(r'.*_(msgs|srvs|interfaces)$')
 

@@ -1,0 +1,311 @@
+"""demo: the paper's experiments closed-loop on the simulator, each node its own process.
+
+    demo [--scenario touch|grasp_extract|slip|all|a,b] [--seed N] [--timeout S]
+         [--output runs/] [--headless] [--record-debug-image] [--no-report]
+
+For each scenario (default: touch, then grasp_extract) it starts bag_record, camera (sim),
+driver (sim), snake_tracker, contact_monitor and supervisor from their installed executables
+with the YAML files of their packages and ``grasp_bringup/config/<scenario>.yaml``, watches
+``/supervisor/phase`` until the supervisor ends (done, failed, aborted) or the time-out, and
+stops every process (SIGINT, then SIGTERM, then SIGKILL), on failure and Ctrl-C too. Then it
+writes the report of every scenario (``report``) into ``runs/<timestamp>/``; ``runs/latest``
+points at it. Exit status: 0 when the supervisor reported ``done`` in every scenario, 1 when
+not, 2 bad arguments or a missing installation, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+import signal
+import sys
+import time
+
+from grasp_bringup.bag_data import PROBE_FILE
+from grasp_bringup.environment import apply_dds_defaults, domain_id
+from grasp_bringup.plan import (
+    STOP_STAGES,
+    TERMINAL_PHASES,
+    PlanError,
+    ScenarioPlan,
+    build_plan,
+    scenario_names,
+)
+from grasp_bringup.processes import ExecutableNotFoundError, ProcessGroup, installed_executable
+from grasp_bringup.run_layout import new_run_directory, point_latest
+
+
+class Console:
+    """Prints to the terminal and to ``demo.log`` of the run."""
+
+    def __init__(self) -> None:
+        self._file = None
+
+    def open(self, path: Path) -> None:
+        self._file = open(path, 'a', encoding='utf-8')  # noqa: SIM115  closed in close()
+
+    def __call__(self, text: str) -> None:
+        print(text, flush=True)
+        if self._file is not None:
+            self._file.write(text + '\n')
+            self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+say = Console()
+
+
+def _share_of(package: str) -> Path:
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        return Path(get_package_share_directory(package))
+    except PackageNotFoundError:
+        raise PlanError(f'package {package} is not installed: run `make build` and source '
+                        'install/setup.bash') from None
+
+
+def _non_negative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'{text}: must be 0 or positive')
+    return value
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f'{text}: must be positive')
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='demo', description=__doc__.split('\n\n')[0])
+    p.add_argument('--scenario', default=None,
+                   help='touch, grasp_extract, slip, all, or a comma list '
+                        '(default: touch, then grasp_extract)')
+    p.add_argument('--seed', type=_non_negative_int, default=0,
+                   help='0: the scenarios as written; N > 0: their randomised variant N')
+    p.add_argument('--timeout', type=_positive, default=120.0,
+                   help='seconds a scenario may take before it counts as failed (default 120)')
+    p.add_argument('--output', type=Path, default=Path('runs'),
+                   help='where run directories go (default runs/); runs/latest is the newest')
+    p.add_argument('--headless', action='store_true', default=True,
+                   help='no windows (the default and, here, the only mode): watch the report')
+    p.add_argument('--record-debug-image', action='store_true',
+                   help='also record /snakes/debug_image live (costs the loop frames on a '
+                        'small machine; the report draws the same picture from the bag)')
+    p.add_argument('--recorder-nice', type=int, default=0,
+                   help='run bag_record this much nicer (lower CPU priority) than the loop')
+    p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='lz4',
+                   help="the bag's MCAP chunk compression (default lz4: a third less of the "
+                        "recorder's CPU than zstd for a 1.5 times larger bag, which keeps the "
+                        'loop at 30 Hz on a 2-core machine)')
+    p.add_argument('--no-report', action='store_true', help='record only, write no report')
+    p.add_argument('--no-video', action='store_true', help='a report without debug.mp4 (faster)')
+    p.add_argument('--linger', type=float, default=1.0,
+                   help='seconds to keep recording after the supervisor ends (default 1)')
+    return p
+
+
+class TerminatedError(Exception):
+    """SIGTERM while the graph runs (handled like Ctrl-C)."""
+
+
+def _raise_interrupted(signum, frame) -> None:
+    raise TerminatedError(signal.Signals(signum).name)
+
+
+def _wait(executor, condition, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return condition()
+
+
+def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
+                 linger: float) -> dict:
+    """Run one graph until the supervisor ends; stop it; what happened (also run.json)."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    from grasp_bringup.supervisor_watch import SupervisorWatch
+
+    tag = f'[{plan.scenario}]'
+    out_dir.mkdir(parents=True, exist_ok=True)
+    group = ProcessGroup(out_dir / 'logs')
+    watch = SupervisorWatch(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(watch)
+    started = time.monotonic()
+    outcome = {'scenario': plan.scenario, 'seed': plan.seed, 'phase': None, 'reason': '',
+               'seconds': None, 'problems': [], 'phases': [],
+               'commands': {}, 'pids': {}, 'exit_codes': {}, 'objects': list(plan.objects)}
+    reported = 0
+    crashed: set[str] = set()
+
+    def report_changes(force: bool = False) -> None:
+        """Print each phase change once its reason is known (a status of that phase)."""
+        nonlocal reported
+        while reported < len(watch.changes):
+            change = watch.changes[reported]
+            if not (change.confirmed or force or reported + 1 < len(watch.changes)
+                    or watch.clock() - change.seconds > 1.0):
+                break
+            say(f'{tag} {change.seconds:6.1f} s  {change.phase}'
+                + (f': {change.reason}' if change.reason else ''))
+            reported += 1
+
+    try:
+        for spec in plan.nodes:
+            if spec.name == 'supervisor':
+                # Every input of the loop is live and recorded before the run starts.
+                ready = _wait(executor, lambda: (
+                    watch.subscribed('/camera/image_raw', 'bag_record')
+                    and watch.published('/snakes/status')
+                    and watch.subscribed('/snakes/status', 'bag_record')), 30.0)
+                if not ready:
+                    outcome['problems'].append('the tracker or the recorder was not up after '
+                                               '30 s; starting the supervisor anyway')
+                    say(f'{tag} warning: {outcome["problems"][-1]}')
+            command = [installed_executable(spec.package, spec.executable),
+                       *spec.arguments, *spec.ros_arguments()]
+            outcome['commands'][spec.name] = [str(c) for c in command]
+            child = group.start(spec.name, command, spec.niceness)
+            outcome['pids'][spec.name] = child.pid
+        say(f'{tag} graph started ({", ".join(s.name for s in plan.nodes)}), '
+            f'objects {", ".join(plan.objects)}, seed {plan.seed}')
+        deadline = started + timeout
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+            report_changes()
+            if watch.phase in TERMINAL_PHASES:
+                break
+            for child in group.exited():
+                if child.name not in crashed:
+                    crashed.add(child.name)
+                    problem = f'{child.name} exited with {child.returncode()}'
+                    outcome['problems'].append(problem)
+                    say(f'{tag} {problem} (log: {child.log_path})')
+            if 'supervisor' in crashed:
+                break
+        else:
+            outcome['problems'].append(f'no end within the time-out of {timeout:g} s '
+                                       f'(phase {watch.phase})')
+            say(f'{tag} {outcome["problems"][-1]}')
+        if watch.phase in TERMINAL_PHASES:
+            _wait(executor, lambda: False, linger)  # the final frames into the bag
+            report_changes()
+    finally:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: still stop
+        running_for = time.monotonic() - started
+        outcome['cpu_percent'] = {c.name: round(100 * c.cpu_seconds() / running_for, 1)
+                                  for c in group.children if c.cpu_seconds() is not None}
+        try:
+            outcome['exit_codes'] = group.stop_all(STOP_STAGES)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        report_changes(force=True)
+        executor.remove_node(watch)
+        watch.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+        outcome['phase'] = watch.phase
+        outcome['reason'] = watch.reason
+        outcome['seconds'] = round(time.monotonic() - started, 2)
+        outcome['phases'] = [{'phase': c.phase, 'seconds': round(c.seconds, 3),
+                              'reason': c.reason} for c in watch.changes]
+        (out_dir / 'run.json').write_text(json.dumps(outcome, indent=2) + '\n')
+        probe = {'about': 'header stamp and middleware receipt time (ns) of the first message '
+                          'of each stamp, received by the demo process',
+                 'topics': {t: sorted([s, r] for s, r in received.items())
+                            for t, received in watch.received.items()}}
+        (out_dir / PROBE_FILE).write_text(json.dumps(probe) + '\n')
+    left = [c.name for c in group.children if c.running()]
+    if left:
+        outcome['problems'].append(f'still running after stop: {", ".join(left)}')
+    return outcome
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        scenarios = scenario_names(args.scenario)
+        share_of = {p: _share_of(p) for p in ('grasp_bringup', 'fma_sim_camera',
+                                              'fma_gripper_driver', 'grasp_vision_snakes',
+                                              'grasp_supervisor')}
+        for package, exe in (('grasp_bringup', 'bag_record'), ('fma_sim_camera', 'camera'),
+                             ('fma_gripper_driver', 'driver'),
+                             ('grasp_vision_snakes', 'snake_tracker'),
+                             ('grasp_vision_snakes', 'contact_monitor'),
+                             ('grasp_supervisor', 'supervisor')):
+            installed_executable(package, exe)
+    except (PlanError, ExecutableNotFoundError) as error:
+        print(f'demo: error: {error}', file=sys.stderr)
+        return 2
+    apply_dds_defaults(os.environ, share_of['grasp_bringup'] / 'config' / 'fastdds_shm.xml')
+    run_dir = new_run_directory(args.output)
+    point_latest(args.output, run_dir)
+    say.open(run_dir / 'demo.log')
+    previous_term = signal.signal(signal.SIGTERM, _raise_interrupted)
+    outcomes: list[dict] = []
+    status = 1
+    try:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+
+        with domain_id() as domain:
+            say(f'demo: run {run_dir} (scenarios {", ".join(scenarios)}, seed {args.seed}, '
+                f'ROS_DOMAIN_ID {domain}, ROS_AUTOMATIC_DISCOVERY_RANGE '
+                f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
+            context = Context()
+            rclpy.init(context=context, domain_id=domain,
+                       signal_handler_options=SignalHandlerOptions.NO)
+            try:
+                for scenario in scenarios:
+                    out_dir = run_dir / scenario
+                    plan = build_plan(scenario, args.seed, share_of.__getitem__,
+                                      out_dir / 'bag', args.record_debug_image,
+                                      args.recorder_nice, args.compression)
+                    outcomes.append(run_scenario(plan, out_dir, context, args.timeout,
+                                                 args.linger))
+            finally:
+                rclpy.try_shutdown(context=context)
+        status = 0 if outcomes and all(o['phase'] == 'done' for o in outcomes) else 1
+    except (KeyboardInterrupt, TerminatedError) as why:
+        say(f'demo: interrupted ({why or "SIGINT"}); every process was stopped')
+        status = 130
+    except PlanError as error:
+        say(f'demo: error: {error}')
+        status = 2
+    finally:
+        signal.signal(signal.SIGTERM, previous_term)
+    if outcomes and not args.no_report and status != 130:
+        try:
+            from grasp_bringup.report import write_reports
+
+            summary = write_reports([run_dir / o['scenario'] / 'bag' for o in outcomes],
+                                    run_dir, video=not args.no_video, say=say, joint=True)
+            say(f'demo: report {run_dir / "report.md"}')
+            for line in summary:
+                say(line)
+        except Exception as error:  # the run happened: say why its report did not
+            say(f'demo: error: the report failed: {type(error).__name__}: {error}')
+            status = status or 1
+    for o in outcomes:
+        say(f'demo: {o["scenario"]}: {o["phase"] or "no phase"} after {o["seconds"]} s'
+            + (f' ({"; ".join(o["problems"])})' if o['problems'] else ''))
+    say(f'demo: {"success" if status == 0 else "FAILED"} ({run_dir})')
+    say.close()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,175 @@
+"""What the demo starts: the node graph of one scenario, as command lines (no ROS here).
+
+One scenario is one graph: camera (sim), driver (sim), snake_tracker, contact_monitor,
+supervisor and bag_record, each its own process started from its installed executable with
+the YAML files of the packages (``share/<package>/config``). The scenario's own file,
+``grasp_bringup/config/<scenario>.yaml``, has a section for each node that differs per
+scenario and is given to every node after its defaults. The launch file
+(``launch/demo.launch.py``) builds the same graph from the same plan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+SCENARIOS = ('touch', 'grasp_extract', 'slip')
+DEFAULT_SCENARIOS = ('touch', 'grasp_extract')
+TERMINAL_PHASES = ('done', 'failed', 'aborted')
+
+# The topics of the experiment (ARCHITECTURE.md), recorded by bag_record. The tracker's
+# debug image is not among them: it is the camera frame with the snakes drawn, both of which
+# are recorded, and publishing it (900 KB a frame) costs the loop frames on a small machine.
+# The report draws the same picture from the bag (``--record-debug-image`` records it live).
+BASE_TOPICS = (
+    '/camera/image_raw', '/camera/camera_info', '/snakes/status', '/contacts',
+    '/fma/command', '/fma/state', '/diagnostics', '/arm/z_command',
+    '/supervisor/phase', '/supervisor/status', '/rosout',
+)
+DEBUG_IMAGE_TOPIC = '/snakes/debug_image'
+
+# The graph is stopped in stages: the supervisor first (it sends zero set-points when it
+# shuts down holding pressure), then the vision side and the camera, then the driver (it
+# vents on shutdown), the recorder last so that the bag holds all of that.
+STOP_STAGES = (('supervisor',), ('snake_tracker', 'contact_monitor', 'camera'), ('driver',),
+               ('bag_record',))
+
+ShareOf = Callable[[str], Path]
+
+
+class PlanError(ValueError):
+    """A scenario or option the demo cannot run (one clear message)."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One process of the graph: ``lib/<package>/<executable> ARGS --ros-args ...``."""
+
+    name: str
+    package: str
+    executable: str
+    arguments: tuple[str, ...] = ()
+    params_files: tuple[Path, ...] = ()
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    niceness: int = 0  # CPU priority below the loop's (the recorder)
+
+    def ros_arguments(self) -> list[str]:
+        return ros_arguments(self.parameters, self.params_files)
+
+
+@dataclass(frozen=True)
+class ScenarioPlan:
+    scenario: str
+    seed: int
+    objects: tuple[str, ...]
+    nodes: tuple[NodeSpec, ...]
+    record_topics: tuple[str, ...]
+
+    def node(self, name: str) -> NodeSpec:
+        for spec in self.nodes:
+            if spec.name == name:
+                return spec
+        raise KeyError(name)
+
+
+def parameter_value(value: Any) -> str:
+    """A value as ``--ros-args -p name:=value`` parses it (YAML)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(parameter_value(v) for v in value) + ']'
+    return repr(value)
+
+
+def ros_arguments(parameters: Mapping[str, Any] | None = None,
+                  params_files: Sequence[str | Path] = ()) -> list[str]:
+    """The ``--ros-args`` part of a command line (params files first, then overrides)."""
+    args: list[str] = []
+    for params_file in params_files:
+        args += ['--params-file', str(params_file)]
+    for name, value in (parameters or {}).items():
+        args += ['-p', f'{name}:={parameter_value(value)}']
+    return ['--ros-args', *args] if args else []
+
+
+def scenario_names(requested: str | None) -> tuple[str, ...]:
+    """The scenarios to run: the named one, or the default sequence (touch, grasp_extract)."""
+    if requested in (None, '', 'default'):
+        return DEFAULT_SCENARIOS
+    if requested == 'all':
+        return SCENARIOS
+    names = tuple(n.strip() for n in requested.split(',') if n.strip())
+    unknown = [n for n in names if n not in SCENARIOS]
+    if unknown or not names:
+        raise PlanError(f'unknown scenario {", ".join(unknown) or repr(requested)}: '
+                        f'choose from {", ".join(SCENARIOS)}, all, or a comma list')
+    return names
+
+
+def tracked_objects(scenario: str, seed: int = 0) -> tuple[tuple[str, ...], dict]:
+    """The parts the tracker follows and their colour ranges, from the simulated world.
+
+    A randomised variant (seed > 0) shifts the hues, so the ranges of the scenario file
+    (seed 0) are recomputed from the same scenario the camera renders.
+    """
+    from fma_sim_camera.world import scenario_variant
+
+    variant = scenario_variant(scenario, seed)
+    return tuple(variant.tracked_names), variant.color_ranges()
+
+
+def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
+               record_debug_image: bool = False, recorder_niceness: int = 0,
+               compression: str | None = None) -> ScenarioPlan:
+    """The graph of one scenario; ``share_of(package)`` is its ``share/<package>`` dir."""
+    if scenario not in SCENARIOS:
+        raise PlanError(f'unknown scenario {scenario!r}: choose from {", ".join(SCENARIOS)}')
+    if seed < 0:
+        raise PlanError(f'--seed {seed}: must be 0 (as written) or a positive variant number')
+
+    def config(package: str, name: str) -> Path:
+        path = share_of(package) / 'config' / name
+        if not path.is_file():
+            raise PlanError(f'{path}: missing (is {package} built and installed?)')
+        return path
+
+    scenario_file = config('grasp_bringup', f'{scenario}.yaml')
+    objects, colour_ranges = tracked_objects(scenario, seed)
+    camera_parameters: dict[str, Any] = {'seed': seed}
+    tracker_parameters: dict[str, Any] = {'publish_debug_image': record_debug_image}
+    if seed:
+        tracker_parameters.update(
+            {f'{name}.color_range': list(colour_ranges[name]) for name in objects})
+    topics = [*BASE_TOPICS,
+              *(f'/snakes/{name}' for name in objects),
+              *(f'/sim/ground_truth/{name}' for name in objects)]
+    if record_debug_image:
+        topics.append(DEBUG_IMAGE_TOPIC)
+    nodes = (
+        NodeSpec('bag_record', 'grasp_bringup', 'bag_record',
+                 arguments=(*topics, '--output', str(bag_dir),
+                            *(('--compression', compression) if compression else ())),
+                 niceness=recorder_niceness),
+        NodeSpec('camera', 'fma_sim_camera', 'camera',
+                 params_files=(config('fma_sim_camera', 'camera.yaml'), scenario_file),
+                 parameters=camera_parameters),
+        NodeSpec('driver', 'fma_gripper_driver', 'driver',
+                 params_files=(config('fma_gripper_driver', 'driver.yaml'), scenario_file),
+                 parameters={'backend': 'sim'}),
+        NodeSpec('snake_tracker', 'grasp_vision_snakes', 'snake_tracker',
+                 params_files=(config('grasp_vision_snakes', 'snake_tracker.yaml'),
+                               scenario_file),
+                 parameters=tracker_parameters),
+        NodeSpec('contact_monitor', 'grasp_vision_snakes', 'contact_monitor',
+                 params_files=(config('grasp_vision_snakes', 'contact_monitor.yaml'),
+                               scenario_file)),
+        NodeSpec('supervisor', 'grasp_supervisor', 'supervisor',
+                 params_files=(config('grasp_supervisor', 'supervisor.yaml'),
+                               config('grasp_supervisor', f'{scenario}.yaml'),
+                               scenario_file)),
+    )
+    return ScenarioPlan(scenario, seed, objects, nodes, tuple(topics))
