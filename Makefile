@@ -61,8 +61,9 @@ demo: build
 	  if [ -x "$$exe" ]; then "$$exe" $(DEMO_ARGS); \
 	  else echo "make demo: the demo executable is not built yet (issue: end-to-end demo)" >&2; exit 2; fi
 
+# BENCH_ARGS=--quick: a short run (about two minutes); results in bench/results.json.
 bench: build
-	@$(ENV) && for script in bench/*.py; do python "$$script"; done
+	@$(ENV) && python bench/run_all.py $(BENCH_ARGS)
 
 clean:
 	rm -rf build install log

@@ -1,0 +1,385 @@
+#!/usr/bin/env python3
+"""The running graph: frames per second sustained and latency from image stamp to valve command.
+
+Starts the installed executables as ``ros2 run`` would (the simulated camera at 640×480 with
+``scenario:=grasp_extract`` and ``framerate:=RATE``, the driver on its simulated board, the
+snake tracker and contact monitor with the scenario's objects, the supervisor with the
+grasp-and-extract task), waits for the first valve command and then listens for DURATION
+seconds, for each RATE (30 and 60 Hz). Every process is stopped at the end, also on failure.
+
+What is measured, in the listening window (by receipt time here):
+
+- ``camera_hz``: frames the camera made (unique stamps of ``/camera/camera_info``, a small
+  reliable message with the image's stamp), and ``images_hz``: ``/camera/image_raw`` frames
+  this best-effort subscriber received (a subscriber of its own, as a viewer would be);
+- ``tracker_hz``: ``/snakes/bolt`` polygons (one per tracked frame) and their latency;
+- ``command_hz``: ``/fma/command`` messages with a stamp not seen before (the supervisor
+  stamps each command with the image that caused it; its keep-alive repeats are left out);
+- ``dropped``: camera frames of the window (up to the last command's stamp) that caused no
+  command, i.e. frames the loop skipped;
+- ``latency_ms``: receipt of the command here − its header stamp (the image's stamp, set by
+  the camera when it made the frame): camera → tracker → contact monitor → supervisor.
+
+The simulated camera steps the world and renders each frame (5-17 ms a step, see
+``src/fma_sim_camera/bench/world_step.py``) and may not keep 60 Hz on a busy machine. So the
+vision part of the loop is also measured on its own (``--source replay``, run after the
+``sim`` rows by default): a publisher of this script's (a child process) sends 640×480 frames
+of the grasp_extract scenario, rendered beforehand, at RATE, and ``snake_tracker`` and
+``contact_monitor`` process them; there ``latency_ms`` is from the image stamp to
+``/contacts`` (no supervisor: the replayed world would not answer its commands).
+
+DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own
+(``--domain-id``, default from 150-200); the workspace's Fast DDS profile is used when
+tools/env.sh set it. Node logs go to bench/out/live_loop/.
+
+    source tools/env.sh && python bench/live_loop.py [--rates 30 60] [--duration 10] \
+        [--sources sim replay]
+
+Prints a table; writes bench/out/live_loop.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+OUT = Path(__file__).resolve().parent / 'out'
+OBJECTS = ['finger1', 'finger2', 'bolt']
+COLOURS = {  # fma_sim_camera's World.scenario.color_ranges() for grasp_extract
+    'finger1': [170, 90, 60, 10, 255, 255],
+    'finger2': [102, 90, 60, 122, 255, 255],
+    'bolt': [14, 90, 60, 34, 255, 255],
+}
+
+
+def share(package: str, name: str) -> Path:
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory(package)) / 'config' / name
+
+
+class Listener:
+    """Receipt times (wall clock, ns) and stamps of what the loop publishes."""
+
+    def __init__(self, graph):
+        from geometry_msgs.msg import PolygonStamped
+        from rclpy.qos import (
+            DurabilityPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+            qos_profile_sensor_data,
+        )
+        from sensor_msgs.msg import CameraInfo, Image, JointState
+        from std_msgs.msg import String
+
+        self.lock = threading.Lock()
+        self.events: dict[str, list[tuple[int, int]]] = {
+            'camera_info': [], 'image': [], 'snake': [], 'command': [], 'contacts': []}
+        self.phases: list[str] = []
+        node = graph.helper
+        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        node.create_subscription(CameraInfo, '/camera/camera_info',
+                                 self._recorder('camera_info'), reliable)
+        node.create_subscription(Image, '/camera/image_raw', self._recorder('image'),
+                                 qos_profile_sensor_data)
+        node.create_subscription(PolygonStamped, '/snakes/bolt', self._recorder('snake'),
+                                 reliable)
+        node.create_subscription(JointState, '/fma/command', self._recorder('command'),
+                                 reliable)
+        node.create_subscription(JointState, '/contacts', self._recorder('contacts'), reliable)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(String, '/supervisor/phase',
+                                 lambda m: self.phases.append(m.data), latched)
+
+    def _recorder(self, kind: str):
+        def record(message) -> None:
+            received = time.time_ns()
+            stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+            with self.lock:
+                self.events[kind].append((received, stamp))
+        return record
+
+    def count(self, kind: str) -> int:
+        with self.lock:
+            return len(self.events[kind])
+
+    def window(self, kind: str, start_ns: int, end_ns: int) -> list[tuple[int, int]]:
+        with self.lock:
+            return [(r, s) for r, s in self.events[kind] if start_ns <= r < end_ns]
+
+
+def first_receipts(events: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The first receipt of each stamp (a repeated stamp is a keep-alive, not a new cause)."""
+    seen, out = set(), []
+    for received, stamp in sorted(events):
+        if stamp not in seen:
+            seen.add(stamp)
+            out.append((received, stamp))
+    return out
+
+
+def start_graph(procs, rate: float) -> None:
+    procs.start('fma_sim_camera', 'camera',
+                parameters={'scenario': 'grasp_extract', 'framerate': float(rate),
+                            'image_width': 640, 'image_height': 480})
+    procs.start('fma_gripper_driver', 'driver',
+                params_files=[share('fma_gripper_driver', 'driver.yaml')])
+    procs.start('grasp_vision_snakes', 'snake_tracker',
+                params_files=[share('grasp_vision_snakes', 'snake_tracker.yaml')],
+                parameters={'objects': OBJECTS, 'publish_debug_image': False,
+                            **{f'{o}.color_range': COLOURS[o] for o in OBJECTS}})
+    procs.start('grasp_vision_snakes', 'contact_monitor', parameters={'objects': OBJECTS})
+    procs.start('grasp_supervisor', 'supervisor',
+                params_files=[share('grasp_supervisor', 'supervisor.yaml'),
+                              share('grasp_supervisor', 'grasp_extract.yaml')])
+
+
+REPLAY_FRAMES = 90  # rendered once; played forwards and backwards (no jump in the scene)
+
+
+def publish_replay(rate: float, seconds: float) -> None:
+    """Child process: grasp_extract frames rendered headless, sent at ``rate`` for ``seconds``.
+
+    The fingers close on the bolt and lift it (as bags/make_sample_bags.py drives the world),
+    each frame stamped with this clock when it is sent, with its CameraInfo, on the camera
+    node's QoS.
+    """
+    import rclpy
+    from std_msgs.msg import Header
+
+    from fma_sim_camera.camera_node import IMAGE_QOS, camera_info_message, image_message
+    from fma_sim_camera.world import World
+
+    world = World.from_scenario('grasp_extract', seed=0, image_size=(640, 480))
+    messages = []
+    for index in range(REPLAY_FRAMES):
+        t = index / 15.0
+        pressure = 50e3 * min(1.0, max(0.0, (t - 0.2) / 2.0))
+        frame = world.step(1.0 / 15.0, {'finger1_a': pressure, 'finger2_a': pressure},
+                           0.02 if t >= 2.6 else 0.0)
+        header = Header(frame_id='camera_optical_frame')
+        messages.append((image_message(frame.image, header),
+                         camera_info_message(world.camera_matrix(), 640, 480, header)))
+    order = list(range(REPLAY_FRAMES)) + list(range(REPLAY_FRAMES - 2, 0, -1))
+    rclpy.init()
+    node = rclpy.create_node('bench_replay_camera')
+    images = node.create_publisher(type(messages[0][0]), '/camera/image_raw', IMAGE_QOS)
+    infos = node.create_publisher(type(messages[0][1]), '/camera/camera_info', 10)
+    print('replay: ready', flush=True)
+    period = 1.0 / rate
+    start = time.monotonic()
+    index = 0
+    try:
+        while time.monotonic() - start < seconds:
+            while time.monotonic() < start + index * period:
+                time.sleep(0.0005)
+            image, info = messages[order[index % len(order)]]
+            stamp = node.get_clock().now().to_msg()
+            image.header.stamp = stamp
+            info.header.stamp = stamp
+            images.publish(image)
+            infos.publish(info)
+            index += 1
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def start_vision(procs) -> None:
+    procs.start('grasp_vision_snakes', 'snake_tracker',
+                params_files=[share('grasp_vision_snakes', 'snake_tracker.yaml')],
+                parameters={'objects': OBJECTS, 'publish_debug_image': False,
+                            **{f'{o}.color_range': COLOURS[o] for o in OBJECTS}})
+    procs.start('grasp_vision_snakes', 'contact_monitor', parameters={'objects': OBJECTS})
+
+
+def stop_child(child: subprocess.Popen) -> None:
+    """SIGINT, then SIGTERM, then SIGKILL to the child's process group."""
+    for sig, timeout in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 5.0)):
+        if child.poll() is not None:
+            return
+        try:
+            os.killpg(child.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            child.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def measure_rate(source: str, rate: float, duration: float, domain_id: int, env: dict,
+                 log_dir: Path, startup_timeout: float) -> dict:
+    """One run: start the graph (``sim``: the whole loop; ``replay``: vision only), listen."""
+    from grasp_testing.graph import RosTestGraph
+    from grasp_testing.processes import NodeProcesses
+
+    log_dir.mkdir(parents=True, exist_ok=True)
+    procs = NodeProcesses(log_dir, env=env)
+    graph = RosTestGraph(domain_id=domain_id)
+    child = None
+    output = 'command' if source == 'sim' else 'contacts'
+    try:
+        listener = Listener(graph)
+        if source == 'sim':
+            start_graph(procs, rate)
+        else:
+            start_vision(procs)
+            with open(log_dir / 'replay.log', 'wb') as log:
+                child = subprocess.Popen(
+                    [sys.executable, __file__, '--publish-replay', str(rate),
+                     str(startup_timeout + duration + 5.0)],
+                    env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                    start_new_session=True)
+        deadline = time.monotonic() + startup_timeout
+        while listener.count(output) == 0:
+            dead = [Path(p.command[0]).name for p in procs.started if not p.running()]
+            if child is not None and child.poll() is not None:
+                dead.append('replay publisher')
+            if dead:
+                raise RuntimeError(f'{", ".join(dead)} exited before the first {output}; '
+                                   f'logs in {log_dir}')
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'no {output} within {startup_timeout:g} s of start '
+                                   f'(camera_info {listener.count("camera_info")}, snakes '
+                                   f'{listener.count("snake")}); logs in {log_dir}')
+            time.sleep(0.05)
+        time.sleep(1.0)  # let the first frames' start-up pass
+        start = time.time_ns()
+        time.sleep(duration)
+        end = time.time_ns()
+        time.sleep(0.5)  # what is still in flight for the window's last frames
+        crashed = [Path(p.command[0]).name for p in procs.started if not p.running()]
+        return {'source': source, **summarise(listener, output, rate, start, end, crashed)}
+    finally:
+        if child is not None:
+            stop_child(child)
+        procs.stop_all()
+        graph.close()
+
+
+def summarise(listener: Listener, output: str, rate: float, start: int, end: int,
+              crashed: list[str]) -> dict:
+    """Rates in the window [start, end) and the latency from image stamp to ``output``."""
+    seconds = (end - start) / 1e9
+    frames = first_receipts(listener.window('camera_info', start, end))
+    images = listener.window('image', start, end)
+    snakes = first_receipts(listener.window('snake', start, end))
+    # Outputs may arrive a little after the window for frames made inside it.
+    outputs = first_receipts(listener.window(output, start, end + 500_000_000))
+    frame_stamps = {s for _, s in frames}
+    outputs = [(r, s) for r, s in outputs if s in frame_stamps]
+    last = max((s for _, s in outputs), default=0)
+    considered = [s for s in frame_stamps if s <= last]
+    produced = {s for _, s in outputs}
+    latency = np.array([(r - s) / 1e6 for r, s in outputs]) if outputs else np.array([np.nan])
+    tracker_latency = np.array([(r - s) / 1e6 for r, s in snakes]) if snakes else \
+        np.array([np.nan])
+    return {
+        'rate_hz': rate,
+        'output': output,
+        'window_s': round(seconds, 2),
+        'camera_hz': round(len(frames) / seconds, 1),
+        'images_hz': round(len(images) / seconds, 1),
+        'tracker_hz': round(len(snakes) / seconds, 1),
+        'output_hz': round(len(produced) / seconds, 1),
+        'frames': len(frames),
+        'frames_with_output': len(produced),
+        'dropped': len([s for s in considered if s not in produced]),
+        'dropped_fraction': round(1 - len(produced) / len(considered), 4) if considered else None,
+        'latency_ms_median': round(float(np.median(latency)), 2),
+        'latency_ms_p95': round(float(np.percentile(latency, 95)), 2),
+        'tracker_latency_ms_median': round(float(np.median(tracker_latency)), 2),
+        'phases': list(listener.phases),
+        'exited_early': crashed,
+    }
+
+
+def sustained(rows: list[dict]) -> float | None:
+    """The output rate of the fastest run that kept (almost) every frame at (almost) its rate."""
+    kept = [r for r in rows if r['dropped_fraction'] is not None
+            and r['dropped_fraction'] <= 0.02 and r['camera_hz'] >= 0.95 * r['rate_hz']]
+    return max((r['output_hz'] for r in kept), default=None)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--rates', type=float, nargs='+', default=[30.0, 60.0])
+    parser.add_argument('--duration', type=float, default=10.0, help='seconds per rate')
+    parser.add_argument('--sources', nargs='+', choices=['sim', 'replay'],
+                        default=['sim', 'replay'])
+    parser.add_argument('--domain-id', type=int, default=random.randint(150, 200))
+    parser.add_argument('--startup-timeout', type=float, default=60.0)
+    parser.add_argument('--publish-replay', nargs=2, type=float, metavar=('RATE', 'SECONDS'),
+                        help=argparse.SUPPRESS)
+    parser.add_argument('--output', type=Path, default=OUT / 'live_loop.json')
+    args = parser.parse_args()
+    if args.publish_replay:
+        publish_replay(*args.publish_replay)
+        return
+    env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+           'ROS_DOMAIN_ID': str(args.domain_id)}
+    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+    rows = []
+    for source in args.sources:
+        for rate in args.rates:
+            rows.append(measure_rate(source, rate, args.duration, args.domain_id, env,
+                                     OUT / 'live_loop' / f'{source}_{rate:g}hz',
+                                     args.startup_timeout))
+            print(f'{source} at {rate:g} Hz measured', flush=True)
+    print(f'640x480 grasp_extract, {args.duration:g} s per run, domain {args.domain_id}; sim: '
+          'camera -> tracker -> contacts -> supervisor -> /fma/command; replay: pre-rendered '
+          'frames -> tracker -> /contacts')
+    print(f'{"source":<7} {"rate":>5} {"camera Hz":>9} {"images Hz":>9} {"tracker Hz":>10} '
+          f'{"output Hz":>9} {"dropped":>9} {"latency ms":>10} {"p95 ms":>7} '
+          f'{"tracker ms":>10}')
+    for r in rows:
+        print(f'{r["source"]:<7} {r["rate_hz"]:>5g} {r["camera_hz"]:>9.1f} '
+              f'{r["images_hz"]:>9.1f} {r["tracker_hz"]:>10.1f} {r["output_hz"]:>9.1f} '
+              f'{r["dropped"]:>4}/{r["frames"]:<4} {r["latency_ms_median"]:>10.1f} '
+              f'{r["latency_ms_p95"]:>7.1f} {r["tracker_latency_ms_median"]:>10.1f}')
+        if r['exited_early']:
+            print(f'        exited before the end: {", ".join(r["exited_early"])}')
+    loop = [r for r in rows if r['source'] == 'sim']
+    vision = [r for r in rows if r['source'] == 'replay']
+    summary = {
+        'loop_hz_sustained': sustained(loop),
+        'loop_hz_sustained_note': 'the /fma/command rate of the fastest sim run that dropped '
+        '<= 2% of the frames with the camera at >= 95% of its rate; null: no run did (or the '
+        'sim source was not run)',
+        'vision_hz_sustained_replay': sustained(vision),
+    }
+    if loop:
+        fastest = max(loop, key=lambda r: r['rate_hz'])
+        summary.update({'latency_ms_median': fastest['latency_ms_median'],
+                        'latency_ms_p95': fastest['latency_ms_p95'],
+                        'latency_rate_hz': fastest['rate_hz']})
+    for r in rows:
+        prefix = 'loop' if r['source'] == 'sim' else 'vision_replay'
+        summary[f'{prefix}_hz_at_{r["rate_hz"]:g}'] = r['output_hz']
+        summary[f'{prefix}_camera_hz_at_{r["rate_hz"]:g}'] = r['camera_hz']
+        summary[f'{prefix}_latency_ms_median_at_{r["rate_hz"]:g}'] = r['latency_ms_median']
+        summary[f'{prefix}_latency_ms_p95_at_{r["rate_hz"]:g}'] = r['latency_ms_p95']
+    print(f'loop_hz_sustained: {summary["loop_hz_sustained"]}; '
+          f'vision_hz_sustained_replay: {summary["vision_hz_sustained_replay"]}; '
+          f'latency_ms_median: {summary.get("latency_ms_median")}')
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps({'summary': summary, 'rows': rows}, indent=2))
+    print(f'wrote {args.output}')
+
+
+if __name__ == '__main__':
+    main()
