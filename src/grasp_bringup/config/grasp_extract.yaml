@@ -1,7 +1,7 @@
 # The demo's `grasp_extract` scenario (section VI of the paper): finger1 and finger2 close on
 # the bolt, squeeze a margin beyond touching and the arm lifts it. Given to every node after its
-# own defaults (see touch.yaml); the supervisor also gets grasp_supervisor's
-# config/grasp_extract.yaml.
+# own defaults (see touch.yaml); the supervisor gets grasp_supervisor's
+# config/grasp_extract.yaml before it.
 camera:
   ros__parameters:
     source: sim
@@ -19,3 +19,10 @@ contact_monitor:
   ros__parameters:
     objects: [finger1, finger2, bolt]
     pairs: []
+supervisor:
+  ros__parameters:
+    # After each calibration pulse the finger must be back at rest before the next chamber
+    # is pulsed, or the next gain is measured on a finger still moving back (seen with the
+    # default 0.7 s: chamber c measured 0.5 px instead of 4.5 px, and then chosen together
+    # with a, which pushed the bolt sideways in every grasp). 1.2 s leaves room for it.
+    calibration.settle_s: 1.2

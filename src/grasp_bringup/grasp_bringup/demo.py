@@ -230,6 +230,11 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     left = [c.name for c in group.children if c.running()]
     if left:
         outcome['problems'].append(f'still running after stop: {", ".join(left)}')
+    unclean = {name: code for name, code in outcome['exit_codes'].items()
+               if code != 0 and name not in crashed}
+    for name, code in unclean.items():
+        how = 'was killed' if code == -signal.SIGKILL else f'exited with {code}'
+        say(f'{tag} warning: {name} {how} when stopped (see {out_dir / "logs" / name}.log)')
     return outcome
 
 

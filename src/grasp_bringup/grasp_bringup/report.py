@@ -155,7 +155,7 @@ def write_scenario_report(bag: Path, out_dir: Path | None = None,
         plots.tracking_over_time(series, parts, origin, end, out_dir / 'tracking.png',
                                  f'{name}: snakes against ground truth')
         pictures['tracking'] = 'tracking.png'
-    fps = figures['fps'] or 30.0
+    fps = details['rate']['camera_fps'] or figures['fps'] or 30.0
     snapshots, video_file, video_note, sheet = _images(data, out_dir, origin, video,
                                                        round(fps), say)
     if sheet:

@@ -23,6 +23,11 @@ def _fmt(value, digits: int = 2, unit: str = '') -> str:
     return f'{value}{unit}'
 
 
+def cell(text: object) -> str:
+    """Text for a Markdown table cell: a pair name's ``|`` would end the cell."""
+    return str(text).replace('|', '\\|')
+
+
 def _mark(ok: bool | None) -> str:
     return {True: 'met', False: '**not met**', None: 'n/a'}[ok]
 
@@ -46,7 +51,7 @@ def targets(figures: dict) -> list[tuple[str, str, str, bool | None]]:
     known = [abs(d) for d in delays.values() if d is not None]
     worst = max(known) if known else None
     rows.append(('contact detected within one frame of the true contact',
-                 f'|delay| ≤ {TARGET_CONTACT_FRAMES} frame',
+                 f'delay of at most {TARGET_CONTACT_FRAMES} frame, either way',
                  ', '.join(f'{p}: {_fmt(d)}' for p, d in delays.items()) or 'no true contact',
                  None if not delays else (None not in delays.values()
                                           and worst <= TARGET_CONTACT_FRAMES)))
@@ -64,7 +69,8 @@ def targets(figures: dict) -> list[tuple[str, str, str, bool | None]]:
 
 def targets_table(figures: dict) -> list[str]:
     lines = ['| target | required | measured | |', '|---|---|---|---|']
-    lines += [f'| {t} | {r} | {m} | {_mark(ok)} |' for t, r, m, ok in targets(figures)]
+    lines += [f'| {cell(t)} | {cell(r)} | {cell(m)} | {_mark(ok)} |'
+              for t, r, m, ok in targets(figures)]
     return lines
 
 
@@ -86,7 +92,7 @@ def scenario_markdown(name: str, figures: dict, details: dict, meta: dict,
               '|---|---|---|---|---|---|']
     for row in details['phases']:
         lines.append(f'| {row["name"]} | {_fmt(row["ok"])} | {row["seconds"]:.2f} | '
-                     f'{row["attempts"]} | {row["entered"]} | {row["reason"]} |')
+                     f'{row["attempts"]} | {row["entered"]} | {cell(row["reason"])} |')
     lines += ['', '## Tracking against ground truth', '',
               'From the start of the first task on (the snakes settle onto the outlines before '
               'it); boundary error = mean distance of the snake points to the true outline; '
@@ -107,7 +113,7 @@ def scenario_markdown(name: str, figures: dict, details: dict, meta: dict,
               '|---|---|---|---|']
     for pair, rows in details['contact_onsets'].items():
         for row in rows:
-            lines.append(f'| {pair} | {row["frame"]} | {_fmt(row["delay_frames"])} | '
+            lines.append(f'| {cell(pair)} | {row["frame"]} | {_fmt(row["delay_frames"])} | '
                          f'{_fmt(row["true_distance_at_detection_px"], 3)} |')
     if not details['contact_onsets']:
         lines.append('| (no pair came into true contact) | | | |')
@@ -182,7 +188,7 @@ def figures_table(combined: dict) -> list[str]:
         delays = ', '.join(f'{p} {_fmt(d)}' for p, d in f['contact_delay_frames'].items())
         lines.append(f'| {name} | {"done" if f["success"] else f["final_phase"]} | {phases} | '
                      f'{_fmt(min(ious) if ious else None, 3)} | '
-                     f'{_fmt(max(errors) if errors else None, 3)} | {delays or "n/a"} | '
+                     f'{_fmt(max(errors) if errors else None, 3)} | {cell(delays or "n/a")} | '
                      f'{_fmt(f["fps"])} | {_fmt(f["dropped_frames"])} | '
                      f'{_fmt(f["latency_ms"]["median"])} / {_fmt(f["latency_ms"]["p95"])} |')
     return lines
