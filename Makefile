@@ -56,10 +56,9 @@ pytest: build
 
 test: lint pytest
 
+# DEMO_ARGS: e.g. --scenario slip, --seed 3, --timeout 90 (see grasp_bringup/README.md).
 demo: build
-	@$(ENV) && exe=install/grasp_bringup/lib/grasp_bringup/demo; \
-	  if [ -x "$$exe" ]; then "$$exe" $(DEMO_ARGS); \
-	  else echo "make demo: the demo executable is not built yet (issue: end-to-end demo)" >&2; exit 2; fi
+	@$(ENV) && install/grasp_bringup/lib/grasp_bringup/demo $(DEMO_ARGS)
 
 # BENCH_ARGS=--quick: a short run (about two minutes); results in bench/results.json.
 bench: build

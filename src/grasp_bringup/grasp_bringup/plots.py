@@ -81,7 +81,7 @@ def distances_and_pressures(data: RunData, parts: Sequence[Segment], origin: int
     """Snake distance per pair (and the true one), chamber pressures, arm height."""
     plt = _pyplot()
     has_z = bool(data.z_commands)
-    fig, axes = plt.subplots(3 if has_z else 2, 1, figsize=(9, 7.5 if has_z else 6),
+    fig, axes = plt.subplots(3 if has_z else 2, 1, figsize=(11, 7.5 if has_z else 6),
                              sharex=True)
     ax = axes[0]
     pairs = data.contacts.names()
@@ -102,7 +102,7 @@ def distances_and_pressures(data: RunData, parts: Sequence[Segment], origin: int
     ax.set_ylabel('distance (px)')
     ax.set_yscale('symlog', linthresh=2.0)
     ax.set_ylim(bottom=0)
-    ax.legend(fontsize=7, ncol=2, loc='upper right')
+    ax.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
     _shade(ax, parts, origin, end, labels=True)
     ax.set_title(title or 'distances and pressures', pad=14)
 
@@ -125,7 +125,7 @@ def distances_and_pressures(data: RunData, parts: Sequence[Segment], origin: int
                     label=f'{chamber} set-point')
     ax.set_ylabel('pressure (kPa)')
     if chambers:
-        ax.legend(fontsize=7, ncol=2, loc='upper left')
+        ax.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
     _shade(ax, parts, origin, end, labels=False)
     if has_z:
         ax = axes[2]

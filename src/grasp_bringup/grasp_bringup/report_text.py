@@ -121,8 +121,8 @@ def scenario_markdown(name: str, figures: dict, details: dict, meta: dict,
               if details['latency_source'] == 'probe' else
               'received by the recorder (an upper bound: it includes the recorder\'s own delay)')
     lines += ['', '## Rate and latency', '',
-              f'- frames processed by the tracker: {rate["frames_processed"]} of '
-              f'{rate["camera_frames"]} camera frames recorded; rate {_fmt(rate["fps"])} Hz '
+              f'- frames processed by the tracker: {rate["frames_processed"]}; camera frames '
+              f'recorded: {rate["camera_frames"]}; rate {_fmt(rate["fps"])} Hz '
               f'(camera {_fmt(rate["camera_fps"])} Hz, longest gap between camera frames '
               f'{_fmt(rate.get("camera_max_gap_ms"), 1)} ms); dropped (never processed): '
               f'{_fmt(rate["dropped_frames"])}',
