@@ -17,6 +17,8 @@ What is measured, in the listening window (by receipt time here):
   stamps each command with the image that caused it; its keep-alive repeats are left out);
 - ``dropped``: camera frames of the window (up to the last command's stamp) that caused no
   command, i.e. frames the loop skipped;
+- ``tracker ms``: image stamp to the receipt of its ``/snakes/bolt`` here; ``process ms``:
+  the tracker's own median time per frame (``process_ms_median`` of ``/snakes/status``);
 - ``latency_ms``: receipt of the command here − its header stamp (the image's stamp, set by
   the camera when it made the frame): camera → tracker → contact monitor → supervisor.
 
@@ -41,6 +43,7 @@ Prints a table; writes bench/out/live_loop.json.
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 import json
 import os
 from pathlib import Path
@@ -71,7 +74,8 @@ def share(package: str, name: str) -> Path:
 class Listener:
     """Receipt times (wall clock, ns) and stamps of what the loop publishes."""
 
-    def __init__(self, graph):
+    def __init__(self, graph, images: bool = True):
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PolygonStamped
         from rclpy.qos import (
             DurabilityPolicy,
@@ -86,21 +90,46 @@ class Listener:
         self.events: dict[str, list[tuple[int, int]]] = {
             'camera_info': [], 'image': [], 'snake': [], 'command': [], 'contacts': []}
         self.phases: list[str] = []
+        self.tracker_status: dict[str, str] = {}  # the last 'snake_tracker' status values
+        self.object_levels: list[tuple[int, int, str]] = []  # (receipt, level, message)
         node = graph.helper
         reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         node.create_subscription(CameraInfo, '/camera/camera_info',
                                  self._recorder('camera_info'), reliable)
-        node.create_subscription(Image, '/camera/image_raw', self._recorder('image'),
-                                 qos_profile_sensor_data)
+        if images:  # costs this process a deserialised 640x480 frame per message
+            node.create_subscription(Image, '/camera/image_raw', self._recorder('image'),
+                                     qos_profile_sensor_data)
         node.create_subscription(PolygonStamped, '/snakes/bolt', self._recorder('snake'),
                                  reliable)
         node.create_subscription(JointState, '/fma/command', self._recorder('command'),
                                  reliable)
         node.create_subscription(JointState, '/contacts', self._recorder('contacts'), reliable)
+        node.create_subscription(DiagnosticArray, '/snakes/status', self._on_status, reliable)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(String, '/supervisor/phase',
                                  lambda m: self.phases.append(m.data), latched)
+
+    def _on_status(self, message) -> None:
+        received = time.time_ns()
+        with self.lock:
+            for status in message.status:
+                if status.name == 'snake_tracker':
+                    self.tracker_status = {v.key: v.value for v in status.values}
+                else:
+                    level = status.level if isinstance(status.level, int) else \
+                        int.from_bytes(status.level, 'little')
+                    self.object_levels.append((received, level, status.message))
+
+    def levels(self, start_ns: int, end_ns: int) -> dict:
+        """Object statuses in the window: how many OK, WARN, ERROR, and the commonest not OK."""
+        with self.lock:
+            inside = [(level, text) for r, level, text in self.object_levels
+                      if start_ns <= r < end_ns]
+        counts = {name: sum(1 for level, _ in inside if level == value)
+                  for name, value in (('ok', 0), ('warn', 1), ('error', 2))}
+        reasons = Counter(text.split(':')[0] for level, text in inside if level != 0)
+        return {**counts, 'commonest_not_ok': reasons.most_common(1)[0][0] if reasons else None}
 
     def _recorder(self, kind: str):
         def record(message) -> None:
@@ -222,7 +251,7 @@ def stop_child(child: subprocess.Popen) -> None:
 
 
 def measure_rate(source: str, rate: float, duration: float, domain_id: int, env: dict,
-                 log_dir: Path, startup_timeout: float) -> dict:
+                 log_dir: Path, startup_timeout: float, images: bool = True) -> dict:
     """One run: start the graph (``sim``: the whole loop; ``replay``: vision only), listen."""
     from grasp_testing.graph import RosTestGraph
     from grasp_testing.processes import NodeProcesses
@@ -233,7 +262,7 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
     child = None
     output = 'command' if source == 'sim' else 'contacts'
     try:
-        listener = Listener(graph)
+        listener = Listener(graph, images)
         if source == 'sim':
             start_graph(procs, rate)
         else:
@@ -303,9 +332,18 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
         'latency_ms_median': round(float(np.median(latency)), 2),
         'latency_ms_p95': round(float(np.percentile(latency, 95)), 2),
         'tracker_latency_ms_median': round(float(np.median(tracker_latency)), 2),
+        'tracker_process_ms_median': _float(listener.tracker_status.get('process_ms_median')),
+        'object_statuses': listener.levels(start, end),
         'phases': list(listener.phases),
         'exited_early': crashed,
     }
+
+
+def _float(text: str | None) -> float | None:
+    try:
+        return float(text) if text is not None else None
+    except ValueError:
+        return None
 
 
 def sustained(rows: list[dict]) -> float | None:
@@ -323,6 +361,10 @@ def main() -> None:
                         default=['sim', 'replay'])
     parser.add_argument('--domain-id', type=int, default=random.randint(150, 200))
     parser.add_argument('--startup-timeout', type=float, default=60.0)
+    parser.add_argument('--no-images', action='store_true',
+                        help='do not subscribe to /camera/image_raw here (frames are still '
+                        'counted by /camera/camera_info); on 2 cores a Python subscriber of '
+                        '640x480 frames at 60 Hz takes CPU from the graph')
     parser.add_argument('--publish-replay', nargs=2, type=float, metavar=('RATE', 'SECONDS'),
                         help=argparse.SUPPRESS)
     parser.add_argument('--output', type=Path, default=OUT / 'live_loop.json')
@@ -338,19 +380,20 @@ def main() -> None:
         for rate in args.rates:
             rows.append(measure_rate(source, rate, args.duration, args.domain_id, env,
                                      OUT / 'live_loop' / f'{source}_{rate:g}hz',
-                                     args.startup_timeout))
+                                     args.startup_timeout, not args.no_images))
             print(f'{source} at {rate:g} Hz measured', flush=True)
     print(f'640x480 grasp_extract, {args.duration:g} s per run, domain {args.domain_id}; sim: '
           'camera -> tracker -> contacts -> supervisor -> /fma/command; replay: pre-rendered '
           'frames -> tracker -> /contacts')
     print(f'{"source":<7} {"rate":>5} {"camera Hz":>9} {"images Hz":>9} {"tracker Hz":>10} '
           f'{"output Hz":>9} {"dropped":>9} {"latency ms":>10} {"p95 ms":>7} '
-          f'{"tracker ms":>10}')
+          f'{"tracker ms":>10} {"process ms":>10}')
     for r in rows:
         print(f'{r["source"]:<7} {r["rate_hz"]:>5g} {r["camera_hz"]:>9.1f} '
               f'{r["images_hz"]:>9.1f} {r["tracker_hz"]:>10.1f} {r["output_hz"]:>9.1f} '
               f'{r["dropped"]:>4}/{r["frames"]:<4} {r["latency_ms_median"]:>10.1f} '
-              f'{r["latency_ms_p95"]:>7.1f} {r["tracker_latency_ms_median"]:>10.1f}')
+              f'{r["latency_ms_p95"]:>7.1f} {r["tracker_latency_ms_median"]:>10.1f} '
+              f'{r["tracker_process_ms_median"] or float("nan"):>10.1f}')
         if r['exited_early']:
             print(f'        exited before the end: {", ".join(r["exited_early"])}')
     loop = [r for r in rows if r['source'] == 'sim']

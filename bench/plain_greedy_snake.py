@@ -15,16 +15,25 @@ share of object-coloured pixels around each pixel) come from the same OpenCV cod
 tracker's (``features.compute_feature_maps``, in a region around the snake): the comparison
 is of the greedy iteration, not of the filters.
 
+The same validity rules as the tracker's validation pass (``greedy.keep_valid_moves``): a
+move is refused when it brings the point closer than ``min_spacing`` to a neighbour, makes the
+contour fold back by more than ``max_turn_degrees`` at itself or a neighbour (where it did not
+already), makes one of its two segments cross another segment of the snake, or flips the
+snake's winding; the point then takes its next best candidate that is valid. After each
+frame's fit, the tracker's own clean-up: ``geometry.remove_folds`` and ``geometry.resample``
+(numpy, once a frame; the iteration is what is compared). Without those a snake chasing an
+object 8 px a frame crowds its trailing points, curls at a corner and the curl, balloon
+reversed, grows without bound.
+
 Differences from the vectorised tracker, which are what Williams & Shah did:
 
 - SEQUENTIAL update: each point moves at once, and the next point's energy sees it
-  (the tracker evaluates every point against the snake of the previous iteration).
-  d̄, the mean spacing, and the corner flags are computed once at the start of an iteration.
-- Validity is checked per candidate, locally: a candidate closer than ``min_spacing`` to a
-  neighbour, or one that makes the contour fold back by more than ``max_turn_degrees`` at
-  itself or a neighbour (where it did not already), is skipped for the next best. No
-  global self-intersection test (that would be O(N) per candidate).
-- No motion prediction, no resampling, no loss detection: the point count stays the same.
+  (the tracker evaluates every point against the snake of the previous iteration and
+  repairs clashes afterwards). d̄, the mean spacing, and the corner flags are computed once
+  at the start of an iteration.
+- The local tests (spacing, folds) run on every candidate in order of energy, the global
+  ones (crossing, O(N); winding) only on the candidate that passed them.
+- No motion prediction and no loss detection.
 
 Pure Python scalar arithmetic (``math``, lists): no numpy in the inner loops, which is the
 fastest a plain loop gets in CPython (numpy scalars are slower than floats).
@@ -39,7 +48,7 @@ import numpy as np
 from grasp_vision_snakes.colour_model import HsvRange
 from grasp_vision_snakes.energies import window_offsets
 from grasp_vision_snakes.features import Region, compute_feature_maps
-from grasp_vision_snakes.geometry import object_on_left
+from grasp_vision_snakes.geometry import object_on_left, remove_folds, resample
 from grasp_vision_snakes.greedy import GreedyParameters
 
 
@@ -60,6 +69,7 @@ class PlainGreedySnake:
         search_margin_px: int = 24,
         edge_blur_sigma: float = 1.0,
         mask_closing_px: int = 2,
+        resample_px: tuple[float, float] | None = (3.0, 12.0),
     ):
         self.points = [list(map(float, p)) for p in object_on_left(np.asarray(polygon, float))]
         self.colour = colour
@@ -67,6 +77,7 @@ class PlainGreedySnake:
         self.margin = search_margin_px
         self.blur = edge_blur_sigma
         self.closing = mask_closing_px
+        self.resample_px = resample_px  # (min, max) segment length, None: keep the points
         self.offsets = [(float(x), float(y)) for x, y in window_offsets(self.params.window)]
         self.iterations = 0  # of the last frame's fit
         self.moving_iterations = 0  # of them, those in which a point still moved
@@ -81,6 +92,10 @@ class PlainGreedySnake:
         region, edge, fraction = self._features(rgb)
         self.iterations, self.moving_iterations = self._fit(edge, fraction, region, width,
                                                             height)
+        snake = remove_folds(self.polygon, self.params.max_turn_degrees)
+        if self.resample_px is not None:
+            snake = resample(snake, *self.resample_px)
+        self.points = [list(map(float, q)) for q in snake]
         return self.polygon
 
     def _features(self, rgb: np.ndarray) -> tuple[Region, list, list]:
@@ -130,6 +145,7 @@ class PlainGreedySnake:
                 for i in range(n)
             ) / n
             betas = self._betas(pts, edge, lookup)
+            self._area = _signed_area(pts)
             for i in range(n):
                 prev, nxt = pts[i - 1], pts[(i + 1) % n]
                 best = self._best_position(i, pts, prev, nxt, mean_spacing, betas[i], edge,
@@ -177,8 +193,15 @@ class PlainGreedySnake:
             if totals[k] > stay - p.min_energy_gain:
                 return None
             cx, cy = cands[k]
-            if self._valid(cx, cy, px, py, prev, nxt, before, after, min_cos):
-                return [cx, cy]
+            if not self._valid(cx, cy, px, py, prev, nxt, before, after, min_cos):
+                continue
+            # Winding: the shoelace area changes by this when only point i moves.
+            area = self._area + 0.5 * ((cx - px) * (nxt[1] - prev[1])
+                                       - (cy - py) * (nxt[0] - prev[0]))
+            if area * self._area <= 0 or _crosses(pts, i, cx, cy):
+                continue
+            self._area = area
+            return [cx, cy]
         return None
 
     def window_energies(self, px, py, prev, nxt, mean_spacing, beta, edge, fraction, lookup,
@@ -234,6 +257,45 @@ class PlainGreedySnake:
             _turn_cos(nxt[0] - px, nxt[1] - py, after[0] - nxt[0], after[1] - nxt[1]),
         )
         return not any(now < min_cos <= was for now, was in zip(new, old, strict=True))
+
+
+def _signed_area(pts) -> float:
+    n = len(pts)
+    return 0.5 * sum(pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1]
+                     for i in range(n))
+
+
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
+    """Do segments a→b and c→d intersect (touching counts), as geometry.segments_intersect."""
+    d1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    d3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    if d1 * d2 > 0 or d3 * d4 > 0:
+        return False
+    return (min(ax, bx) <= max(cx, dx) and min(cx, dx) <= max(ax, bx)
+            and min(ay, by) <= max(cy, dy) and min(cy, dy) <= max(ay, by))
+
+
+def _crosses(pts, i: int, cx: float, cy: float) -> bool:
+    """Would point i at (cx, cy) make its segments cross a non-adjacent one of the snake?
+
+    Its new segments prev → c and c → next replace segments i−1 and i; each is tested
+    against every segment but itself and its two neighbours (as the tracker's pass does).
+    """
+    n = len(pts)
+    prev, nxt = pts[i - 1], pts[(i + 1) % n]
+    skip_back = {(i - 2) % n, (i - 1) % n, i}
+    skip_forward = {(i - 1) % n, i, (i + 1) % n}
+    for j in range(n):
+        a, b = pts[j], pts[(j + 1) % n]
+        if j not in skip_back and _segments_cross(prev[0], prev[1], cx, cy,
+                                                   a[0], a[1], b[0], b[1]):
+            return True
+        if j not in skip_forward and _segments_cross(cx, cy, nxt[0], nxt[1],
+                                                      a[0], a[1], b[0], b[1]):
+            return True
+    return False
 
 
 def _lookup_in(region: Region):
