@@ -2,7 +2,8 @@
 
 * ``demo`` (the installed executable): touch, then grasp_extract, succeed; slip succeeds
   through a retry; Ctrl-C stops it and everything it started.
-* Killing the tracker mid-run makes the supervisor vent and report ``failed``.
+* Killing the tracker mid-run makes the supervisor report ``failed``, command zero and call
+  ``fma/vent``: the driver vents and the pressure falls.
 
 Select them with ``-m integration`` (or leave them out with ``-m "not integration"``).
 """
@@ -144,6 +145,7 @@ def test_killing_the_tracker_mid_run_vents_and_fails(node_processes, ros_graph, 
     states = ros_graph.record(JointState, '/fma/state')
     commands = ros_graph.record(JointState, '/fma/command')
     status = ros_graph.record(DiagnosticArray, '/supervisor/status')
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
     plan = build_plan('touch', 0, lambda p: Path(get_package_share_directory(p)),
                       tmp_path / 'unused-bag')
     started = {}
@@ -175,5 +177,12 @@ def test_killing_the_tracker_mid_run_vents_and_fails(node_processes, ros_graph, 
     reason = {v.key: v.value for v in failed.status[0].values}.get('reason', '')
     assert reason, failed
     assert phase.messages[-1].data == 'failed' and pressure() < 1e3
+
+    def vent_calls() -> int:  # the driver counts the vents it did, by reason
+        return max((int(v.value) for m in diagnostics.messages for st in m.status
+                    if st.name.startswith('driver') for v in st.values
+                    if v.key == 'vent_vent_service'), default=0)
+
+    assert eventually(lambda: vent_calls() >= 1, 10), 'the supervisor did not call fma/vent'
     node_processes.stop_all()
     assert not any(p.running() for p in node_processes.started)
