@@ -186,12 +186,12 @@ def test_installed_camera_plays_a_video_file_in_a_loop(node_processes, ros_graph
 
 
 def test_installed_camera_plays_an_image_folder_once(node_processes, ros_graph, tmp_path):
-    frames = 60  # two seconds at 30 fps: the first ones may go out before discovery
+    frames = 60  # six seconds at 10 fps: the first ones may go out before discovery
     for i in range(frames):
         cv2.imwrite(str(tmp_path / f'{i:02d}.png'), np.full((48, 64, 3), 4 * i, np.uint8))
     images = ros_graph.record(Image, 'camera/image_raw')
     camera = node_processes.start('fma_sim_camera', 'camera', parameters={
-        'source': 'file', 'file': str(tmp_path), 'framerate': 30.0, 'loop': False})
+        'source': 'file', 'file': str(tmp_path), 'framerate': 10.0, 'loop': False})
     camera.wait_for_output('no more frames', timeout=TIMEOUT)
     time.sleep(0.3)
     count = len(images.messages)

@@ -265,7 +265,7 @@ def test_record_matches_each_publishers_qos_and_closes_on_a_signal(
     latched.publish(String(data='before the recorder'))
     recording = tmp_path / 'recording'
     recorder = node_processes.start('grasp_bringup', 'bag_record', '/sensor', 'latched',
-                                    '/normal', '/never', '-o', recording, '--wait', 1.5,
+                                    '/normal', '/never', '-o', recording, '--wait', 5.0,
                                     '--compression', 'lz4')
     recorder.wait_for_output('recording /normal', timeout=15.0)
     for publisher in (sensor, latched, normal):
@@ -274,7 +274,7 @@ def test_record_matches_each_publishers_qos_and_closes_on_a_signal(
         sensor.publish(JointState(name=['a'], effort=[float(index)]))
         normal.publish(Float64(data=float(index)))
         time.sleep(0.02)
-    recorder.wait_for_output('no publisher of /never seen within 1.5 s', timeout=10.0)
+    recorder.wait_for_output('no publisher of /never seen within 5 s', timeout=15.0)
     time.sleep(0.5)
     os.killpg(recorder.pid, stop)
     assert wait_exit(recorder) == 0
