@@ -251,15 +251,17 @@ def iou_near(polygon: np.ndarray, outline: np.ndarray) -> float:
 @dataclass
 class Record:
     times_ms: list[float] = field(default_factory=list)
+    cpu_ms: list[float] = field(default_factory=list)  # CPU time of this thread per frame
     iou: list[float] = field(default_factory=list)
     boundary_px: list[float] = field(default_factory=list)
     iterations: list[int] = field(default_factory=list)  # greedy methods: per frame
     lost: int = 0
 
-    def add(self, elapsed_s: float, polygons: list[np.ndarray | None],
+    def add(self, elapsed_s: float, cpu_s: float, polygons: list[np.ndarray | None],
             outlines: list[np.ndarray]) -> None:
         """One frame: its time, and the accuracy of each object's snake."""
         self.times_ms.append(elapsed_s * 1000)
+        self.cpu_ms.append(cpu_s * 1000)
         for polygon, outline in zip(polygons, outlines, strict=True):
             if polygon is None or len(polygon) < 3 or not np.all(np.isfinite(polygon)):
                 self.lost += 1
@@ -273,6 +275,7 @@ class Record:
         return {
             'median_ms': round(float(np.median(ms)), 3),
             'p95_ms': round(float(np.percentile(ms, 95)), 3),
+            'cpu_median_ms': round(float(np.median(self.cpu_ms)), 3),
             'iou_mean': round(float(np.mean(self.iou)), 4),
             'iou_min': round(float(np.min(self.iou)), 4),
             'boundary_px_mean': round(float(np.mean(self.boundary_px)), 3)
@@ -296,11 +299,12 @@ def run_sequence(sequence: Sequence, names: list[str], skimage_settings: dict) -
                                                 strict=True)):
         shift = index % len(names)
         for name in names[shift:] + names[:shift]:  # a rotating order: no method always first
-            started = time.perf_counter()
+            started, started_cpu = time.perf_counter(), time.thread_time()
             polygons = methods[name].process(rgb)
             elapsed = time.perf_counter() - started
+            cpu = time.thread_time() - started_cpu
             if index > 0:
-                records[name].add(elapsed, polygons, outlines)
+                records[name].add(elapsed, cpu, polygons, outlines)
                 if hasattr(methods[name], 'iterations'):
                     records[name].iterations.append(methods[name].iterations)
     return records
@@ -329,6 +333,7 @@ def combine(records: list[Record]) -> Record:
     total = Record()
     for record in records:
         total.times_ms += record.times_ms
+        total.cpu_ms += record.cpu_ms
         total.iou += record.iou
         total.boundary_px += record.boundary_px
         total.iterations += record.iterations
@@ -337,13 +342,14 @@ def combine(records: list[Record]) -> Record:
 
 
 def print_table(rows: list[dict]) -> None:
-    print(f'{"sequence":<14} {"method":<19} {"median ms":>9} {"p95 ms":>8} {"IoU":>6} '
-          f'{"IoU min":>7} {"boundary px":>11} {"iters":>5} {"lost":>4}')
+    print(f'{"sequence":<14} {"method":<19} {"median ms":>9} {"p95 ms":>8} {"CPU ms":>7} '
+          f'{"IoU":>6} {"IoU min":>7} {"boundary px":>11} {"iters":>5} {"lost":>4}')
     for r in rows:
         boundary = f'{r["boundary_px_mean"]:.2f}' if r['boundary_px_mean'] is not None else '-'
         iterations = f'{r["iterations_mean"]:.1f}' if r['iterations_mean'] is not None else '-'
         print(f'{r["sequence"]:<14} {r["method"]:<19} {r["median_ms"]:>9.2f} '
-              f'{r["p95_ms"]:>8.2f} {r["iou_mean"]:>6.3f} {r["iou_min"]:>7.3f} '
+              f'{r["p95_ms"]:>8.2f} {r["cpu_median_ms"]:>7.2f} {r["iou_mean"]:>6.3f} '
+              f'{r["iou_min"]:>7.3f} '
               f'{boundary:>11} {iterations:>5} {r["lost"]:>4}')
 
 
@@ -398,11 +404,17 @@ def measure(sequences: list[Sequence], label: str) -> tuple[list[dict], dict]:
 def headline(overall: dict, suffix: str = '') -> dict:
     """The ratios of median time per frame, and the accuracies, of one set of sequences."""
 
-    def ratio(slow: str, fast: str = 'ours') -> float:
-        return round(overall[slow]['median_ms'] / overall[fast]['median_ms'], 2)
+    def ratio(slow: str, fast: str = 'ours', key: str = 'median_ms') -> float:
+        return round(overall[slow][key] / overall[fast][key], 2)
 
     figures = {
         'ours_ms_median': overall['ours']['median_ms'],
+        'ours_cpu_ms_median': overall['ours']['cpu_median_ms'],
+        'speedup_cpu_vs_skimage': ratio('skimage', key='cpu_median_ms'),
+        'speedup_cpu_vs_skimage_roi': ratio('skimage_roi', key='cpu_median_ms'),
+        'speedup_cpu_vs_plain_loop': ratio('plain_loop', key='cpu_median_ms'),
+        'speedup_cpu_vs_plain_loop_no_prediction': ratio('plain_loop', 'ours_no_prediction',
+                                                         'cpu_median_ms'),
         'speedup_vs_skimage': ratio('skimage'),
         'speedup_vs_skimage_roi': ratio('skimage_roi'),
         'speedup_vs_plain_loop': ratio('plain_loop'),
@@ -455,7 +467,9 @@ def main() -> None:
     print('ratios of median time per frame, one interleaved run (single objects; '
           'three objects in one frame)')
     for key in ('speedup_vs_skimage', 'speedup_vs_skimage_roi', 'speedup_vs_plain_loop',
-                'speedup_vs_plain_loop_no_prediction', 'iou_ours', 'iou_skimage',
+                'speedup_vs_plain_loop_no_prediction', 'speedup_cpu_vs_skimage',
+                'speedup_cpu_vs_skimage_roi', 'speedup_cpu_vs_plain_loop',
+                'speedup_cpu_vs_plain_loop_no_prediction', 'iou_ours', 'iou_skimage',
                 'iou_skimage_roi', 'iou_plain_loop'):
         multi = summary.get(f'{key}_three_objects')
         print(f'{key}: {summary[key]}' + (f'; {multi}' if multi is not None else ''))

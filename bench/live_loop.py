@@ -347,10 +347,15 @@ def _float(text: str | None) -> float | None:
 
 
 def sustained(rows: list[dict]) -> float | None:
-    """The output rate of the fastest run that kept (almost) every frame at (almost) its rate."""
+    """The output rate of the fastest run that kept (almost) every frame the camera made."""
     kept = [r for r in rows if r['dropped_fraction'] is not None
-            and r['dropped_fraction'] <= 0.02 and r['camera_hz'] >= 0.95 * r['rate_hz']]
+            and r['dropped_fraction'] <= 0.02]
     return max((r['output_hz'] for r in kept), default=None)
+
+
+def camera_limited(rows: list[dict]) -> list[float]:
+    """The rates at which the frame source itself stayed below 95 % of what it was asked."""
+    return [r['rate_hz'] for r in rows if r['camera_hz'] < 0.95 * r['rate_hz']]
 
 
 def main() -> None:
@@ -400,10 +405,13 @@ def main() -> None:
     vision = [r for r in rows if r['source'] == 'replay']
     summary = {
         'loop_hz_sustained': sustained(loop),
-        'loop_hz_sustained_note': 'the /fma/command rate of the fastest sim run that dropped '
-        '<= 2% of the frames with the camera at >= 95% of its rate; null: no run did (or the '
-        'sim source was not run)',
+        'loop_hz_sustained_note': 'the /fma/command rate of the fastest sim run in which at '
+        'most 2% of the frames the camera made caused no command; null: no run did (or the '
+        'sim source was not run). See loop_camera_limited_at: where the simulated camera '
+        'itself made fewer than 95% of the frames asked for, that rate is the camera\'s limit',
+        'loop_camera_limited_at': camera_limited(loop),
         'vision_hz_sustained_replay': sustained(vision),
+        'vision_replay_source_limited_at': camera_limited(vision),
     }
     if loop:
         fastest = max(loop, key=lambda r: r['rate_hz'])
@@ -416,8 +424,11 @@ def main() -> None:
         summary[f'{prefix}_camera_hz_at_{r["rate_hz"]:g}'] = r['camera_hz']
         summary[f'{prefix}_latency_ms_median_at_{r["rate_hz"]:g}'] = r['latency_ms_median']
         summary[f'{prefix}_latency_ms_p95_at_{r["rate_hz"]:g}'] = r['latency_ms_p95']
-    print(f'loop_hz_sustained: {summary["loop_hz_sustained"]}; '
-          f'vision_hz_sustained_replay: {summary["vision_hz_sustained_replay"]}; '
+    print(f'loop_hz_sustained: {summary["loop_hz_sustained"]}'
+          + (f' (the camera made fewer frames than asked at '
+             f'{", ".join(f"{r:g}" for r in summary["loop_camera_limited_at"])} Hz)'
+             if summary['loop_camera_limited_at'] else '')
+          + f'; vision_hz_sustained_replay: {summary["vision_hz_sustained_replay"]}; '
           f'latency_ms_median: {summary.get("latency_ms_median")}')
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps({'summary': summary, 'rows': rows}, indent=2))

@@ -18,7 +18,8 @@ bench/out/scaling.png the tracker's time against points and image area.
 
     source tools/env.sh && python bench/run_all.py [--quick] [--skip live_loop ...]
 
---quick: fewer frames and rows everywhere (about two minutes); the full run takes about six.
+--quick: fewer frames and rows everywhere (about two and a half minutes); the full run
+takes about six on the 2-core build machine.
 Exit status 1 when a step failed (the others still run; its figures are null).
 """
 
@@ -109,6 +110,7 @@ def headline(summaries: dict) -> dict:
         'speedup_vs_skimage': peers.get('speedup_vs_skimage'),
         'speedup_vs_skimage_roi': peers.get('speedup_vs_skimage_roi'),
         'speedup_vs_plain_loop': peers.get('speedup_vs_plain_loop'),
+        'speedup_vs_plain_loop_no_prediction': peers.get('speedup_vs_plain_loop_no_prediction'),
         'speedup_vs_skimage_three_objects': peers.get('speedup_vs_skimage_three_objects'),
         'speedup_vs_plain_loop_three_objects': peers.get('speedup_vs_plain_loop_three_objects'),
         'iou_ours': peers.get('iou_ours'),
@@ -119,6 +121,8 @@ def headline(summaries: dict) -> dict:
         'loop_hz_sustained': loop.get('loop_hz_sustained'),
         'latency_ms_median': loop.get('latency_ms_median'),
         'latency_ms_p95': loop.get('latency_ms_p95'),
+        'loop_camera_limited_at': loop.get('loop_camera_limited_at'),
+        'vision_hz_sustained_replay': loop.get('vision_hz_sustained_replay'),
         'points_160_over_20': tracker.get('points_160_over_20'),
         'area_1280x960_over_320x240': tracker.get('area_1280x960_over_320x240'),
     }
@@ -135,7 +139,7 @@ def headline(summaries: dict) -> dict:
             notes[key] = loop.get('loop_hz_sustained_note', '')
     if loop:
         for key, value in loop.items():
-            if key.startswith(('loop_hz_at_', 'latency_ms_median_at_')):
+            if key.startswith(('loop_', 'vision_replay_')) and '_at_' in key:
                 figures[key] = value
     return {**figures, 'notes': notes}
 
@@ -186,8 +190,10 @@ def main() -> int:
     print(f'\nheadline figures ({results["mode"]} run, '
           f'{time.monotonic() - started:.0f} s):')
     for key in ('tracker_ms_median', 'speedup_vs_skimage', 'speedup_vs_skimage_roi',
-                'speedup_vs_plain_loop', 'iou_ours', 'iou_skimage', 'iou_plain_loop',
-                'loop_hz_sustained', 'latency_ms_median'):
+                'speedup_vs_plain_loop', 'speedup_vs_plain_loop_no_prediction',
+                'speedup_vs_skimage_three_objects', 'speedup_vs_plain_loop_three_objects',
+                'iou_ours', 'iou_skimage', 'iou_plain_loop', 'loop_hz_sustained',
+                'latency_ms_median', 'vision_hz_sustained_replay'):
         print(f'  {key}: {results[key]}')
     for key, note in results['notes'].items():
         print(f'  note on {key}: {note}')

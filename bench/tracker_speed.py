@@ -104,8 +104,9 @@ def frames(discs: list[tuple[float, float]], radius: int, width: int, height: in
 
 
 def measure(snakes: int, points: int, width: int, height: int, n: int
-            ) -> tuple[list[float], list[int], list[float]]:
-    """One sequence of ``n`` frames: (seconds per frame, iterations, boundary errors px)."""
+            ) -> tuple[list[float], list[int], list[float], list[float]]:
+    """One sequence of ``n`` frames: (seconds per frame, iterations, boundary errors px,
+    CPU seconds per frame of this thread: what the frame cost, whatever else ran)."""
     radius = radius_for(points)
     discs = centres(snakes, radius, width, height)
     t = np.linspace(0, 2 * np.pi, points, endpoint=False)
@@ -118,36 +119,38 @@ def measure(snakes: int, points: int, width: int, height: int, n: int
     params = replace(TrackerParameters(), resample=False)
     tracker = SnakeTracker(specs, params)
     sequence = frames(discs, radius, width, height, n)
-    times, iterations, errors = [], [], []
+    times, iterations, errors, cpu = [], [], [], []
     for index, image in enumerate(sequence):
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.thread_time()
         results = tracker.process(image)
-        elapsed = time.perf_counter() - started
+        elapsed, elapsed_cpu = time.perf_counter() - started, time.thread_time() - started_cpu
         if index < 8:  # the snakes grow from their start inside the discs
             continue
         times.append(elapsed)
+        cpu.append(elapsed_cpu)
         iterations.append(max(r.iterations for r in results))
         for (cx, cy), result in zip(discs, results, strict=True):
             if result.polygon is not None:
                 d = np.hypot(result.polygon[:, 0] - cx - SPEED * index,
                              result.polygon[:, 1] - cy)
                 errors.append(float(np.abs(d - radius).mean()))
-    return times, iterations, errors
+    return times, iterations, errors, cpu
 
 
-def summarise(row: tuple[int, int, int, int],
-              runs: list[tuple[list[float], list[int], list[float]]]) -> dict:
+def summarise(row: tuple[int, int, int, int], runs: list[tuple[list, ...]]) -> dict:
     """The figures of a row over all its rounds (their frames pooled)."""
     snakes, points, width, height = row
     radius = radius_for(points)
     times = [t for run in runs for t in run[0]]
     iterations = [i for run in runs for i in run[1]]
     errors = [e for run in runs for e in run[2]]
+    cpu_ms = np.array([c for run in runs for c in run[3]]) * 1000
     ms = np.array(times) * 1000
     return {
         'snakes': snakes, 'points': points, 'radius_px': radius, 'width': width, 'height': height,
         'median_ms': round(float(np.median(ms)), 3),
         'p95_ms': round(float(np.percentile(ms, 95)), 3),
+        'cpu_median_ms': round(float(np.median(cpu_ms)), 3),
         'iterations_mean': round(float(np.mean(iterations)), 2),
         'boundary_px_mean': round(float(np.mean(errors)), 3) if errors else None,
         'frames_timed': len(times),
@@ -214,6 +217,15 @@ def scaling(rows: list[dict]) -> dict:
     if area:
         out['area_1280x960_over_320x240_median'] = round(float(np.median(area)), 2)
         out['area_1280x960_over_320x240_max'] = round(float(max(area)), 2)
+    cpu = {(r['snakes'], r['points'], r['width']): r['cpu_median_ms'] for r in rows}
+    area_cpu = [cpu[s, p, 1280] / cpu[s, p, 320] for s in SNAKES for p in POINTS
+                if (s, p, 1280) in cpu and (s, p, 320) in cpu]
+    if area_cpu:
+        out['area_1280x960_over_320x240_cpu_median'] = round(float(np.median(area_cpu)), 2)
+    points_cpu = [cpu[s, 160, w] / cpu[s, 20, w] for s in SNAKES for w, _ in SIZES
+                  if (s, 160, w) in cpu and (s, 20, w) in cpu]
+    if points_cpu:
+        out['points_160_over_20_cpu_max'] = round(float(max(points_cpu)), 2)
     return out
 
 
@@ -238,22 +250,26 @@ def main() -> None:
         print(f'round {round_index + 1} of {rounds} done', flush=True)
     rows = [summarise(row, runs[row]) for row in plan]
     print(f'{"snakes":>6} {"points":>6} {"radius":>6} {"image":>9} {"median ms":>10} '
-          f'{"p95 ms":>8} {"iters":>6} {"boundary px":>12}', flush=True)
+          f'{"p95 ms":>8} {"CPU ms":>7} {"iters":>6} {"boundary px":>12}', flush=True)
     for r in rows:
         print(f'{r["snakes"]:>6} {r["points"]:>6} {r["radius_px"]:>6} '
               f'{r["width"]:>4}x{r["height"]:<4} {r["median_ms"]:>10.2f} {r["p95_ms"]:>8.2f} '
-              f'{r["iterations_mean"]:>6.1f} {r["boundary_px_mean"]:>12.2f}', flush=True)
+              f'{r["cpu_median_ms"]:>7.2f} {r["iterations_mean"]:>6.1f} '
+              f'{r["boundary_px_mean"]:>12.2f}', flush=True)
+    print('median, p95: wall time per frame; CPU: median CPU time of the frame (this thread),'
+          ' which other jobs on the machine do not inflate')
     skipped = [] if args.quick else skipped_rows(args.frames)
     if skipped:
         print('do not fit (discs side by side with room to move): ' + ', '.join(
             f'{s}x{p} at {w}x{h}' for s, p, w, h in skipped))
 
-    def median(snakes, points, width):
-        return next((r['median_ms'] for r in rows
+    def median(snakes, points, width, key='median_ms'):
+        return next((r[key] for r in rows
                      if (r['snakes'], r['points'], r['width']) == (snakes, points, width)), None)
 
     headline = rows[0]
     summary = {'tracker_ms_median': headline['median_ms'], 'tracker_ms_p95': headline['p95_ms'],
+               'tracker_cpu_ms_median': headline['cpu_median_ms'],
                'boundary_px_mean': headline['boundary_px_mean'], 'target_ms_median': 5.0}
     ratios = {
         'points_160_over_20': ((3, 160, 1280), (3, 20, 1280)),
@@ -263,9 +279,12 @@ def main() -> None:
     for key, (top, bottom) in ratios.items():
         if median(*top) is not None and median(*bottom) is not None:
             summary[key] = round(median(*top) / median(*bottom), 2)
+            summary[f'{key}_cpu'] = round(median(*top, key='cpu_median_ms')
+                                          / median(*bottom, key='cpu_median_ms'), 2)
     summary.update(scaling(rows))
     print(f'three 40-point snakes at 640x480: median {headline["median_ms"]:.2f} ms, '
-          f'p95 {headline["p95_ms"]:.2f} ms (target median <= 5 ms)')
+          f'p95 {headline["p95_ms"]:.2f} ms, CPU {headline["cpu_median_ms"]:.2f} ms '
+          '(target median <= 5 ms)')
     for key, meaning in (('points_160_over_20', '8x the points (linear: <= 8)'),
                          ('area_1280x960_over_320x240', '16x the image area (flat: ~1)'),
                          ('snakes_10_over_1', '10x the snakes (linear: <= 10)'),
@@ -274,7 +293,9 @@ def main() -> None:
                           '16x the area, median over (snakes, points)'),
                          ('area_1280x960_over_320x240_max', '16x the area, worst')):
         if key in summary:
-            print(f'{key}: {summary[key]}x   {meaning}')
+            cpu = summary.get(f'{key}_cpu')
+            print(f'{key}: {summary[key]}x' + (f' (CPU time: {cpu}x)' if cpu else '')
+                  + f'   {meaning}')
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps({'summary': summary, 'rows': rows,
                                        'skipped': [list(s) for s in skipped]}, indent=2))
