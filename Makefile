@@ -60,7 +60,7 @@ test: lint pytest
 demo: build
 	@$(ENV) && install/grasp_bringup/lib/grasp_bringup/demo $(DEMO_ARGS)
 
-# BENCH_ARGS=--quick: a short run (about two minutes); results in bench/results.json.
+# BENCH_ARGS=--quick: a short run (about 1.5 minutes); results in bench/results.json.
 bench: build
 	@$(ENV) && python bench/run_all.py $(BENCH_ARGS)
 

@@ -18,8 +18,8 @@ bench/out/scaling.png the tracker's time against points and image area.
 
     source tools/env.sh && python bench/run_all.py [--quick] [--skip live_loop ...]
 
---quick: fewer frames and rows everywhere (about two and a half minutes); the full run
-takes about six on the 2-core build machine.
+--quick: fewer frames and rows everywhere (about 1.5 minutes); the full run
+takes about four on the 2-core build machine.
 Exit status 1 when a step failed (the others still run; its figures are null).
 """
 
