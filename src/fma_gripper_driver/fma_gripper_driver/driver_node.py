@@ -440,6 +440,11 @@ def main(args: list[str] | None = None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A signal that shuts the context down while the executor is between waits makes
+        # rclpy raise RCLError (a RuntimeError) instead: that is a clean stop too.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -423,6 +423,11 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A signal that shuts the context down while the executor is between waits makes
+        # rclpy raise RCLError (a RuntimeError) instead: that is a clean stop too.
+        if rclpy.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
