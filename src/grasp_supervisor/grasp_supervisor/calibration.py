@@ -63,8 +63,11 @@ def choose_chambers(
     by the cosine between its summed gain and ``direction``: with three chambers at 120°, two
     of them together often point where neither does alone. A subset qualifies when the pulse
     pressure would move the finger at least ``min_motion_px`` that way and its cosine is at
-    least ``min_alignment``; the best cosine wins (then the faster approach). Falls back to
-    ``fallback`` when the direction is unknown or nothing qualifies.
+    least ``min_alignment``, and every chamber of it moves the finger towards the target on
+    its own (a chamber pulling away may straighten the sum by cancelling a sideways part, but
+    it works against the grasp: its pressure pushes the object off); the best cosine wins
+    (then the faster approach). Falls back to ``fallback`` when the direction is unknown or
+    nothing qualifies.
     """
     direction = np.asarray(direction, dtype=float)
     norm = float(np.linalg.norm(direction))
@@ -75,6 +78,8 @@ def choose_chambers(
     names = list(gains)
     for size in range(1, len(names) + 1):
         for subset in combinations(names, size):
+            if any(alignment[c] <= 0.0 for c in subset):
+                continue
             total = np.sum([np.asarray(gains[c], dtype=float) for c in subset], axis=0)
             cosine = _cosine(total, unit)
             towards = float(total @ unit) * pulse_pa if norm > 0 else 0.0

@@ -119,3 +119,21 @@ def test_a_pulse_ends_early_when_the_finger_touches(world_kit):
                     and c.setpoints is not None and c.setpoints[0] > 0]
     assert len(pulse_frames) < 0.2 / world_kit.FRAME_S
     assert sup.phase is Phase.DONE
+
+
+def test_a_chamber_pulling_away_is_never_part_of_the_choice():
+    """Seen in a slip run: a (towards, slightly sideways) + b (away, sideways the other way)
+    summed to a straighter vector than a alone, and b's pressure pushed the bolt off."""
+    import numpy as np
+
+    from grasp_supervisor.calibration import choose_chambers
+
+    gains = {
+        'finger2_a': np.array([9.0, 0.3]) / 1e4,
+        'finger2_b': np.array([-4.4, -0.3]) / 1e4,
+        'finger2_c': np.array([-4.5, 0.2]) / 1e4,
+    }
+    choice = choose_chambers('finger2', 'bolt', gains, np.array([1.0, 0.0]), 1e4, 2.0, 0.5,
+                             ('finger2_a',))
+    assert choice.chambers == ('finger2_a',)
+    assert choice.source == 'calibrated'
