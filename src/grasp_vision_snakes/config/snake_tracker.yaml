@@ -44,6 +44,7 @@ snake_tracker:
     auto_reinitialize: true
     motion_prediction: true
     velocity_smoothing: 0.5
+    subpixel_outline: true
     reference_area_rate: 0.05
     settling_frames: 5
     loss:

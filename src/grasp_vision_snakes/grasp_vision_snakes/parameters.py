@@ -107,6 +107,8 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "object's velocity (beyond the paper)"),
     ParameterSpec('velocity_smoothing', 'tracker', 'weight of the newest displacement in the '
                   'velocity estimate', 0.0, 1.0),
+    ParameterSpec('subpixel_outline', 'tracker', 'publish each outline refined onto the edge '
+                  'to a fraction of a pixel (beyond the paper); tracking stays on whole pixels'),
     ParameterSpec('reference_area_rate', 'tracker', 'how fast the reference area (for '
                   'collapse detection) follows a good track', 0.0, 1.0),
     ParameterSpec('settling_frames', 'tracker', 'frames after an initialisation during which '

@@ -2,7 +2,9 @@
 
 Per frame: initialise the objects that ask for it (a polygon given by the user, or the
 largest region of the object's colour), fit every snake with the greedy iteration (all
-snakes in one batch), resample them, and judge each one (tracking, degraded or lost). A lost
+snakes in one batch), resample them, judge each one (tracking, degraded or lost), and give
+its outline refined to sub-pixel precision (:mod:`~grasp_vision_snakes.subpixel`; the snake
+tracked on to the next frame stays on whole pixels, as the greedy iteration wants). A lost
 snake is re-initialised from its colour when ``auto_reinitialize`` is on; otherwise, and when
 its colour is nowhere to be seen, it is reported lost and no polygon is given for it.
 
@@ -30,6 +32,7 @@ from grasp_vision_snakes.geometry import (
 )
 from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
 from grasp_vision_snakes.initialisation import polygon_from_colour
+from grasp_vision_snakes.subpixel import refine_outline
 from grasp_vision_snakes.track_status import (
     LossThresholds,
     TrackLevel,
@@ -53,6 +56,7 @@ class TrackerParameters:
     settling_frames: int = 5  # after an initialisation the reference area is the snake's
     motion_prediction: bool = True  # start each frame's fit shifted by the object's velocity
     velocity_smoothing: float = 0.5  # weight of the newest displacement in the velocity
+    subpixel_outline: bool = True  # publish the outline refined onto the edge (sub-pixel)
 
 
 @dataclass(frozen=True)
@@ -300,7 +304,11 @@ class SnakeTracker:
                 state.reference_area += rate * (area - state.reference_area)
         if note:
             message = f'{note}; {message}'
-        return ObjectResult(state.spec.name, snake.copy(), level, message, iterations, moved,
+        outline = snake.copy()
+        if params.subpixel_outline:
+            region = maps.regions[index]
+            outline = refine_outline(rgb, snake, maps.masks[index], (region.x0, region.y0))
+        return ObjectResult(state.spec.name, outline, level, message, iterations, moved,
                             area, energy, colour_fraction, edge_fraction)
 
 
