@@ -190,7 +190,7 @@ class SnakeTrackerNode(Node):
             return
         want_debug = self.publish_debug and self.debug_publisher.get_subscription_count() > 0
         try:
-            frame = self.pipeline.track(message, debug_image=want_debug)
+            frame = self.pipeline.track(message)
         except ImageDecodeError as error:
             self.decode_errors += 1
             now = time.monotonic()
@@ -199,14 +199,15 @@ class SnakeTrackerNode(Node):
                                         f'({self.decode_errors} so far)')
                 self._last_error_log = now
             return
+        # The control loop waits for the polygons: they go first, the debug image last.
         for name, polygon in frame.polygons.items():
             self.polygon_publishers[name].publish(polygon)
         self.frames += 1
         self._frame_times = [*self._frame_times[-99:], frame.process_seconds]
         frame.status.status.append(self._node_status())
         self.status_publisher.publish(frame.status)
-        if frame.debug_image is not None:
-            self.debug_publisher.publish(frame.debug_image)
+        if want_debug:
+            self.debug_publisher.publish(frame.make_debug_image())
 
     def _node_status(self) -> DiagnosticStatus:
         times = sorted(self._frame_times)
