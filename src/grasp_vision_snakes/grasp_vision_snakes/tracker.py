@@ -29,6 +29,7 @@ from grasp_vision_snakes.geometry import (
     remove_folds,
     resample,
     signed_area,
+    split_long_segments,
 )
 from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
 from grasp_vision_snakes.initialisation import polygon_from_colour
@@ -57,6 +58,9 @@ class TrackerParameters:
     motion_prediction: bool = True  # start each frame's fit shifted by the object's velocity
     velocity_smoothing: float = 0.5  # weight of the newest displacement in the velocity
     subpixel_outline: bool = True  # publish the outline refined onto the edge (sub-pixel)
+    # Longest segment of the published (refined) outline: a chord of 8 px cuts a fingertip of
+    # radius 16 px by 0.5 px, one of 4 px by 0.125 px. 0: the snake's own points only.
+    outline_max_segment_px: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -307,7 +311,9 @@ class SnakeTracker:
         outline = snake.copy()
         if params.subpixel_outline:
             region = maps.regions[index]
-            outline = refine_outline(rgb, snake, maps.masks[index], (region.x0, region.y0))
+            if params.outline_max_segment_px > 0:
+                outline = split_long_segments(outline, params.outline_max_segment_px)
+            outline = refine_outline(rgb, outline, maps.masks[index], (region.x0, region.y0))
         return ObjectResult(state.spec.name, outline, level, message, iterations, moved,
                             area, energy, colour_fraction, edge_fraction)
 
