@@ -123,6 +123,7 @@ class SnakeTrackerNode(Node):
         self.decode_errors = 0
         self._last_error_log = 0.0
         self._frame_times: list[float] = []
+        self._image_ages: list[float] = []  # s from each image's stamp to its arrival here
 
     def _object_parameters(self, name: str, overrides: dict | None = None):
         overrides = overrides or {}
@@ -185,6 +186,10 @@ class SnakeTrackerNode(Node):
         return response
 
     def _on_image(self, message: Image | CompressedImage) -> None:
+        arrived_ns = self.get_clock().now().nanoseconds
+        stamp = message.header.stamp
+        age = (arrived_ns - (stamp.sec * 1_000_000_000 + stamp.nanosec)) * 1e-9
+        self._image_ages = [*self._image_ages[-99:], age]
         if self.pipeline is None:
             self._publish_unconfigured(message)
             return
@@ -212,11 +217,14 @@ class SnakeTrackerNode(Node):
     def _node_status(self) -> DiagnosticStatus:
         times = sorted(self._frame_times)
         median = times[len(times) // 2] * 1000 if times else 0.0
+        ages = sorted(self._image_ages)
+        age = ages[len(ages) // 2] * 1000 if ages else 0.0
         return DiagnosticStatus(
             level=DiagnosticStatus.OK, name='snake_tracker', hardware_id='snake_tracker',
             message='tracking', values=[
                 KeyValue(key='frames', value=str(self.frames)),
                 KeyValue(key='process_ms_median', value=f'{median:.2f}'),
+                KeyValue(key='image_age_ms_median', value=f'{age:.2f}'),
                 KeyValue(key='decode_errors', value=str(self.decode_errors)),
             ])
 

@@ -86,6 +86,12 @@ def test_tracks_and_copies_the_image_header(ros_graph, tracker):
     assert disc.level == DiagnosticStatus.OK
     assert {v.key for v in disc.values} >= {'iterations', 'points_moved', 'area', 'energy'}
     assert report.header.stamp.sec == 5
+    node_status = next(s for s in report.status if s.hardware_id == 'snake_tracker')
+    values = {v.key: v.value for v in node_status.values}
+    assert values['frames'] == '5'
+    assert float(values['process_ms_median']) > 0
+    # stamps of 1970 (sec 1 … 5): decades old on arrival, and said so
+    assert float(values['image_age_ms_median']) > 1e12
 
 
 @pytest.mark.parametrize('encoding', ['bgr8', 'mono8'])
