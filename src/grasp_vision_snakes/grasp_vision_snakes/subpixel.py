@@ -34,14 +34,19 @@ from grasp_vision_snakes.energies import inward_normals
 PROFILE_HALF_LENGTH = 4
 
 
-def _surround(colours: np.ndarray, j: np.ndarray, min_contrast: float) -> np.ndarray:
-    """The snake's surroundings colour: median of the profiles whose outside is uniform."""
+def _surround(colours: np.ndarray, j: np.ndarray, snake: np.ndarray, snakes: int,
+              min_contrast: float) -> np.ndarray:
+    """Each point's surroundings colour (P, 3): the median, over its snake's points whose
+    outside is uniform, of the colour three pixels past the edge."""
     rows = np.arange(len(j))
     first, second = colours[rows, j + 2], colours[rows, j + 3]
     uniform = np.abs(first - second).sum(axis=1) < min_contrast
-    if not uniform.any():
-        return np.median(second, axis=0)
-    return np.median(second[uniform], axis=0)
+    medians = np.empty((snakes, 3))
+    for index in range(snakes):
+        own = snake == index
+        chosen = own & uniform
+        medians[index] = np.median(second[chosen if chosen.any() else own], axis=0)
+    return medians[snake]
 
 
 def _object_shares(window: np.ndarray, inside: np.ndarray, beyond: np.ndarray,
@@ -53,22 +58,22 @@ def _object_shares(window: np.ndarray, inside: np.ndarray, beyond: np.ndarray,
     ``surround`` colour) is one or two pixels: each pixel is unmixed into its shares of the
     three by least squares, the shares summing to one.
     """
-    contrast = inside - beyond  # (P, 3)
-    contrast2 = np.einsum('pc,pc->p', contrast, contrast)
-    usable = contrast2 >= min_contrast ** 2
-    offsets = window - beyond[:, None, :]
-    two = np.einsum('pkc,pc->pk', offsets, contrast) / np.where(usable, contrast2, 1.0)[:, None]
-    gap = surround[None, :] - beyond  # (P, 3)
-    neighbour = np.einsum('pc,pc->p', gap, gap) >= min_contrast ** 2
-    # Normal equations of I − N = a·(O − N) + g·(G − N), per point.
-    aa, gg = contrast2, np.einsum('pc,pc->p', gap, gap)
+    contrast = inside - beyond  # (P, 3) O − N
+    gap = surround - beyond  # (P, 3) G − N
+    offsets = window - beyond[:, None, :]  # (P, K, 3) I − N
+    aa = np.einsum('pc,pc->p', contrast, contrast)
+    gg = np.einsum('pc,pc->p', gap, gap)
     ag = np.einsum('pc,pc->p', contrast, gap)
-    determinant = aa * gg - ag * ag
-    neighbour &= determinant > 0.05 * aa * gg  # the three colours are not on one line
-    safe = np.where(neighbour, determinant, 1.0)
     ab = np.einsum('pkc,pc->pk', offsets, contrast)
     gb = np.einsum('pkc,pc->pk', offsets, gap)
-    three = (gg[:, None] * ab - ag[:, None] * gb) / safe[:, None]
+    floor = min_contrast ** 2
+    usable = aa >= floor
+    two = ab / np.where(usable, aa, 1.0)[:, None]
+    # Normal equations of I − N = a·(O − N) + g·(G − N), per point; only where the three
+    # colours are distinct and not on one line.
+    determinant = aa * gg - ag * ag
+    neighbour = (gg >= floor) & (determinant > 0.05 * aa * gg)
+    three = (gg[:, None] * ab - ag[:, None] * gb) / np.where(neighbour, determinant, 1.0)[:, None]
     share = np.where(neighbour[:, None], three, two)
     return np.clip(share, 0.0, 1.0), usable
 
@@ -87,12 +92,37 @@ def refine_outline(
     axis by at most ``PROFILE_HALF_LENGTH − 1`` px; points with no usable edge stay.
     ``min_contrast`` is the smallest colour difference |O − X| (RGB levels) trusted.
     """
-    points = np.asarray(points, dtype=np.float64)
+    return refine_outlines(rgb, [points], [mask], [mask_origin], min_contrast)[0]
+
+
+def refine_outlines(
+    rgb: np.ndarray,
+    snakes: list[np.ndarray],
+    masks: list[np.ndarray],
+    mask_origins: list[tuple[int, int]],
+    min_contrast: float = 24.0,
+) -> list[np.ndarray]:
+    """:func:`refine_outline` for several snakes at once (one mask and origin each).
+
+    One pass over all their points: numpy's per-call overhead, not arithmetic, is the cost
+    at these sizes, so three snakes cost about what one does.
+    """
+    snakes = [np.asarray(points, dtype=np.float64) for points in snakes]
+    refined = [points.copy() for points in snakes]
+    chosen = [i for i, points in enumerate(snakes) if len(points) >= 3]
+    if not chosen:
+        return refined
+    counts = np.array([len(snakes[i]) for i in chosen])
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    snake = np.repeat(np.arange(len(chosen)), counts)
+    local = np.arange(counts.sum()) - starts[snake]
+    points = np.concatenate([snakes[i] for i in chosen])
+    previous = points[starts[snake] + (local - 1) % counts[snake]]
+    following = points[starts[snake] + (local + 1) % counts[snake]]
     count = len(points)
-    if count < 3:
-        return points.copy()
     height, width = rgb.shape[:2]
-    outward = -inward_normals(points, np.roll(points, 1, axis=0), np.roll(points, -1, axis=0))
+
+    outward = -inward_normals(points, previous, following)
     along_x = np.abs(outward[:, 0]) >= np.abs(outward[:, 1])
     step = np.zeros((count, 2))
     step[along_x, 0] = np.sign(outward[along_x, 0])
@@ -106,27 +136,35 @@ def refine_outline(
     x = np.clip(pixels[..., 0].astype(np.intp), 0, width - 1)
     y = np.clip(pixels[..., 1].astype(np.intp), 0, height - 1)
     colours = rgb[y, x].astype(np.float64)  # (P, T, 3)
-    mx, my = x - mask_origin[0], y - mask_origin[1]
-    in_mask = (mx >= 0) & (my >= 0) & (mx < mask.shape[1]) & (my < mask.shape[0])
-    is_object = np.zeros(x.shape, dtype=bool)
-    is_object[in_mask] = mask[my[in_mask], mx[in_mask]] > 0
+    # Every mask in one flat buffer: pixel (mx, my) of snake s at offset[s] + my·w[s] + mx.
+    flat = np.concatenate([masks[i].ravel() for i in chosen] + [np.zeros(1, np.uint8)])
+    shapes = np.array([masks[i].shape for i in chosen], dtype=np.intp).reshape(-1, 2)
+    offsets = np.concatenate([[0], np.cumsum(shapes[:, 0] * shapes[:, 1])[:-1]])
+    origins = np.array([mask_origins[i] for i in chosen], dtype=np.intp).reshape(-1, 2)
+    mx = x - origins[snake, 0][:, None]
+    my = y - origins[snake, 1][:, None]
+    mask_w, mask_h = shapes[snake, 1][:, None], shapes[snake, 0][:, None]
+    in_mask = (mx >= 0) & (my >= 0) & (mx < mask_w) & (my < mask_h)
+    index = np.where(in_mask, offsets[snake][:, None] + my * mask_w + mx, len(flat) - 1)
+    is_object = flat[index] > 0
 
     # j: the last object pixel before a non-object one, the one nearest the point; it
-    # needs two pixels inside it and two beyond it in the profile.
+    # needs two pixels inside it and three beyond it in the profile.
     change = is_object[:, :-1] & ~is_object[:, 1:]  # (P, T-1): pixel k object, k+1 not
-    allowed = np.zeros(change.shape[1], dtype=bool)
-    allowed[2:-2] = True
-    change &= allowed[None]
+    change[:, :2] = False
+    change[:, -2:] = False
     found = change.any(axis=1)
-    distance = np.where(change, np.abs(t[:-1] + 0.5)[None], np.inf)
-    j = np.argmin(distance, axis=1)  # index into t
+    j = np.argmin(np.where(change, np.abs(t[:-1] + 0.5)[None], np.inf), axis=1)  # into t
     rows = np.arange(count)
     inside = colours[rows, j - 2]  # O: two pixels in from the last object pixel
     beyond = colours[rows, j + 3]  # the first pixel sure to be past the edge
     window = colours[rows[:, None], j[:, None] + np.arange(-1, 3)[None]]  # (P, 4, 3)
-    surround = _surround(colours, j, min_contrast)
+    surround = _surround(colours, j, snake, len(chosen), min_contrast)
     share, usable = _object_shares(window, inside, beyond, surround, min_contrast)
     usable &= found
     # Pixels j−1 … j+2 hold the edge: it lies their total object share past j−1's inner side.
     edge = t[j - 1] - 0.5 + share.sum(axis=1)
-    return np.where(usable[:, None], base + edge[:, None] * step, points)
+    moved = np.where(usable[:, None], base + edge[:, None] * step, points)
+    for k, i in enumerate(chosen):
+        refined[i] = moved[starts[k]:starts[k] + counts[k]]
+    return refined

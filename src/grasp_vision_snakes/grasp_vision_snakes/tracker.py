@@ -33,7 +33,7 @@ from grasp_vision_snakes.geometry import (
 )
 from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
 from grasp_vision_snakes.initialisation import polygon_from_colour
-from grasp_vision_snakes.subpixel import refine_outline
+from grasp_vision_snakes.subpixel import refine_outlines
 from grasp_vision_snakes.track_status import (
     LossThresholds,
     TrackLevel,
@@ -256,10 +256,26 @@ class SnakeTracker:
                     int(fit.iterations[index]), int(fit.points_moved[index]),
                     float(fit.energy[index]), notes[state.spec.name],
                 )
+            if self.params.subpixel_outline:
+                self._refine(results, rgb, [s.spec.name for s in active], maps)
         return [
             results.get(name) or ObjectResult(name, None, TrackLevel.ERROR, state.lost_reason)
             for name, state in self._states.items()
         ]
+
+    def _refine(self, results: dict[str, ObjectResult], rgb: np.ndarray, names: list[str],
+                maps: FeatureMaps) -> None:
+        """Give every tracked object its sub-pixel outline (all in one batch)."""
+        spacing = self.params.outline_max_segment_px
+        chosen = [(i, n) for i, n in enumerate(names) if results[n].polygon is not None]
+        outlines = [results[n].polygon for _, n in chosen]
+        if spacing > 0:
+            outlines = [split_long_segments(outline, spacing) for outline in outlines]
+        refined = refine_outlines(
+            rgb, outlines, [maps.masks[i] for i, _ in chosen],
+            [(maps.regions[i].x0, maps.regions[i].y0) for i, _ in chosen])
+        for (_, name), outline in zip(chosen, refined, strict=True):
+            results[name] = replace(results[name], polygon=outline)
 
     def _judge(
         self, state: _ObjectState, rgb: np.ndarray, snake: Points, maps: FeatureMaps,
@@ -308,13 +324,7 @@ class SnakeTracker:
                 state.reference_area += rate * (area - state.reference_area)
         if note:
             message = f'{note}; {message}'
-        outline = snake.copy()
-        if params.subpixel_outline:
-            region = maps.regions[index]
-            if params.outline_max_segment_px > 0:
-                outline = split_long_segments(outline, params.outline_max_segment_px)
-            outline = refine_outline(rgb, outline, maps.masks[index], (region.x0, region.y0))
-        return ObjectResult(state.spec.name, outline, level, message, iterations, moved,
+        return ObjectResult(state.spec.name, snake.copy(), level, message, iterations, moved,
                             area, energy, colour_fraction, edge_fraction)
 
 
