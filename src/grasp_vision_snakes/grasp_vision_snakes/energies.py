@@ -16,6 +16,7 @@ The paper's weights α, β, γ, δ then weigh terms of equal range, which is wha
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -30,13 +31,21 @@ def window_offsets(window: int) -> np.ndarray:
     Ordered by distance from the centre, so that among equal energies the smallest move
     wins (``argmin`` takes the first): a point that has nothing to gain stays put.
     """
+    return _window_offsets(window).copy()
+
+
+@lru_cache(maxsize=16)
+def _window_offsets(window: int) -> np.ndarray:
+    """:func:`window_offsets`, computed once per window size (read-only: it is shared)."""
     if window < 3 or window % 2 == 0:
         raise ValueError(f'window must be odd and at least 3, got {window}')
     half = window // 2
     ys, xs = np.mgrid[-half:half + 1, -half:half + 1]
     offsets = np.column_stack([xs.ravel(), ys.ravel()]).astype(np.float64)
     order = np.lexsort((offsets[:, 0], offsets[:, 1], np.hypot(offsets[:, 0], offsets[:, 1])))
-    return offsets[order]
+    offsets = offsets[order]
+    offsets.flags.writeable = False
+    return offsets
 
 
 @dataclass(frozen=True)
@@ -54,30 +63,52 @@ class WindowVectors:
         forward = nxt[:, None, :] - candidates
         return cls(back, forward, vector_length(back), vector_length(forward))
 
+    @classmethod
+    def of_planes(cls, planes: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> WindowVectors:
+        """The same from candidates stored as x and y planes (2, K, P), the layout
+        :mod:`greedy` computes in (the fields are (P, K, 2) and (P, K) views of it)."""
+        back = planes - prev.T[:, None, :]
+        forward = nxt.T[:, None, :] - planes
+        return cls(back.transpose(2, 1, 0), forward.transpose(2, 1, 0),
+                   np.hypot(back[0], back[1]).T, np.hypot(forward[0], forward[1]).T)
 
-def continuity_energy(vectors: WindowVectors, mean_spacing: np.ndarray) -> np.ndarray:
+
+def continuity_energy(
+    vectors: WindowVectors, mean_spacing: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
     """Equations 3–4: max(|d̄ − |v_i||, |d̄ − |v_{i+1}||), zeroed where it is ≤ 0.1·d̄.
 
     ``mean_spacing`` is d̄ per point (P,), the mean segment length of that point's snake.
     The zone of equal (zero) energy around the ideal spacing stops neighbours oscillating.
+    ``out``: a (P, K) float64 array to write into (the greedy iteration reuses its buffers).
     """
     d = mean_spacing[:, None]
-    energy = np.maximum(np.abs(d - vectors.back_length), np.abs(d - vectors.forward_length))
-    return np.where(energy - 0.1 * d > 0.0, energy, 0.0)
+    energy = np.subtract(d, vectors.back_length, out=out)
+    np.abs(energy, out=energy)
+    np.maximum(energy, np.abs(d - vectors.forward_length), out=energy)
+    energy *= energy > 0.1 * d  # e > t exactly when e − t > 0 (IEEE: no rounding to 0)
+    return energy
 
 
-def curvature_energy(vectors: WindowVectors) -> np.ndarray:
+def curvature_energy(vectors: WindowVectors, out: np.ndarray | None = None) -> np.ndarray:
     """Equation 5: |v_i/|v_i| − v_{i+1}/|v_{i+1}||², in [0, 4] (2 − 2·cos of the turn).
 
     For unit vectors |a − b|² = 2 − 2·a·b. A candidate on top of a neighbour has no
-    direction; it gets the maximum, 4.
+    direction; it gets the maximum, 4. ``out``: as for :func:`continuity_energy`.
     """
     back, forward = vectors.back, vectors.forward
     lengths = vectors.back_length * vectors.forward_length
-    dot = back[..., 0] * forward[..., 0] + back[..., 1] * forward[..., 1]
+    energy = np.multiply(back[..., 0], forward[..., 0], out=out)
+    energy += back[..., 1] * forward[..., 1]  # a·b
+    energy *= 2.0
     with np.errstate(divide='ignore', invalid='ignore'):
-        energy = 2.0 - 2.0 * dot / lengths
-    return np.where(lengths > 0, energy, 4.0)
+        energy /= lengths
+    np.subtract(2.0, energy, out=energy)
+    np.copyto(energy, 4.0, where=~(lengths > 0))
+    return energy
+
+
+_LEFT_OF = np.array([1.0, -1.0])  # (dx, dy) · this, reversed: (dy, −dx), the left normal
 
 
 def inward_normals(points: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> np.ndarray:
@@ -89,25 +120,27 @@ def inward_normals(points: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> np.
     to_prev = prev - points
     to_next = nxt - points
     with np.errstate(divide='ignore', invalid='ignore'):
-        bisector = np.nan_to_num(
-            to_prev / vector_length(to_prev)[:, None] + to_next / vector_length(to_next)[:, None]
-        )
+        bisector = to_prev / vector_length(to_prev)[:, None]
+        bisector += to_next / vector_length(to_next)[:, None]
+    # A neighbour on top of the point: 0/0, no direction (the bisector is then the chord's).
+    np.copyto(bisector, 0.0, where=np.isnan(bisector))
     chord = nxt - prev
-    left = np.column_stack([chord[:, 1], -chord[:, 0]])
-    straight = vector_length(bisector) < 1e-9
-    bisector[straight] = left[straight]
-    side = bisector[:, 0] * left[:, 0] + bisector[:, 1] * left[:, 1]
-    bisector[side < 0] *= -1.0
+    left = chord[:, ::-1] * _LEFT_OF
+    np.copyto(bisector, left, where=(vector_length(bisector) < 1e-9)[:, None])
+    side = bisector[:, 0] * left[:, 0]
+    side += bisector[:, 1] * left[:, 1]
+    np.negative(bisector, out=bisector, where=(side < 0)[:, None])
     length = vector_length(bisector)[:, None]
     with np.errstate(divide='ignore', invalid='ignore'):
-        return np.where(length > 0, bisector / length, 0.0)
+        bisector /= length
+    np.copyto(bisector, 0.0, where=~(length > 0))
+    return bisector
 
 
 def classify_regions(object_fraction: np.ndarray, threshold: float) -> np.ndarray:
     """INSIDE when over ``threshold`` of the window is object colour, OUTSIDE under 1 − it."""
-    region = np.full(object_fraction.shape, EDGE, dtype=np.int8)
-    region[object_fraction > threshold] = INSIDE
-    region[object_fraction < 1.0 - threshold] = OUTSIDE
+    region = (object_fraction > threshold).astype(np.int8)  # INSIDE 1, else EDGE 0
+    np.copyto(region, OUTSIDE, where=object_fraction < 1.0 - threshold)
     return region
 
 
@@ -118,8 +151,9 @@ def balloon_energy(offsets: np.ndarray, normals: np.ndarray, regions: np.ndarray
     reverse (pull inward). Candidates on the tangent line itself (the current position
     among them) get 0.
     """
-    side = np.sign(normals @ offsets.T)  # (P, K): +1 on the object side
-    return regions[:, None].astype(np.float64) * side
+    # region · sign(n·o), +1 on the object side for INSIDE, computed as sign((region · n)·o):
+    # region is −1, 0 or +1, and negation is exact.
+    return np.sign((regions[:, None] * normals) @ offsets.T)  # (P, K)
 
 
 def normalise_window(energy: np.ndarray, floor: float) -> np.ndarray:
@@ -134,3 +168,20 @@ def normalise_image(gradient: np.ndarray, floor: float) -> np.ndarray:
     low = gradient.min(axis=1, keepdims=True)
     spread = np.maximum(gradient.max(axis=1, keepdims=True) - low, floor)
     return (low - gradient) / spread
+
+
+def normalise_windows(terms: np.ndarray, floors: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """:func:`normalise_window` of a (T, P, K) stack of terms at once, into ``out``.
+
+    ``floors`` is (T, 1, 1). One reduction for all the terms instead of one per term (numpy's
+    per-call overhead dominates at these sizes). The image term goes in as the gradient g:
+    (g − g_min) / spread is exactly −(g_min − g) / spread, :func:`normalise_image`'s value
+    negated (IEEE subtraction and division are symmetric in sign), so weigh it by −γ.
+    """
+    low = terms.min(axis=2, keepdims=True)
+    spread = terms.max(axis=2, keepdims=True)
+    spread -= low
+    np.maximum(spread, floors, out=spread)
+    np.subtract(terms, low, out=out)
+    out /= spread
+    return out

@@ -12,12 +12,19 @@ The paper makes this "one trip around the snake"; here it is done for all moves 
 reverting the moves that touch an offending segment until none is left (usually one round).
 
 Several snakes are concatenated into one :class:`SnakeBatch` so that three snakes cost about
-what one does: numpy's per-call overhead, not arithmetic, dominates at these sizes.
+what one does: numpy's per-call overhead, not arithmetic, dominates at these sizes. For the
+same reason an iteration makes as few numpy calls as it can: what stays fixed during a fit is
+computed once (:class:`_FitConstants`), the three normalised terms are one stack, and the
+validation tests exactly only the few segment pairs whose bounding boxes overlap. Each value
+is computed by the same floating-point operations as the term-by-term definitions in
+:mod:`~grasp_vision_snakes.energies` and :mod:`~grasp_vision_snakes.geometry`: the fit is the
+same to the bit.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -28,8 +35,7 @@ from grasp_vision_snakes.energies import (
     continuity_energy,
     curvature_energy,
     inward_normals,
-    normalise_image,
-    normalise_window,
+    normalise_windows,
     window_offsets,
 )
 from grasp_vision_snakes.features import FeatureMaps
@@ -80,6 +86,11 @@ class SnakeBatch:
             counts=counts,
         )
 
+    @cached_property
+    def starts(self) -> np.ndarray:
+        """(S,) batch index of each snake's first point (a snake's points are contiguous)."""
+        return np.concatenate([[0], np.cumsum(self.counts)[:-1]]).astype(np.intp)
+
     def split(self, points: np.ndarray) -> list[np.ndarray]:
         return np.split(points, np.cumsum(self.counts)[:-1])
 
@@ -98,6 +109,63 @@ class StepResult:
     proposed: np.ndarray  # (P, 2) the position of least energy of each point
 
 
+class _FitConstants:
+    """What stays fixed during one fit, computed once instead of every iteration.
+
+    The window's offsets, the image bounds, the floors and weights of the normalised terms,
+    buffers for them, and for each point where its snake's maps lie in the flat feature
+    buffers (the per-snake constants of :meth:`FeatureMaps.flat_index`, gathered per point).
+
+    Memory layout: window position k of point p is element [k, p] of (K, P) arrays, x and y
+    in separate planes (2, K, P). numpy runs its inner loops over the last axis; it is then
+    P long (not 2, nor K), and the reductions over each point's window (min, max) go over
+    the first axis, element-wise over whole rows. The functions of :mod:`energies` see the
+    same arrays as their (P, K) transposes, so they read as the paper's terms.
+    """
+
+    def __init__(
+        self, batch: SnakeBatch, maps: FeatureMaps, params: GreedyParameters,
+        offsets: np.ndarray, image_size: tuple[int, int],
+    ):
+        width, height = image_size
+        self.maps, self.params, self.offsets = maps, params, offsets
+        self.offset_planes = np.ascontiguousarray(offsets.T)[:, :, None]  # (2, K, 1)
+        self.image_last = np.array([width - 1, height - 1], dtype=np.float64).reshape(2, 1, 1)
+        snake = batch.snake
+        corner = np.vstack([maps.x0[snake], maps.y0[snake]])  # (2, P)
+        size = np.vstack([maps.widths[snake], maps.heights[snake]])
+        self.origin = corner.astype(np.float64)[:, None, :]  # (2, 1, P)
+        self.last = (size - 1).astype(np.float64)[:, None, :]  # (2, 1, P)
+        self.row = size[0].astype(np.float64)  # (P,) a row's length
+        self.start = maps.offsets[snake].astype(np.float64)  # (P,)
+        count = len(snake)
+        self.rows = np.arange(count)
+        self.floors = np.array(
+            [params.continuity_floor, params.curvature_floor, params.image_floor]
+        ).reshape(3, 1, 1)
+        # α, β (per point: corners relax it), and −γ: the stack holds g, not E_image = −g.
+        self.weights = np.empty((3, count, 1))
+        self.weights[0], self.weights[2] = params.alpha, -params.gamma
+        # E_cont, E_curv and g, then the same normalised and weighted: (3, P, K) views.
+        self.raw = np.empty((3, len(offsets), count)).transpose(0, 2, 1)
+        self.terms = np.empty((3, len(offsets), count)).transpose(0, 2, 1)
+
+    def flat_index(self, planes: np.ndarray) -> np.ndarray:
+        """Buffer index of pixels (2, K, P) in point p's snake's maps, clamped: (K, P).
+
+        :meth:`FeatureMaps.flat_index` in floating point (exact: the values are integers far
+        below 2**53), without its per-call gathering of each snake's constants.
+        """
+        cell = np.rint(planes)
+        cell -= self.origin
+        np.maximum(cell, 0.0, out=cell)
+        np.minimum(cell, self.last, out=cell)
+        index = cell[1] * self.row
+        index += cell[0]
+        index += self.start
+        return index.astype(np.intp)
+
+
 def greedy_step(
     points: np.ndarray,
     batch: SnakeBatch,
@@ -107,42 +175,54 @@ def greedy_step(
     image_size: tuple[int, int],
 ) -> StepResult:
     """Evaluate every window position of every point against the current snakes."""
+    return _greedy_step(points, batch, _FitConstants(batch, maps, params, offsets, image_size))
+
+
+def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) -> StepResult:
+    """:func:`greedy_step` with the fit's constants (equation 2 for every candidate)."""
+    params, maps = fixed.params, fixed.maps
     prev, nxt = points[batch.prev], points[batch.next]
-    width, height = image_size
-    candidates = points[:, None, :] + offsets[None]
-    np.clip(candidates[..., 0], 0, width - 1, out=candidates[..., 0])
-    np.clip(candidates[..., 1], 0, height - 1, out=candidates[..., 1])
+    planes = fixed.offset_planes + points.T[:, None, :]  # (2, K, P): x, y of each candidate
+    np.maximum(planes, 0.0, out=planes)  # np.clip to the image, without its wrapper
+    np.minimum(planes, fixed.image_last, out=planes)
+    candidates = planes.transpose(2, 1, 0)  # (P, K, 2)
 
     segment = vector_length(nxt - points)
     mean_spacing = (batch.per_snake_sum(segment) / batch.counts)[batch.snake]
-    vectors = WindowVectors.of(candidates, prev, nxt)
-    continuity = normalise_window(continuity_energy(vectors, mean_spacing), params.continuity_floor)
-    raw_curvature = curvature_energy(vectors)
-    curvature = normalise_window(raw_curvature, params.curvature_floor)
-    edge = maps.edge[maps.flat_index(batch.snake[:, None], candidates)]
-    image = normalise_image(edge, params.image_floor)
-    fraction = maps.fraction[maps.flat_index(batch.snake, points)]
-    regions = classify_regions(fraction, params.balloon_threshold)
-    balloon = balloon_energy(offsets, inward_normals(points, prev, nxt), regions)
+    vectors = WindowVectors.of_planes(planes, prev, nxt)
+    raw = fixed.raw
+    continuity_energy(vectors, mean_spacing, out=raw[0])
+    curvature_energy(vectors, out=raw[1])
+    pixel = fixed.flat_index(planes)
+    edge = maps.edge[pixel].T  # (P, K)
+    raw[2] = edge
+    terms = normalise_windows(raw, fixed.floors, out=fixed.terms)
+    # Offset (0, 0) comes first: its pixel is the point's own (clamping to the image, then
+    # to the region inside it, is clamping to the region).
+    regions = classify_regions(maps.fraction[pixel[0]], params.balloon_threshold)
+    balloon = balloon_energy(fixed.offsets, inward_normals(points, prev, nxt), regions)
 
-    beta = np.full(len(points), params.beta)
+    weights = fixed.weights
     if params.corner_relaxation:
         # Williams & Shah: no curvature penalty where the contour really has a corner, i.e.
         # the curvature of the current position (offset 0 comes first) is a local maximum,
         # above a threshold, on a strong edge.
-        here = raw_curvature[:, 0]
-        corner = (
-            (here >= here[batch.prev]) & (here >= here[batch.next])
-            & (here > params.corner_curvature) & (edge[:, 0] > params.corner_edge)
-        )
-        beta[corner] = 0.0
+        here = raw[1, :, 0]
+        corner = here >= here[batch.prev]
+        corner &= here >= here[batch.next]
+        corner &= here > params.corner_curvature
+        corner &= edge[:, 0] > params.corner_edge
+        np.multiply(~corner, params.beta, out=weights[1, :, 0])  # β, or 0 at a corner
+    else:
+        weights[1] = params.beta
 
-    total = (
-        params.alpha * continuity + beta[:, None] * curvature
-        + params.gamma * image + params.delta * balloon
-    )
-    best = np.argmin(total, axis=1)
-    rows = np.arange(len(points))
+    terms *= weights  # α·E_cont, β·E_curv, −γ·(normalised g) = γ·E_image
+    total = np.add(terms[0], terms[1])
+    total += terms[2]
+    balloon *= params.delta
+    total += balloon
+    best = total.argmin(axis=1)
+    rows = fixed.rows
     best[total[rows, best] > total[:, 0] - params.min_energy_gain] = 0
     return StepResult(candidates, total, candidates[rows, best])
 
@@ -152,26 +232,62 @@ def turn_cosines(points: np.ndarray, batch: SnakeBatch) -> np.ndarray:
     return turn_cosine(points - points[batch.prev], points[batch.next] - points)
 
 
+def _rows_differ(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(P,) whether point p of ``a`` differs from point p of ``b`` ((P, 2) arrays).
+
+    Float64 and C-contiguous: the (x, y) rows compared as complex numbers, one call
+    instead of a comparison and a reduction (complex equality is equality of both parts).
+    """
+    if a.dtype == b.dtype == np.float64 and a.flags.c_contiguous and b.flags.c_contiguous:
+        return (a.view(np.complex128) != b.view(np.complex128))[:, 0]
+    return np.any(a != b, axis=1)
+
+
+def _near_pairs(
+    a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j) of the segments a0[i]→a1[i], b0[j]→b1[j] whose bounding boxes overlap.
+
+    The box half of :func:`segments_intersect` over all pairs: few pass it, and only they
+    need its straddle test (which is the costly half).
+    """
+    # x and y planes, contiguous: (2, A, 1) against (2, 1, B), numpy's inner loops over B.
+    a_low = np.ascontiguousarray(np.minimum(a0, a1).T)[:, :, None]
+    a_high = np.ascontiguousarray(np.maximum(a0, a1).T)[:, :, None]
+    b_low = np.ascontiguousarray(np.minimum(b0, b1).T)[:, None, :]
+    b_high = np.ascontiguousarray(np.maximum(b0, b1).T)[:, None, :]
+    near = a_low <= b_high
+    near &= b_low <= a_high
+    return np.divmod(np.flatnonzero(near[0] & near[1]), len(b0))
+
+
 def _offending_moves(
     old: np.ndarray, new: np.ndarray, batch: SnakeBatch, min_spacing: float, min_cosine: float
 ) -> np.ndarray:
     """Moved points of ``new`` that take part in an invalid configuration (P,) bool."""
     following = batch.next
-    moved = np.any(new != old, axis=1)
+    moved = _rows_differ(new, old)
     if not moved.any():
         return moved
-    bad_segment = vector_length(new[following] - new) < min_spacing
-    tested = np.flatnonzero(moved | moved[following])
     ends = new[following]
-    hits = segments_intersect(new[tested][:, None], ends[tested][:, None], new[None], ends[None])
-    other = np.arange(len(new))[None]
-    hits &= batch.snake[tested][:, None] == batch.snake[other]
-    hits &= (other != tested[:, None]) & (other != following[tested][:, None])
-    hits &= following[other] != tested[:, None]
-    bad_segment[tested] |= hits.any(axis=1)
-    bad_segment |= hits.any(axis=0)
-    folds = (turn_cosines(new, batch) < min_cosine) & (turn_cosines(old, batch) >= min_cosine)
-    bad_segment |= folds | folds[following]
+    bad_segment = vector_length(ends - new) < min_spacing
+    # Segments with a moved end against every segment of their snake but themselves and
+    # their neighbours (which share an end with them).
+    tested = np.flatnonzero(moved | moved[following])
+    row, other = _near_pairs(new[tested], ends[tested], new, ends)
+    segment = tested[row]
+    keep = (other != segment) & (other != following[segment]) & (following[other] != segment)
+    if len(batch.counts) > 1:
+        keep &= batch.snake[other] == batch.snake[segment]
+    segment, other = segment[keep], other[keep]
+    if len(segment):
+        hits = segments_intersect(new[segment], ends[segment], new[other], ends[other])
+        bad_segment[segment[hits]] = True
+        bad_segment[other[hits]] = True
+    sharp = turn_cosines(new, batch) < min_cosine
+    if sharp.any():  # a fold is a sharp turn that was not one before
+        folds = sharp & (turn_cosines(old, batch) >= min_cosine)
+        bad_segment |= folds | folds[following]
     # A point is an endpoint of its own segment and of its predecessor's.
     offending = (bad_segment | bad_segment[batch.prev]) & moved
     flipped = np.sign(batch.signed_areas(new)) != np.sign(batch.signed_areas(old))
@@ -185,20 +301,26 @@ def _valid_positions(
     """Which ``candidates`` (K, 2) point ``index`` may move to, all else staying (K,)."""
     prev, nxt = batch.prev[index], batch.next[index]
     before, after = batch.prev[prev], batch.next[nxt]
-    own = np.flatnonzero(batch.snake == batch.snake[index])
+    first = batch.starts[batch.snake[index]]
+    own = slice(first, first + batch.counts[batch.snake[index]])  # its snake's segments
     starts, ends = points[own], points[batch.next[own]]
-    ok = vector_length(candidates - points[prev]) >= min_spacing
-    ok &= vector_length(points[nxt] - candidates) >= min_spacing
-    for a, b, skip in ((points[prev], None, (before, prev, index)),
-                       (None, points[nxt], (prev, index, nxt))):
-        seg_start = np.broadcast_to(a, candidates.shape) if a is not None else candidates
-        seg_end = np.broadcast_to(b, candidates.shape) if b is not None else candidates
-        hits = segments_intersect(seg_start[:, None], seg_end[:, None], starts[None], ends[None])
-        hits[:, np.isin(own, skip)] = False
-        ok &= ~hits.any(axis=1)
-    ok &= turn_cosine(points[prev] - points[before], candidates - points[prev]) >= min_cosine
-    ok &= turn_cosine(candidates - points[prev], points[nxt] - candidates) >= min_cosine
-    ok &= turn_cosine(points[nxt] - candidates, points[after] - points[nxt]) >= min_cosine
+    at_prev, at_next = points[prev], points[nxt]
+    back, forward = candidates - at_prev, at_next - candidates
+    ok = (vector_length(back) >= min_spacing) & (vector_length(forward) >= min_spacing)
+    # Its two new segments, prev → c and c → next, against the snake's others.
+    count = len(candidates)
+    seg_start = np.concatenate([np.broadcast_to(at_prev, candidates.shape), candidates])
+    seg_end = np.concatenate([candidates, np.broadcast_to(at_next, candidates.shape)])
+    row, column = _near_pairs(seg_start, seg_end, starts, ends)
+    adjacent = np.array([[before, prev, index], [prev, index, nxt]]) - first
+    keep = (column[:, None] != adjacent[row // count]).all(axis=1)
+    row, column = row[keep], column[keep]
+    if len(row):
+        hits = segments_intersect(seg_start[row], seg_end[row], starts[column], ends[column])
+        ok[row[hits] % count] = False
+    ok &= turn_cosine(at_prev - points[before], back) >= min_cosine
+    ok &= turn_cosine(back, forward) >= min_cosine
+    ok &= turn_cosine(forward, points[after] - at_next) >= min_cosine
     return ok
 
 
@@ -277,16 +399,16 @@ def fit_snakes(
     is back where it was two iterations ago (only oscillating: the last state is as good).
     """
     batch = SnakeBatch.of(snakes)
-    offsets = window_offsets(params.window)
+    fixed = _FitConstants(batch, maps, params, window_offsets(params.window), image_size)
     points = np.concatenate(snakes).astype(np.float64)
     iterations = np.zeros(len(snakes), dtype=np.intp)
     moved_total = np.zeros(len(snakes), dtype=np.intp)
     before_last = np.full_like(points, np.nan)
     step = None
     for iteration in range(1, params.max_iterations + 1):
-        step = greedy_step(points, batch, maps, params, offsets, image_size)
+        step = _greedy_step(points, batch, fixed)
         new = keep_valid_moves(points, step, batch, params.min_spacing, params.max_turn_degrees)
-        progressing = np.any(new != points, axis=1) & np.any(new != before_last, axis=1)
+        progressing = _rows_differ(new, points) & _rows_differ(new, before_last)
         moved_per_snake = np.bincount(batch.snake, weights=progressing, minlength=len(snakes))
         iterations[moved_per_snake > 0] = iteration
         moved_total += moved_per_snake.astype(np.intp)
