@@ -101,10 +101,14 @@ def curvature_energy(vectors: WindowVectors, out: np.ndarray | None = None) -> n
     energy = np.multiply(back[..., 0], forward[..., 0], out=out)
     energy += back[..., 1] * forward[..., 1]  # a·b
     energy *= 2.0
+    directed = lengths > 0
+    if directed.all():
+        energy /= lengths
+        return np.subtract(2.0, energy, out=energy)
     with np.errstate(divide='ignore', invalid='ignore'):
         energy /= lengths
     np.subtract(2.0, energy, out=energy)
-    np.copyto(energy, 4.0, where=~(lengths > 0))
+    np.copyto(energy, 4.0, where=~directed)
     return energy
 
 
@@ -117,14 +121,23 @@ def inward_normals(points: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> np.
     The object is on the left of the direction of travel (y down: left of (dx, dy) is
     (dy, −dx)). Where the neighbours are collinear the bisector is the chord's normal.
     """
-    to_prev = prev - points
-    to_next = nxt - points
+    to_neighbours = np.stack((prev - points, nxt - points))
+    return inward_normals_of(to_neighbours, vector_length(to_neighbours), nxt - prev)
+
+
+def inward_normals_of(
+    to_neighbours: np.ndarray, distances: np.ndarray, chord: np.ndarray
+) -> np.ndarray:
+    """:func:`inward_normals` from what the greedy iteration has at hand.
+
+    ``to_neighbours`` (2, P, 2) is p_{i−1} − p_i and p_{i+1} − p_i, ``distances`` (2, P)
+    their lengths, ``chord`` (P, 2) p_{i+1} − p_{i−1}.
+    """
     with np.errstate(divide='ignore', invalid='ignore'):
-        bisector = to_prev / vector_length(to_prev)[:, None]
-        bisector += to_next / vector_length(to_next)[:, None]
+        unit = to_neighbours / distances[..., None]
+    bisector = unit[0] + unit[1]
     # A neighbour on top of the point: 0/0, no direction (the bisector is then the chord's).
     np.copyto(bisector, 0.0, where=np.isnan(bisector))
-    chord = nxt - prev
     left = chord[:, ::-1] * _LEFT_OF
     np.copyto(bisector, left, where=(vector_length(bisector) < 1e-9)[:, None])
     side = bisector[:, 0] * left[:, 0]

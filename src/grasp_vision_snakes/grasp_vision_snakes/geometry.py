@@ -13,6 +13,20 @@ import numpy as np
 Points = np.ndarray  # (N, 2) float64, (x, y)
 
 
+def following(values: np.ndarray) -> np.ndarray:
+    """values[i + 1] for every i, the first after the last: ``np.roll(values, -1, axis=0)``.
+
+    The same array, several times cheaper than np.roll on a snake's few points (these run
+    every frame on every snake).
+    """
+    return np.concatenate((values[1:], values[:1]))
+
+
+def preceding(values: np.ndarray) -> np.ndarray:
+    """values[i − 1] for every i, the last before the first: ``np.roll(values, 1, axis=0)``."""
+    return np.concatenate((values[-1:], values[:-1]))
+
+
 class InvalidPolygonError(ValueError):
     """A polygon that cannot be a snake: too few points, NaN, or no area."""
 
@@ -33,7 +47,7 @@ def as_polygon(points, min_points: int = 3) -> Points:
     if not np.all(np.isfinite(array)):
         raise InvalidPolygonError('polygon has NaN or infinite coordinates')
     if len(array):
-        array = array[np.any(array != np.roll(array, 1, axis=0), axis=1)]
+        array = array[np.any(array != preceding(array), axis=1)]
     if len(array) < min_points:
         raise InvalidPolygonError(
             f'polygon needs at least {min_points} distinct points, got {len(array)}'
@@ -46,13 +60,13 @@ def as_polygon(points, min_points: int = 3) -> Points:
 def signed_area(points: Points) -> float:
     """Shoelace area; negative for the tracker's winding (object on the left, y down)."""
     x, y = points[:, 0], points[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return 0.5 * float(np.dot(x, following(y)) - np.dot(following(x), y))
 
 
 def centroid(points: Points) -> np.ndarray:
     """Area centroid of the polygon (the mean of its points where it has no area)."""
     x, y = points[:, 0], points[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    xn, yn = following(x), following(y)
     cross = x * yn - xn * y
     area = cross.sum() / 2.0
     if abs(area) < 1e-9:
@@ -80,7 +94,7 @@ def turn_cosine(incoming: np.ndarray, outgoing: np.ndarray) -> np.ndarray:
 
 def segment_lengths(points: Points) -> np.ndarray:
     """Length of segment i, from point i to point i + 1 (closing segment last)."""
-    return vector_length(np.roll(points, -1, axis=0) - points)
+    return vector_length(following(points) - points)
 
 
 def resample(points: Points, min_length: float, max_length: float) -> Points:
@@ -99,7 +113,7 @@ def resample(points: Points, min_length: float, max_length: float) -> Points:
 def _chord_crosses(points: Points, before: int, after: int) -> bool:
     """Would the chord points[before] → points[after] cross a segment not touching them?"""
     n = len(points)
-    starts, ends = points, np.roll(points, -1, axis=0)
+    starts, ends = points, following(points)
     hits = segments_intersect(points[before][None], points[after][None], starts, ends)
     index = np.arange(n)
     touching = np.isin(index, [before, after]) | np.isin((index + 1) % n, [before, after])
@@ -144,7 +158,7 @@ def split_long_segments(points: Points, max_length: float) -> Points:
     pieces = np.maximum(np.ceil(lengths / max_length).astype(int), 1)
     if np.all(pieces == 1):
         return points
-    nxt = np.roll(points, -1, axis=0)
+    nxt = following(points)
     owner = np.repeat(np.arange(len(points)), pieces)
     fraction = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces))
     fraction = fraction / pieces[owner]
@@ -157,9 +171,9 @@ def remove_folds(points: Points, max_turn_degrees: float = 120.0) -> Points:
     Removes every other such point per call (never two neighbours at once) and never goes
     below 3 points.
     """
-    cosines = turn_cosine(points - np.roll(points, 1, axis=0), np.roll(points, -1, axis=0) - points)
+    cosines = turn_cosine(points - preceding(points), following(points) - points)
     spikes = cosines < np.cos(np.radians(max_turn_degrees))
-    spikes &= ~np.roll(spikes, 1)
+    spikes &= ~preceding(spikes)
     if not spikes.any() or len(points) - spikes.sum() < 3:
         return points
     return points[~spikes]
@@ -208,7 +222,7 @@ def segments_intersect(
 def self_intersecting_segments(points: Points) -> np.ndarray:
     """Boolean (N,) mask of segments that cross a non-adjacent segment of the polygon."""
     n = len(points)
-    start, end = points, np.roll(points, -1, axis=0)
+    start, end = points, following(points)
     hits = segments_intersect(start[:, None], end[:, None], start[None], end[None])
     index = np.arange(n)
     gap = np.abs(index[:, None] - index[None])
@@ -221,7 +235,7 @@ def points_in_polygon(points: np.ndarray, polygon: Points) -> np.ndarray:
     """Even-odd rule, vectorised: which of ``points`` (M, 2) lie inside ``polygon``."""
     x, y = points[:, 0:1], points[:, 1:2]
     x0, y0 = polygon[:, 0], polygon[:, 1]
-    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    x1, y1 = following(x0), following(y0)
     straddles = (y0 > y) != (y1 > y)
     with np.errstate(divide='ignore', invalid='ignore'):
         crossing_x = x0 + (y - y0) * (x1 - x0) / (y1 - y0)

@@ -34,7 +34,7 @@ from grasp_vision_snakes.energies import (
     classify_regions,
     continuity_energy,
     curvature_energy,
-    inward_normals,
+    inward_normals_of,
     normalise_windows,
     window_offsets,
 )
@@ -85,6 +85,11 @@ class SnakeBatch:
             next=starts[snake] + (local + 1) % counts[snake],
             counts=counts,
         )
+
+    @cached_property
+    def around(self) -> np.ndarray:
+        """(2, P) ``prev`` and ``next``: both neighbours of every point in one index."""
+        return np.stack((self.prev, self.next))
 
     @cached_property
     def starts(self) -> np.ndarray:
@@ -181,14 +186,16 @@ def greedy_step(
 def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) -> StepResult:
     """:func:`greedy_step` with the fit's constants (equation 2 for every candidate)."""
     params, maps = fixed.params, fixed.maps
-    prev, nxt = points[batch.prev], points[batch.next]
+    around = points[batch.around]  # (2, P, 2): p_{i−1}, p_{i+1}
+    prev, nxt = around
+    to_around = around - points
+    distance = vector_length(to_around)  # |p_{i−1} − p_i|, |p_{i+1} − p_i|
     planes = fixed.offset_planes + points.T[:, None, :]  # (2, K, P): x, y of each candidate
     np.maximum(planes, 0.0, out=planes)  # np.clip to the image, without its wrapper
     np.minimum(planes, fixed.image_last, out=planes)
     candidates = planes.transpose(2, 1, 0)  # (P, K, 2)
 
-    segment = vector_length(nxt - points)
-    mean_spacing = (batch.per_snake_sum(segment) / batch.counts)[batch.snake]
+    mean_spacing = (batch.per_snake_sum(distance[1]) / batch.counts)[batch.snake]
     vectors = WindowVectors.of_planes(planes, prev, nxt)
     raw = fixed.raw
     continuity_energy(vectors, mean_spacing, out=raw[0])
@@ -200,7 +207,8 @@ def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) ->
     # Offset (0, 0) comes first: its pixel is the point's own (clamping to the image, then
     # to the region inside it, is clamping to the region).
     regions = classify_regions(maps.fraction[pixel[0]], params.balloon_threshold)
-    balloon = balloon_energy(fixed.offsets, inward_normals(points, prev, nxt), regions)
+    normals = inward_normals_of(to_around, distance, nxt - prev)
+    balloon = balloon_energy(fixed.offsets, normals, regions)
 
     weights = fixed.weights
     if params.corner_relaxation:
@@ -208,8 +216,7 @@ def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) ->
         # the curvature of the current position (offset 0 comes first) is a local maximum,
         # above a threshold, on a strong edge.
         here = raw[1, :, 0]
-        corner = here >= here[batch.prev]
-        corner &= here >= here[batch.next]
+        corner = (here >= here[batch.around]).all(axis=0)
         corner &= here > params.corner_curvature
         corner &= edge[:, 0] > params.corner_edge
         np.multiply(~corner, params.beta, out=weights[1, :, 0])  # β, or 0 at a corner
@@ -243,22 +250,35 @@ def _rows_differ(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.any(a != b, axis=1)
 
 
-def _near_pairs(
-    a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(i, j) of the segments a0[i]→a1[i], b0[j]→b1[j] whose bounding boxes overlap.
+def _cosines(incoming: np.ndarray, outgoing: np.ndarray, norms: np.ndarray) -> np.ndarray:
+    """:func:`turn_cosine` given norms = |incoming|·|outgoing| (lengths the caller has)."""
+    cosine = incoming[..., 0] * outgoing[..., 0]
+    cosine += incoming[..., 1] * outgoing[..., 1]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        cosine /= norms
+    np.copyto(cosine, -1.0, where=~(norms > 0))
+    return cosine
 
-    The box half of :func:`segments_intersect` over all pairs: few pass it, and only they
+
+def _boxes(starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding boxes of segments (N, 2) → (N, 2): their low and high corners, (2, N) each.
+
+    As x and y planes, contiguous, so that :func:`_near_pairs` loops over segments.
+    """
+    return np.minimum(starts, ends).T.copy(), np.maximum(starts, ends).T.copy()
+
+
+def _near_pairs(
+    a_low: np.ndarray, a_high: np.ndarray, b_low: np.ndarray, b_high: np.ndarray
+) -> np.ndarray:
+    """(A, B) whether the boxes of :func:`_boxes` of segments a and b overlap.
+
+    The box half of :func:`segments_intersect`, over all pairs: few pass it, and only they
     need its straddle test (which is the costly half).
     """
-    # x and y planes, contiguous: (2, A, 1) against (2, 1, B), numpy's inner loops over B.
-    a_low = np.ascontiguousarray(np.minimum(a0, a1).T)[:, :, None]
-    a_high = np.ascontiguousarray(np.maximum(a0, a1).T)[:, :, None]
-    b_low = np.ascontiguousarray(np.minimum(b0, b1).T)[:, None, :]
-    b_high = np.ascontiguousarray(np.maximum(b0, b1).T)[:, None, :]
-    near = a_low <= b_high
-    near &= b_low <= a_high
-    return np.divmod(np.flatnonzero(near[0] & near[1]), len(b0))
+    near = a_low[:, :, None] <= b_high[:, None, :]
+    near &= b_low[:, None, :] <= a_high[:, :, None]
+    return near[0] & near[1]
 
 
 def _offending_moves(
@@ -269,12 +289,16 @@ def _offending_moves(
     moved = _rows_differ(new, old)
     if not moved.any():
         return moved
+    incoming = new - new[batch.prev]  # segment prev → i; segment i → next is incoming[next]
+    length = vector_length(incoming)
     ends = new[following]
-    bad_segment = vector_length(ends - new) < min_spacing
+    bad_segment = length[following] < min_spacing
     # Segments with a moved end against every segment of their snake but themselves and
     # their neighbours (which share an end with them).
     tested = np.flatnonzero(moved | moved[following])
-    row, other = _near_pairs(new[tested], ends[tested], new, ends)
+    low, high = _boxes(new, ends)
+    near = _near_pairs(low[:, tested], high[:, tested], low, high)
+    row, other = np.divmod(np.flatnonzero(near), len(new))
     segment = tested[row]
     keep = (other != segment) & (other != following[segment]) & (following[other] != segment)
     if len(batch.counts) > 1:
@@ -284,7 +308,7 @@ def _offending_moves(
         hits = segments_intersect(new[segment], ends[segment], new[other], ends[other])
         bad_segment[segment[hits]] = True
         bad_segment[other[hits]] = True
-    sharp = turn_cosines(new, batch) < min_cosine
+    sharp = _cosines(incoming, incoming[following], length * length[following]) < min_cosine
     if sharp.any():  # a fold is a sharp turn that was not one before
         folds = sharp & (turn_cosines(old, batch) >= min_cosine)
         bad_segment |= folds | folds[following]
@@ -303,24 +327,32 @@ def _valid_positions(
     before, after = batch.prev[prev], batch.next[nxt]
     first = batch.starts[batch.snake[index]]
     own = slice(first, first + batch.counts[batch.snake[index]])  # its snake's segments
-    starts, ends = points[own], points[batch.next[own]]
     at_prev, at_next = points[prev], points[nxt]
-    back, forward = candidates - at_prev, at_next - candidates
-    ok = (vector_length(back) >= min_spacing) & (vector_length(forward) >= min_spacing)
-    # Its two new segments, prev → c and c → next, against the snake's others.
     count = len(candidates)
-    seg_start = np.concatenate([np.broadcast_to(at_prev, candidates.shape), candidates])
-    seg_end = np.concatenate([candidates, np.broadcast_to(at_next, candidates.shape)])
-    row, column = _near_pairs(seg_start, seg_end, starts, ends)
-    adjacent = np.array([[before, prev, index], [prev, index, nxt]]) - first
-    keep = (column[:, None] != adjacent[row // count]).all(axis=1)
-    row, column = row[keep], column[keep]
+    # The chain before → prev → c → next → after, for every candidate c.
+    chain = np.empty((4, count, 2))
+    chain[0] = at_prev - points[before]
+    np.subtract(candidates, at_prev, out=chain[1])
+    np.subtract(at_next, candidates, out=chain[2])
+    chain[3] = points[after] - at_next
+    length = vector_length(chain)
+    ok = (length[1] >= min_spacing) & (length[2] >= min_spacing)
+    turns = _cosines(chain[:-1], chain[1:], length[:-1] * length[1:])  # at prev, c, next
+    ok &= (turns >= min_cosine).all(axis=0)
+    # Its two new segments, prev → c and c → next, against the snake's others.
+    seg_start, seg_end = np.empty((2, count, 2)), np.empty((2, count, 2))
+    seg_start[0], seg_start[1] = at_prev, candidates
+    seg_end[0], seg_end[1] = candidates, at_next
+    seg_start, seg_end = seg_start.reshape(-1, 2), seg_end.reshape(-1, 2)
+    starts, ends = points[own], points[batch.next[own]]
+    near = _near_pairs(*_boxes(seg_start, seg_end), *_boxes(starts, ends))
+    near = near.reshape(2, count, -1)
+    near[0, :, [before - first, prev - first, index - first]] = False  # adjacent segments
+    near[1, :, [prev - first, index - first, nxt - first]] = False
+    row, column = np.divmod(np.flatnonzero(near), near.shape[2])
     if len(row):
         hits = segments_intersect(seg_start[row], seg_end[row], starts[column], ends[column])
         ok[row[hits] % count] = False
-    ok &= turn_cosine(at_prev - points[before], back) >= min_cosine
-    ok &= turn_cosine(back, forward) >= min_cosine
-    ok &= turn_cosine(forward, points[after] - at_next) >= min_cosine
     return ok
 
 
@@ -372,7 +404,9 @@ def keep_valid_moves(
 
 def _energy_at(step: StepResult, positions: np.ndarray) -> np.ndarray:
     """Total energy of each point at ``positions`` (one of its candidates)."""
-    chosen = np.all(step.candidates == positions[:, None, :], axis=2)
+    candidates = step.candidates
+    chosen = candidates[..., 0] == positions[:, None, 0]
+    chosen &= candidates[..., 1] == positions[:, None, 1]
     return step.energies[np.arange(len(positions)), np.argmax(chosen, axis=1)]
 
 
