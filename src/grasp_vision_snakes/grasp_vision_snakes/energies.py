@@ -133,17 +133,25 @@ def inward_normals_of(
     ``to_neighbours`` (2, P, 2) is p_{i−1} − p_i and p_{i+1} − p_i, ``distances`` (2, P)
     their lengths, ``chord`` (P, 2) p_{i+1} − p_{i−1}.
     """
-    with np.errstate(divide='ignore', invalid='ignore'):
-        unit = to_neighbours / distances[..., None]
-    bisector = unit[0] + unit[1]
-    # A neighbour on top of the point: 0/0, no direction (the bisector is then the chord's).
-    np.copyto(bisector, 0.0, where=np.isnan(bisector))
+    if (distances > 0).all():
+        bisector = to_neighbours[0] / distances[0][:, None]
+        bisector += to_neighbours[1] / distances[1][:, None]
+    else:  # a neighbour on top of the point: 0/0, no direction (then the chord's normal)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            bisector = to_neighbours[0] / distances[0][:, None]
+            bisector += to_neighbours[1] / distances[1][:, None]
+        np.copyto(bisector, 0.0, where=np.isnan(bisector))
     left = chord[:, ::-1] * _LEFT_OF
-    np.copyto(bisector, left, where=(vector_length(bisector) < 1e-9)[:, None])
+    straight = vector_length(bisector) < 1e-9
+    if straight.any():
+        np.copyto(bisector, left, where=straight[:, None])
     side = bisector[:, 0] * left[:, 0]
     side += bisector[:, 1] * left[:, 1]
     np.negative(bisector, out=bisector, where=(side < 0)[:, None])
     length = vector_length(bisector)[:, None]
+    if (length > 0).all():
+        bisector /= length
+        return bisector
     with np.errstate(divide='ignore', invalid='ignore'):
         bisector /= length
     np.copyto(bisector, 0.0, where=~(length > 0))

@@ -131,6 +131,8 @@ def remove_short_segments(points: Points, min_length: float) -> Points:
     kept: set[tuple[float, ...]] = set()  # segments that cannot go (by their endpoints)
     while len(points) > 3:
         lengths = segment_lengths(points)
+        if not (lengths < min_length).any():  # the common case, without the scan below
+            break
         order = np.argsort(lengths)
         shortest = next((int(i) for i in order if lengths[i] < min_length
                          and tuple(points[i]) + tuple(points[(i + 1) % len(points)]) not in kept),

@@ -92,6 +92,11 @@ class SnakeBatch:
         return np.stack((self.prev, self.next))
 
     @cached_property
+    def snake_twice(self) -> np.ndarray:
+        """(2P,) ``snake`` and ``snake + S``: two sets of per-snake sums in one bincount."""
+        return np.concatenate((self.snake, self.snake + len(self.counts)))
+
+    @cached_property
     def starts(self) -> np.ndarray:
         """(S,) batch index of each snake's first point (a snake's points are contiguous)."""
         return np.concatenate([[0], np.cumsum(self.counts)[:-1]]).astype(np.intp)
@@ -254,9 +259,13 @@ def _cosines(incoming: np.ndarray, outgoing: np.ndarray, norms: np.ndarray) -> n
     """:func:`turn_cosine` given norms = |incoming|·|outgoing| (lengths the caller has)."""
     cosine = incoming[..., 0] * outgoing[..., 0]
     cosine += incoming[..., 1] * outgoing[..., 1]
+    directed = norms > 0
+    if directed.all():
+        cosine /= norms
+        return cosine
     with np.errstate(divide='ignore', invalid='ignore'):
         cosine /= norms
-    np.copyto(cosine, -1.0, where=~(norms > 0))
+    np.copyto(cosine, -1.0, where=~directed)
     return cosine
 
 
@@ -285,26 +294,31 @@ def _offending_moves(
     old: np.ndarray, new: np.ndarray, batch: SnakeBatch, min_spacing: float, min_cosine: float
 ) -> np.ndarray:
     """Moved points of ``new`` that take part in an invalid configuration (P,) bool."""
-    following = batch.next
+    following, preceding = batch.next, batch.prev
     moved = _rows_differ(new, old)
     if not moved.any():
         return moved
-    incoming = new - new[batch.prev]  # segment prev → i; segment i → next is incoming[next]
+    incoming = new - new[preceding]  # segment prev → i; segment i → next is incoming[next]
     length = vector_length(incoming)
     ends = new[following]
     bad_segment = length[following] < min_spacing
     # Segments with a moved end against every segment of their snake but themselves and
-    # their neighbours (which share an end with them).
+    # their neighbours (which share an end with them); the exact test only where the
+    # bounding boxes overlap, which is rare.
     tested = np.flatnonzero(moved | moved[following])
     low, high = _boxes(new, ends)
     near = _near_pairs(low[:, tested], high[:, tested], low, high)
-    row, other = np.divmod(np.flatnonzero(near), len(new))
-    segment = tested[row]
-    keep = (other != segment) & (other != following[segment]) & (following[other] != segment)
-    if len(batch.counts) > 1:
-        keep &= batch.snake[other] == batch.snake[segment]
-    segment, other = segment[keep], other[keep]
-    if len(segment):
+    rows = np.arange(len(tested))
+    near[rows, tested] = False
+    near[rows, following[tested]] = False
+    near[rows, preceding[tested]] = False
+    pairs = np.flatnonzero(near)
+    if len(pairs):
+        row, other = np.divmod(pairs, len(new))
+        segment = tested[row]
+        if len(batch.counts) > 1:
+            same = batch.snake[other] == batch.snake[segment]
+            segment, other = segment[same], other[same]
         hits = segments_intersect(new[segment], ends[segment], new[other], ends[other])
         bad_segment[segment[hits]] = True
         bad_segment[other[hits]] = True
@@ -313,9 +327,16 @@ def _offending_moves(
         folds = sharp & (turn_cosines(old, batch) >= min_cosine)
         bad_segment |= folds | folds[following]
     # A point is an endpoint of its own segment and of its predecessor's.
-    offending = (bad_segment | bad_segment[batch.prev]) & moved
-    flipped = np.sign(batch.signed_areas(new)) != np.sign(batch.signed_areas(old))
-    return offending | (flipped[batch.snake] & moved)
+    offending = (bad_segment | bad_segment[preceding]) & moved
+    # Winding: both shoelace sums (SnakeBatch.signed_areas) in one bincount.
+    old_ends = old[following]
+    cross = np.concatenate((new[:, 0] * ends[:, 1] - ends[:, 0] * new[:, 1],
+                            old[:, 0] * old_ends[:, 1] - old_ends[:, 0] * old[:, 1]))
+    areas = 0.5 * np.bincount(batch.snake_twice, weights=cross, minlength=2 * len(batch.counts))
+    flipped = np.sign(areas[:len(batch.counts)]) != np.sign(areas[len(batch.counts):])
+    if flipped.any():
+        offending |= flipped[batch.snake] & moved
+    return offending
 
 
 def _valid_positions(
@@ -442,12 +463,22 @@ def fit_snakes(
     for iteration in range(1, params.max_iterations + 1):
         step = _greedy_step(points, batch, fixed)
         new = keep_valid_moves(points, step, batch, params.min_spacing, params.max_turn_degrees)
-        progressing = _rows_differ(new, points) & _rows_differ(new, before_last)
-        moved_per_snake = np.bincount(batch.snake, weights=progressing, minlength=len(snakes))
-        iterations[moved_per_snake > 0] = iteration
-        moved_total += moved_per_snake.astype(np.intp)
+        progressing = _rows_differ(new, points)
+        if progressing.any():
+            progressing &= _rows_differ(new, before_last)
+        if len(snakes) == 1:
+            moved = np.count_nonzero(progressing)
+            if moved:
+                iterations[0] = iteration
+                moved_total[0] += moved
+        else:
+            moved_per_snake = np.bincount(batch.snake, weights=progressing,
+                                          minlength=len(snakes))
+            iterations[moved_per_snake > 0] = iteration
+            moved_total += moved_per_snake.astype(np.intp)
+            moved = progressing.any()
         before_last, points = points, new
-        if not progressing.any():
+        if not moved:
             break
     energy = _energy_at(step, points) if step is not None else np.zeros(len(points))
     mean_energy = batch.per_snake_sum(energy) / batch.counts
