@@ -76,15 +76,14 @@ class SnakeBatch:
     @classmethod
     def of(cls, snakes: list[np.ndarray]) -> SnakeBatch:
         counts = np.array([len(s) for s in snakes], dtype=np.intp)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
-        snake = np.repeat(np.arange(len(snakes)), counts)
-        local = np.arange(counts.sum()) - starts[snake]
-        return cls(
-            snake=snake,
-            prev=starts[snake] + (local - 1) % counts[snake],
-            next=starts[snake] + (local + 1) % counts[snake],
-            counts=counts,
-        )
+        ends = np.cumsum(counts)
+        starts = ends - counts
+        index = np.arange(counts.sum())
+        prev, nxt = index - 1, index + 1
+        prev[starts] = ends - 1  # each snake closes on itself
+        nxt[ends - 1] = starts
+        return cls(snake=np.repeat(np.arange(len(snakes)), counts), prev=prev, next=nxt,
+                   counts=counts)
 
     @cached_property
     def around(self) -> np.ndarray:
@@ -142,11 +141,10 @@ class _FitConstants:
         self.offset_planes = np.ascontiguousarray(offsets.T)[:, :, None]  # (2, K, 1)
         self.image_last = np.array([width - 1, height - 1], dtype=np.float64).reshape(2, 1, 1)
         snake = batch.snake
-        corner = np.vstack([maps.x0[snake], maps.y0[snake]])  # (2, P)
-        size = np.vstack([maps.widths[snake], maps.heights[snake]])
-        self.origin = corner.astype(np.float64)[:, None, :]  # (2, 1, P)
-        self.last = (size - 1).astype(np.float64)[:, None, :]  # (2, 1, P)
-        self.row = size[0].astype(np.float64)  # (P,) a row's length
+        size = np.array((maps.widths, maps.heights), dtype=np.float64)[:, snake]  # (2, P)
+        self.origin = np.array((maps.x0, maps.y0), dtype=np.float64)[:, None, snake]  # (2, 1, P)
+        self.last = (size - 1.0)[:, None, :]  # (2, 1, P)
+        self.row = size[0]  # (P,) a row's length
         self.start = maps.offsets[snake].astype(np.float64)  # (P,)
         count = len(snake)
         self.rows = np.arange(count)
