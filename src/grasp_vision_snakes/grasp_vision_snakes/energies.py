@@ -54,23 +54,31 @@ class WindowVectors:
 
     back: np.ndarray  # (P, K, 2) v_i
     forward: np.ndarray  # (P, K, 2) v_{i+1}
-    back_length: np.ndarray  # (P, K) |v_i|
-    forward_length: np.ndarray  # (P, K) |v_{i+1}|
+    lengths: np.ndarray  # (2, P, K) |v_i| and |v_{i+1}|
+
+    @property
+    def back_length(self) -> np.ndarray:
+        return self.lengths[0]
+
+    @property
+    def forward_length(self) -> np.ndarray:
+        return self.lengths[1]
 
     @classmethod
     def of(cls, candidates: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> WindowVectors:
         back = candidates - prev[:, None, :]
         forward = nxt[:, None, :] - candidates
-        return cls(back, forward, vector_length(back), vector_length(forward))
+        return cls(back, forward, np.stack((vector_length(back), vector_length(forward))))
 
     @classmethod
     def of_planes(cls, planes: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> WindowVectors:
         """The same from candidates stored as x and y planes (2, K, P), the layout
         :mod:`greedy` computes in (the fields are (P, K, 2) and (P, K) views of it)."""
-        back = planes - prev.T[:, None, :]
-        forward = nxt.T[:, None, :] - planes
-        return cls(back.transpose(2, 1, 0), forward.transpose(2, 1, 0),
-                   np.hypot(back[0], back[1]).T, np.hypot(forward[0], forward[1]).T)
+        vectors = np.empty((2, *planes.shape))  # v_i, v_{i+1}; x, y; K; P
+        np.subtract(planes, prev.T[:, None, :], out=vectors[0])
+        np.subtract(nxt.T[:, None, :], planes, out=vectors[1])
+        return cls(vectors[0].transpose(2, 1, 0), vectors[1].transpose(2, 1, 0),
+                   np.hypot(vectors[:, 0], vectors[:, 1]).transpose(0, 2, 1))
 
 
 def continuity_energy(
@@ -83,9 +91,8 @@ def continuity_energy(
     ``out``: a (P, K) float64 array to write into (the greedy iteration reuses its buffers).
     """
     d = mean_spacing[:, None]
-    energy = np.subtract(d, vectors.back_length, out=out)
-    np.abs(energy, out=energy)
-    np.maximum(energy, np.abs(d - vectors.forward_length), out=energy)
+    deviation = np.abs(d - vectors.lengths)  # both vectors at once
+    energy = np.maximum(deviation[0], deviation[1], out=out)
     energy *= energy > 0.1 * d  # e > t exactly when e − t > 0 (IEEE: no rounding to 0)
     return energy
 
@@ -97,7 +104,7 @@ def curvature_energy(vectors: WindowVectors, out: np.ndarray | None = None) -> n
     direction; it gets the maximum, 4. ``out``: as for :func:`continuity_energy`.
     """
     back, forward = vectors.back, vectors.forward
-    lengths = vectors.back_length * vectors.forward_length
+    lengths = vectors.lengths[0] * vectors.lengths[1]
     energy = np.multiply(back[..., 0], forward[..., 0], out=out)
     energy += back[..., 1] * forward[..., 1]  # a·b
     energy *= 2.0

@@ -142,10 +142,12 @@ class _FitConstants:
         self.image_last = np.array([width - 1, height - 1], dtype=np.float64).reshape(2, 1, 1)
         snake = batch.snake
         size = np.array((maps.widths, maps.heights), dtype=np.float64)[:, snake]  # (2, P)
-        self.origin = np.array((maps.x0, maps.y0), dtype=np.float64)[:, None, snake]  # (2, 1, P)
-        self.last = (size - 1.0)[:, None, :]  # (2, 1, P)
+        origin = np.array((maps.x0, maps.y0), dtype=np.float64)[:, snake]  # (2, P)
+        self.low = origin[:, None, :]  # (2, 1, P): the region's first and last pixel
+        self.high = (origin + size - 1.0)[:, None, :]
         self.row = size[0]  # (P,) a row's length
-        self.start = maps.offsets[snake].astype(np.float64)  # (P,)
+        # Buffer index of pixel (x, y): start + (y − y0)·width + (x − x0).
+        self.start = maps.offsets[snake] - origin[1] * size[0] - origin[0]  # (P,)
         count = len(snake)
         self.rows = np.arange(count)
         self.floors = np.array(
@@ -165,9 +167,8 @@ class _FitConstants:
         below 2**53), without its per-call gathering of each snake's constants.
         """
         cell = np.rint(planes)
-        cell -= self.origin
-        np.maximum(cell, 0.0, out=cell)
-        np.minimum(cell, self.last, out=cell)
+        np.maximum(cell, self.low, out=cell)
+        np.minimum(cell, self.high, out=cell)
         index = cell[1] * self.row
         index += cell[0]
         index += self.start
