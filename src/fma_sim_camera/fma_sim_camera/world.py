@@ -339,16 +339,22 @@ class World:
         return outline_distance(truth[a], truth[b])
 
     def layers(self) -> list[Layer]:
-        """What the camera sees, back to front: table, objects, fingers, palm, arm."""
+        """What the camera sees, back to front: table, objects, arm, palm, fingers.
+
+        The fingers hang below the palm's lower edge and nothing reaches the palm or the
+        arm, so only the order of what overlaps matters; this one puts the parts that
+        move least first, where the renderer keeps them composited while they stay put
+        (the palm and arm while the fingers squeeze).
+        """
         layers: list[Layer] = []
         if self._table is not None and self.scenario.table is not None:
             layers.append(Layer(self._table, self.scenario.table.color, shaded=False))
         polygons = self._object_polygons()
         layers += [Layer(polygons[o.name], o.color) for o in self.scenario.objects]
-        layers += [Layer(self._fingers[f.name].polygon, f.color) for f in self.scenario.fingers]
         arm = self.scenario.arm
-        layers.append(Layer(self.scene.palm_polygon(self._z), arm.color))
         layers.append(Layer(self.scene.arm_polygon(self._z), arm.color))
+        layers.append(Layer(self.scene.palm_polygon(self._z), arm.color))
+        layers += [Layer(self._fingers[f.name].polygon, f.color) for f in self.scenario.fingers]
         return layers
 
     def render(self) -> np.ndarray:
