@@ -25,6 +25,8 @@ from fma_sim_camera.kinematics import FingerPose, backbone
 
 #: Rows of the silhouette added near its lowest point (for the round tip).
 _CAP_ROWS = 10
+#: Their heights above the lowest point, in radii.
+_CAP_SHAPE = 1.0 - np.cos(np.linspace(0.0, 0.5 * math.pi, _CAP_ROWS))
 
 
 def centre_line_world(pose: FingerPose, mount_angle: float, samples: int) -> np.ndarray:
@@ -43,38 +45,55 @@ def silhouette(centre_px: np.ndarray, radius_px: float, tolerance_px: float = 0.
     :mod:`geometry`): down the left side, round the tip, up the right side.
     """
     c = np.asarray(centre_px, dtype=float)
-    top = c[0, 1]
-    lowest = int(np.argmax(c[:, 1]))
-    bottom = c[lowest, 1] + radius_px
-    rows = np.arange(top, bottom, 1.0)
-    cap = bottom - radius_px * (1.0 - np.cos(np.linspace(0.0, 0.5 * math.pi, _CAP_ROWS)))
-    rows = np.unique(np.concatenate((rows, cap[cap > top], [bottom])))
+    cx = np.ascontiguousarray(c[:, 0])
+    cy = np.ascontiguousarray(c[:, 1])
+    top = cy[0]
+    lowest = int(np.argmax(cy))
+    bottom = cy[lowest] + radius_px
+    cap = bottom - radius_px * _CAP_SHAPE
+    rows = np.sort(np.concatenate((np.arange(top, bottom, 1.0), cap[cap > top], [bottom])))
+    rows = rows[np.concatenate(([True], rows[1:] != rows[:-1]))]  # np.unique, faster
     # Only centre points within R of a row matter; y runs monotonically down the centre
-    # line, so they form one window of indices per row.
-    y = np.maximum.accumulate(c[:, 1])
+    # line, so they form one window of indices per row. (Arrays are window × rows: numpy
+    # reduces much faster across the long axis.)
+    y = np.maximum.accumulate(cy)
     first = np.searchsorted(y, rows - radius_px, side='left')
     last = np.searchsorted(y, rows + radius_px, side='right')
     window = max(int((last - first).max()), 1)
-    index = first[:, None] + np.arange(window)[None, :]
-    valid = index < last[:, None]
-    index = np.minimum(index, len(c) - 1)
-    dy = rows[:, None] - c[index, 1]
+    index = first + np.arange(window)[:, None]
+    valid = index < last
+    np.minimum(index, len(c) - 1, out=index)
+    dy = rows - cy.take(index)
     inside = valid & (np.abs(dy) <= radius_px)
     half = np.sqrt(np.maximum(radius_px * radius_px - dy * dy, 0.0))
-    cx = c[index, 0]
-    left = np.where(inside, cx - half, np.inf).min(axis=1)
-    right = np.where(inside, cx + half, -np.inf).max(axis=1)
+    half[~inside] = -np.inf  # then x − half is +inf and x + half −inf: out of min and max
+    x = cx.take(index)
+    left = (x - half).min(axis=0)
+    right = (x + half).max(axis=0)
     # The lowest row touches the tube in one point: its two ends coincide.
-    left[-1] = right[-1] = c[lowest, 0]
-    outline = np.concatenate(
-        (np.column_stack((left, rows)), np.column_stack((right[-2::-1], rows[-2::-1])))
-    )
+    left[-1] = right[-1] = cx[lowest]
+    outline = np.empty((2 * len(rows) - 1, 2))
+    outline[:len(rows), 0] = left
+    outline[:len(rows), 1] = rows
+    outline[len(rows):, 0] = right[-2::-1]
+    outline[len(rows):, 1] = rows[-2::-1]
     if tolerance_px > 0.0:
         # OpenCV simplifies in float32; keep the float64 originals of the vertices it kept,
         # so that polygons at other arm heights stay exact translations of each other.
         rounded = outline.astype(np.float32)
         kept = cv2.approxPolyDP(rounded.reshape(-1, 1, 2), tolerance_px, True).reshape(-1, 2)
         if len(kept) >= 3:
-            matches = np.all(rounded[None, :, :] == kept[:, None, :], axis=2)
-            outline = outline[np.unique(np.argmax(matches, axis=1))]
+            outline = outline[_first_indices(rounded, np.ascontiguousarray(kept))]
     return outline
+
+
+def _first_indices(points: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """Sorted unique indices of the first row of ``points`` equal to each row of ``wanted``.
+
+    Rows of two float32 are compared as one 64-bit word (a sort and a binary search
+    instead of comparing every pair).
+    """
+    keys = points.view(np.uint64).ravel()
+    order = np.argsort(keys, kind='stable')
+    found = order[np.searchsorted(keys[order], wanted.view(np.uint64).ravel())]
+    return np.unique(found)

@@ -32,8 +32,8 @@ def object_on_left(polygon: np.ndarray) -> np.ndarray:
 def bounding_box(polygon: np.ndarray) -> tuple[float, float, float, float]:
     """(x_min, y_min, x_max, y_max)."""
     p = np.asarray(polygon, dtype=float)
-    return (float(p[:, 0].min()), float(p[:, 1].min()), float(p[:, 0].max()),
-            float(p[:, 1].max()))
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
 
 
 def boxes_apart(a: tuple[float, ...], b: tuple[float, ...], margin: float = 0.0) -> bool:
@@ -63,37 +63,36 @@ def points_inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 
 def edges_intersect(a: np.ndarray, b: np.ndarray) -> bool:
-    """True when any edge of polygon ``a`` meets any edge of ``b`` (touching counts)."""
-    a0, a1 = _edges(a)
-    b0, b1 = _edges(b)
-    da = (a1 - a0)[:, None, :]
-    db = (b1 - b0)[None, :, :]
+    """True when any edge of polygon ``a`` meets any edge of ``b`` (touching counts).
 
-    def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-    rel = b0[None, :, :] - a0[:, None, :]
-    rel_end = b1[None, :, :] - a0[:, None, :]
-    d1 = cross(da, rel)
-    d2 = cross(da, rel_end)
-    rel_b = a0[:, None, :] - b0[None, :, :]
-    rel_b_end = a1[:, None, :] - b0[None, :, :]
-    d3 = cross(db, rel_b)
-    d4 = cross(db, rel_b_end)
+    The orientation tests of every edge pair, on (edges of a) × (edges of b) arrays of x
+    and y apart (numpy is slow on a last axis of two).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a_next = np.concatenate((a[1:], a[:1]))
+    b_next = np.concatenate((b[1:], b[:1]))
+    ax0, ay0 = a[:, 0:1], a[:, 1:2]
+    ax1, ay1 = a_next[:, 0:1], a_next[:, 1:2]
+    bx0, by0 = b[:, 0], b[:, 1]
+    bx1, by1 = b_next[:, 0], b_next[:, 1]
+    dax, day = ax1 - ax0, ay1 - ay0
+    dbx, dby = bx1 - bx0, by1 - by0
+    # Side of b's ends from edge a (d1, d2) and of a's ends from edge b (d3, d4).
+    d1 = dax * (by0 - ay0) - day * (bx0 - ax0)
+    d2 = dax * (by1 - ay0) - day * (bx1 - ax0)
+    d3 = dbx * (ay0 - by0) - dby * (ax0 - bx0)
+    d4 = dbx * (ay1 - by0) - dby * (ax1 - bx0)
     proper = (d1 * d2 <= 0.0) & (d3 * d4 <= 0.0)
+    if not proper.any():
+        return False
     # Collinear pairs pass the sign test without touching: require overlapping extents.
     collinear = (d1 == 0.0) & (d2 == 0.0)
     if np.any(proper & collinear):
-        ax_min = np.minimum(a0[:, None, 0], a1[:, None, 0])
-        ax_max = np.maximum(a0[:, None, 0], a1[:, None, 0])
-        ay_min = np.minimum(a0[:, None, 1], a1[:, None, 1])
-        ay_max = np.maximum(a0[:, None, 1], a1[:, None, 1])
-        bx_min = np.minimum(b0[None, :, 0], b1[None, :, 0])
-        bx_max = np.maximum(b0[None, :, 0], b1[None, :, 0])
-        by_min = np.minimum(b0[None, :, 1], b1[None, :, 1])
-        by_max = np.maximum(b0[None, :, 1], b1[None, :, 1])
-        extents = ((ax_min <= bx_max) & (bx_min <= ax_max)
-                   & (ay_min <= by_max) & (by_min <= ay_max))
+        extents = ((np.minimum(ax0, ax1) <= np.maximum(bx0, bx1))
+                   & (np.minimum(bx0, bx1) <= np.maximum(ax0, ax1))
+                   & (np.minimum(ay0, ay1) <= np.maximum(by0, by1))
+                   & (np.minimum(by0, by1) <= np.maximum(ay0, ay1)))
         proper = proper & (~collinear | extents)
     return bool(np.any(proper))
 

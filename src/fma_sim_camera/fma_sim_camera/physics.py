@@ -3,8 +3,9 @@
 * A finger never passes through an obstacle (an object, the table, another finger). Its
   shape is the constant-curvature pose of the strains t·ε, where ε are the strains its
   pressures ask for and t ∈ [0, 1] the share it actually reaches: the largest multiple of
-  10⁻⁴ whose silhouette overlaps nothing (first overlap found on a coarse scan or around a
-  hint, then bisection), so the outlines end up about 0.02 px apart.
+  10⁻⁴ whose silhouette overlaps nothing (first overlap found on a coarse scan, or by
+  galloping from the last frame's contact, then bisection), so the outlines end up about
+  0.02 px apart.
 * The pressure beyond what was needed to reach the surface becomes a normal force: the
   compliant finger is a spring of stiffness k at its contact point, compressed by how far
   that point would have gone past the surface along the contact normal:
@@ -32,9 +33,8 @@ from fma_sim_camera.scene import SceneGeometry
 COARSE_STEPS = 8
 #: The search stops when the share t at contact is known to this: about 0.02 px at the tip.
 T_TOLERANCE = 1e-4
-#: A hint is tried as the bracket [hint − HINT_BELOW, hint + HINT_ABOVE].
-HINT_BELOW = 1e-5
-HINT_ABOVE = 2.0 * T_TOLERANCE
+#: The shares t the search tries are the multiples k·T_TOLERANCE, k = 0..STEPS.
+STEPS = round(1.0 / T_TOLERANCE)
 
 
 @dataclass(frozen=True)
@@ -82,76 +82,92 @@ def solve_finger(
 ) -> FingerState:
     """The finger's shape and contact force for the strains its pressures ask for.
 
-    ``hint`` is a guess of the share t at contact (from the previous frame); when it
-    brackets the contact, two evaluations replace the full search.
+    The share reached is k·T_TOLERANCE for the largest k whose shape is clear of every
+    obstacle while shape k + 1 is not, found over the integers k: from ``hint`` (a guess of
+    the share at contact, from the previous frame) by galloping away from it until the
+    contact is bracketed, else (after the free shape) by a coarse scan from the rest pose;
+    then by bisection. With a good hint that is two shapes, not even the free one. Only
+    multiples of T_TOLERANCE are ever tried, so the answer depends on the inputs, not on
+    the hint, as long as the shapes overlap from the contact on (a finger pressing on goes
+    deeper into what it touches).
     """
     strains = np.asarray(strains, dtype=float)
     geometry = finger.geometry
+    shapes: dict[int, tuple[FingerPose, np.ndarray, str | None]] = {}
 
-    def shape(t: float) -> tuple[FingerPose, np.ndarray]:
-        pose = forward(t * strains, geometry)
-        return pose, scene.finger_polygon(finger, pose, z)
+    def shape(k: int) -> tuple[FingerPose, np.ndarray, str | None]:
+        """Pose, polygon and first obstacle overlapped (None: clear) at share k·T."""
+        if k not in shapes:
+            pose = forward((k * T_TOLERANCE if k < STEPS else 1.0) * strains, geometry)
+            polygon = scene.finger_polygon(finger, pose, z)
+            shapes[k] = (pose, polygon, _first_overlap(polygon, obstacles))
+        return shapes[k]
 
-    free_pose, free_polygon = shape(1.0)
-    hit = _first_overlap(free_polygon, obstacles)
-    if hit is None:
-        return FingerState(free_pose, free_pose, _triple(strains), free_polygon, Contact())
+    free_pose = forward(strains, geometry)
 
-    # Invariant: the shape at ``lo`` is clear, the one at ``hi`` overlaps ``hit``.
-    lo, hi = 0.0, 1.0
-    pose_lo, polygon_lo = None, None
-    if hint is not None and HINT_BELOW < hint < 1.0 - HINT_ABOVE:
-        # Pressing on as before, the contact is where it was: try a tight bracket first.
-        pose_a, polygon_a = shape(hint - HINT_BELOW)
-        if _first_overlap(polygon_a, obstacles) is None:
-            found = _first_overlap(shape(hint + HINT_ABOVE)[1], obstacles)
-            if found is not None:
-                lo, pose_lo, polygon_lo = hint - HINT_BELOW, pose_a, polygon_a
-                hi, hit = hint + HINT_ABOVE, found
-    if pose_lo is None:
-        pose_lo, polygon_lo = shape(0.0)
-        at_rest = _first_overlap(polygon_lo, obstacles)
-        if at_rest is not None:
-            hit, hi = at_rest, 0.0  # pushed into something at rest: it cannot bend
-        else:
-            for k in range(1, COARSE_STEPS):
-                t = k / COARSE_STEPS
-                pose_t, polygon_t = shape(t)
-                found = _first_overlap(polygon_t, obstacles)
-                if found is not None:
-                    hi, hit = t, found
+    def free() -> FingerState:
+        return FingerState(free_pose, free_pose, _triple(strains), shape(STEPS)[1], Contact())
+
+    # Invariant: shape ``lo`` is clear and shape ``hi`` overlaps (lo None: not known yet).
+    lo: int | None = None
+    hi = STEPS
+    if hint is not None and 0.0 < hint < 1.0:
+        # Galloping: the free shape is only needed if the finger turns out not to touch.
+        start = min(max(math.floor(hint / T_TOLERANCE + 1e-9), 0), STEPS - 1)
+        step = 1
+        if shape(start)[2] is None:
+            lo = start
+            while True:
+                k = min(lo + step, STEPS)
+                if shape(k)[2] is not None:
+                    hi = k
                     break
-                lo, pose_lo, polygon_lo = t, pose_t, polygon_t
-    while hi - lo > T_TOLERANCE:
-        mid = 0.5 * (lo + hi)
-        pose_mid, polygon_mid = shape(mid)
-        found = _first_overlap(polygon_mid, obstacles)
-        if found is None:
-            lo, pose_lo, polygon_lo = mid, pose_mid, polygon_mid
+                if k == STEPS:
+                    return free()
+                lo = k
+                step *= 2
         else:
-            hi, hit = mid, found
-    if hi > lo:
-        # Snap to the largest clear multiple of T_TOLERANCE, so that the answer depends on
-        # the inputs only, not on the path of the search (a hint or not): unchanged inputs
-        # give the identical polygon, which the world's cache relies on.
-        k = math.floor(lo / T_TOLERANCE + 1e-9)
-        if (k + 1) * T_TOLERANCE < hi:
-            pose_k, polygon_k = shape((k + 1) * T_TOLERANCE)
-            found = _first_overlap(polygon_k, obstacles)
-            if found is None:
-                k += 1
-                lo, pose_lo, polygon_lo = k * T_TOLERANCE, pose_k, polygon_k
-            else:
-                hit = found
-        if k * T_TOLERANCE != lo:
-            pose_k, polygon_k = shape(k * T_TOLERANCE)
-            if _first_overlap(polygon_k, obstacles) is None:
-                lo, pose_lo, polygon_lo = k * T_TOLERANCE, pose_k, polygon_k
-    obstacle = hit
+            hi = start
+            while lo is None:
+                k = max(hi - step, 0)
+                if shape(k)[2] is None:
+                    lo = k
+                elif k == 0:
+                    break
+                else:
+                    hi = k
+                    step *= 2
+    else:
+        if shape(STEPS)[2] is None:
+            return free()
+        if shape(0)[2] is None:
+            lo = 0
+            for j in range(1, COARSE_STEPS):
+                k = j * STEPS // COARSE_STEPS
+                if shape(k)[2] is not None:
+                    hi = k
+                    break
+                lo = k
+    if lo is None:
+        # Pushed into something at rest: it cannot bend.
+        pose_0, polygon_0, hit_0 = shape(0)
+        force, normal = _contact_force(scene, finger, free_pose, pose_0, polygon_0,
+                                       obstacles[hit_0], z)
+        return FingerState(pose_0, free_pose, _triple(strains), polygon_0,
+                           Contact(hit_0, 0.0, force, normal))
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if shape(mid)[2] is None:
+            lo = mid
+        else:
+            hi = mid
+    pose_lo, polygon_lo, _ = shape(lo)
+    obstacle = shape(hi)[2]
+    assert obstacle is not None
     force, normal = _contact_force(scene, finger, free_pose, pose_lo, polygon_lo,
                                    obstacles[obstacle], z)
     return FingerState(pose_lo, free_pose, _triple(strains), polygon_lo,
-                       Contact(obstacle, lo, force, normal))
+                       Contact(obstacle, lo * T_TOLERANCE, force, normal))
 
 
 def _contact_force(

@@ -6,18 +6,27 @@ the physics is exactly what the camera shows.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
 from fma_sim_camera.finger_outline import centre_line_world, silhouette
 from fma_sim_camera.geometry import polygons_overlap, rectangle
-from fma_sim_camera.kinematics import FingerPose
+from fma_sim_camera.kinematics import THETA_EPSILON, FingerPose
 from fma_sim_camera.projection import Projection
 from fma_sim_camera.scenario import FingerSpec, ObjectSpec, Scenario
 
 #: Centre-line samples per pixel of finger length (the silhouette's scallops stay < 0.05 px).
 _SAMPLES_PER_PX = 0.5
+
+
+@functools.lru_cache(maxsize=64)
+def _unit_samples(samples: int) -> np.ndarray:
+    """``np.linspace(0, 1, samples)``, read-only, made once."""
+    u = np.linspace(0.0, 1.0, samples)
+    u.flags.writeable = False
+    return u
 
 
 class SceneGeometry:
@@ -46,7 +55,11 @@ class SceneGeometry:
 
     def finger_base(self, finger: FingerSpec, z: float) -> np.ndarray:
         """Pixel position of the finger's base (centre of its root, on the palm's bottom)."""
-        return self.projection.to_pixels(finger.base_x, self.scenario.arm.palm_bottom + z)
+        # projection.to_pixels, the same arithmetic on floats (it is called for every shape).
+        cx, cy = self.projection.center
+        scale = self.projection.pixels_per_metre
+        return np.array((cx + scale * float(finger.base_x),
+                         cy - scale * float(self.scenario.arm.palm_bottom + z)))
 
     def finger_centre_line(self, finger: FingerSpec, pose: FingerPose,
                            samples: int | None = None) -> np.ndarray:
@@ -61,8 +74,32 @@ class SceneGeometry:
 
     def finger_polygon(self, finger: FingerSpec, pose: FingerPose, z: float) -> np.ndarray:
         """The finger's silhouette in the image."""
-        centre_px = self.centre_line_pixels(finger, self.finger_centre_line(finger, pose), z)
-        return silhouette(centre_px, finger.radius * self.projection.pixels_per_metre)
+        return silhouette(self.finger_centre_pixels(finger, pose, z),
+                          finger.radius * self.projection.pixels_per_metre)
+
+    def finger_centre_pixels(self, finger: FingerSpec, pose: FingerPose, z: float) -> np.ndarray:
+        """``centre_line_pixels(finger, finger_centre_line(finger, pose), z)``, faster.
+
+        The same arithmetic in the same order (so the same numbers to the last bit) without
+        the intermediate arrays: the contact search calls this a few times a finger a frame.
+        """
+        length_px = self.projection.pixels(max(pose.length, finger.length))
+        u = _unit_samples(max(16, math.ceil(length_px * _SAMPLES_PER_PX) + 1))
+        if pose.theta > THETA_EPSILON:
+            angle = pose.theta * u
+            radial = pose.length * (1.0 - np.cos(angle)) / pose.theta
+            axial = pose.length * np.sin(angle) / pose.theta
+        else:
+            radial = np.zeros_like(u)
+            axial = pose.length * u
+        c, s = math.cos(finger.mount_angle), math.sin(finger.mount_angle)
+        x = c * (radial * math.cos(pose.phi)) - s * (radial * math.sin(pose.phi))
+        base = self.finger_base(finger, z)
+        scale = self.projection.pixels_per_metre
+        centre = np.empty((len(u), 2))
+        centre[:, 0] = base[0] + scale * x
+        centre[:, 1] = base[1] - scale * -axial
+        return centre
 
     def centre_line_pixels(self, finger: FingerSpec, line: np.ndarray, z: float) -> np.ndarray:
         """A centre line from :meth:`finger_centre_line` in image pixels."""

@@ -6,10 +6,12 @@ import functools
 import itertools
 import math
 
+import cv2
 import numpy as np
 import pytest
 import yaml
 
+from fma_sim_camera.finger_outline import silhouette
 from fma_sim_camera.geometry import (
     object_on_left,
     outline_distance,
@@ -18,6 +20,8 @@ from fma_sim_camera.geometry import (
     rectangle,
     signed_area,
 )
+from fma_sim_camera.kinematics import forward
+from fma_sim_camera.physics import T_TOLERANCE, solve_finger
 from fma_sim_camera.scenario import GRAVITY, load_scenario, parse_scenario, scenario_path
 from fma_sim_camera.world import TABLE, World
 
@@ -268,3 +272,49 @@ def test_friction_model_by_hand():
     assert slid.velocity == pytest.approx(expected)
     assert free.velocity == pytest.approx(-GRAVITY * DT)
     assert math.isclose(slid.center_y, 0.01 + expected * DT)
+
+
+@pytest.mark.parametrize('pressure', [45e3, 60e3, 120e3])
+def test_the_contact_search_does_not_depend_on_the_hint(pressure):
+    """Galloping from any hint, or scanning without one, finds the same share k·T: the
+    largest whose shape is clear while the next one overlaps."""
+    world = World.from_scenario('grasp_extract')
+    state = world.advance(DT, {'finger1_a': pressure})
+    finger = world.scenario.fingers[0]
+    truth = world.truth()
+    obstacles = {'bolt': truth['bolt'], 'finger2': truth['finger2'],
+                 TABLE: world.scene.table_polygon()}
+    strains = np.array(state.fingers['finger1'].strains)
+    reached = state.fingers['finger1'].contact.fraction
+    assert state.fingers['finger1'].contact.obstacle == 'bolt'
+    answers = [solve_finger(world.scene, finger, strains, world.arm_z, obstacles, hint)
+               for hint in (None, reached, reached - 0.2, reached + 0.05, 1e-4, 0.9999)]
+    for answer in answers:
+        assert answer.contact.obstacle == 'bolt'
+        assert answer.contact.fraction == reached
+        np.testing.assert_array_equal(answer.polygon, truth['finger1'])
+        assert answer.contact.force == answers[0].contact.force
+
+    def clear(share: float) -> bool:
+        polygon = world.scene.finger_polygon(finger, forward(share * strains, finger.geometry),
+                                             world.arm_z)
+        return not any(polygons_overlap(polygon, o) for o in obstacles.values())
+
+    k = round(reached / T_TOLERANCE)
+    assert clear(k * T_TOLERANCE) and not clear((k + 1) * T_TOLERANCE)
+
+
+def test_the_silhouette_keeps_the_float64_vertices_that_opencv_keeps():
+    """The simplified outline is the unsimplified one's vertices that approxPolyDP keeps
+    (matched back by value), so the physics' polygon is exact, not float32."""
+    world = World.from_scenario('grasp_extract')
+    finger = world.scenario.fingers[0]
+    radius = finger.radius * world.projection.pixels_per_metre
+    for strains in ([0.0, 0.0, 0.0], [0.03, 0.0, 0.0], [0.08, 0.0, 0.0], [0.05, 0.06, 0.0]):
+        pose = forward(np.array(strains), finger.geometry)
+        centre = world.scene.finger_centre_pixels(finger, pose, 0.01)
+        full = silhouette(centre, radius, tolerance_px=0.0)
+        rounded = full.astype(np.float32)
+        kept = cv2.approxPolyDP(rounded.reshape(-1, 1, 2), 0.1, True).reshape(-1, 2)
+        first_match = np.argmax(np.all(rounded[None] == kept[:, None], axis=2), axis=1)
+        np.testing.assert_array_equal(silhouette(centre, radius), full[np.unique(first_match)])
