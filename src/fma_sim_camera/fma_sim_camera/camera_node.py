@@ -53,12 +53,32 @@ IMAGE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
 
 
-def image_message(frame: np.ndarray, header: Header) -> Image:
-    """An rgb8 Image of an (H, W, 3) uint8 array (without cv_bridge)."""
+def image_message(frame: np.ndarray, header: Header, reuse: Image | None = None) -> Image:
+    """An rgb8 Image of an (H, W, 3) uint8 array (without cv_bridge).
+
+    With ``reuse`` (a message this function made, already published: rclpy copies a
+    message into its C form when publishing) the pixels are copied into that message's
+    buffer and the message is returned: no new 900 KB buffers, whose page faults cost
+    more than the copy. Otherwise the pixels are copied once into an ``array('B')``
+    straight from the array's buffer; the generated setter stores it as it is when it
+    checks fields, and copies it once more when it does not. (``array('B',
+    frame.tobytes())`` made one copy more; a ``bytes`` value makes the checking setter
+    test every byte, 60 ms a frame.)
+    """
     frame = np.ascontiguousarray(frame, dtype=np.uint8)
-    msg = Image(header=header, height=frame.shape[0], width=frame.shape[1], encoding='rgb8',
-                is_bigendian=0, step=frame.shape[1] * 3)
-    msg.data = array.array('B', frame.tobytes())
+    height, width = frame.shape[:2]
+    pixels = frame.reshape(-1)
+    if reuse is not None and len(reuse.data) == pixels.size:
+        msg = reuse
+        msg.header = header
+        msg.height, msg.width, msg.step = height, width, width * 3
+        memoryview(msg.data)[:] = pixels.data
+        return msg
+    msg = Image(header=header, height=height, width=width, encoding='rgb8', is_bigendian=0,
+                step=width * 3)
+    data = array.array('B')
+    data.frombytes(pixels.data)
+    msg.data = data
     return msg
 
 
@@ -87,6 +107,7 @@ class CameraNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._truth_pubs: dict[str, Any] = {}
         self._published = 0
+        self._image_msg: Image | None = None
         self._publish_rate = RateMeter()
         self._problem = ''  # why no frames are coming, for /diagnostics
         self._timer = None
@@ -220,7 +241,10 @@ class CameraNode(Node):
         return Header(stamp=self.get_clock().now().to_msg(), frame_id=self._value('frame_id'))
 
     def _publish_frame(self, frame: np.ndarray, k: np.ndarray, header: Header) -> None:
-        self.image_pub.publish(image_message(frame, header))
+        # One thread publishes (the timer, or the device's capture thread): one message
+        # is reused for every frame.
+        self._image_msg = image_message(frame, header, self._image_msg)
+        self.image_pub.publish(self._image_msg)
         self.info_pub.publish(camera_info_message(k, frame.shape[1], frame.shape[0], header))
         self._published += 1
         self._publish_rate.tick(time.monotonic())
