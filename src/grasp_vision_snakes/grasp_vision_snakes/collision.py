@@ -6,13 +6,25 @@ to every point of S2. Point-to-point distances are endpoints of the point-to-seg
 the two point-to-segment sets already contain them; they are kept explicit here to follow the
 paper. Going beyond it, overlapping snakes (one crossing or containing the other) have
 distance 0, which the point/segment distances alone would not give.
+
+The point-to-point distances also prune the rest: the nearest pair of points bounds the answer,
+so only segments with an endpoint within that bound (plus the segment's length) of a point
+can come nearer, and only segments whose start points are within their two lengths of each
+other can cross. Near a contact that leaves a few pairs of the M·N: outlines of a hundred
+points and more (the tracker's refined outlines) cost little more than a point-to-point test.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from grasp_vision_snakes.geometry import Points, points_in_polygon, segments_intersect
+from grasp_vision_snakes.geometry import (
+    Points,
+    following,
+    points_in_polygon,
+    segments_intersect,
+    vector_length,
+)
 
 
 def point_to_segment_distances(points: np.ndarray, polygon: Points) -> np.ndarray:
@@ -36,11 +48,38 @@ def polygons_overlap(a: Points, b: Points) -> bool:
     return bool(points_in_polygon(a[:1], b)[0] or points_in_polygon(b[:1], a)[0])
 
 
+def _paired_point_to_segment(points: np.ndarray, start: np.ndarray,
+                              end: np.ndarray) -> np.ndarray:
+    """(K,) distance from points[k] to the segment start[k] → end[k]."""
+    direction = end - start
+    offset = points - start
+    length2 = np.einsum('kc,kc->k', direction, direction)
+    along = np.einsum('kc,kc->k', offset, direction)
+    t = np.clip(along / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return vector_length(offset - t[:, None] * direction)
+
+
 def snake_distance(a: Points, b: Points) -> float:
     """Minimum distance in pixels between snakes ``a`` and ``b``; 0 when they overlap."""
-    if polygons_overlap(a, b):
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    a_next, b_next = following(a), following(b)
+    a_length, b_length = vector_length(a_next - a), vector_length(b_next - b)
+    # point to point: d[i, j] = |a_i − b_j|
+    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    i, j = np.nonzero(d <= a_length[:, None] + b_length[None, :])
+    if len(i) and segments_intersect(a[i], a_next[i], b[j], b_next[j]).any():
         return 0.0
-    point_to_point = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2).min()
-    point_to_segment = point_to_segment_distances(a, b).min()
-    segment_to_point = point_to_segment_distances(b, a).min()
-    return float(min(point_to_point, point_to_segment, segment_to_point))
+    if points_in_polygon(a[:1], b)[0] or points_in_polygon(b[:1], a)[0]:
+        return 0.0
+    best = float(d.min())
+    # point of a to segment j of b (from b_j to b_{j+1}), where either end is near enough
+    near = np.minimum(d, np.roll(d, -1, axis=1)) <= best + b_length[None, :]
+    i, j = np.nonzero(near)
+    if len(i):
+        best = min(best, float(_paired_point_to_segment(a[i], b[j], b_next[j]).min()))
+    # segment i of a to point j of b
+    near = np.minimum(d, np.roll(d, -1, axis=0)) <= best + a_length[:, None]
+    i, j = np.nonzero(near)
+    if len(i):
+        best = min(best, float(_paired_point_to_segment(b[j], a[i], a_next[i]).min()))
+    return best

@@ -95,3 +95,32 @@ def test_polygons_overlap():
     assert polygons_overlap(A, box(2, 2, 8, 8)) and polygons_overlap(box(2, 2, 8, 8), A)
     assert polygons_overlap(A, box(10, 0, 20, 10))
     assert not polygons_overlap(A, box(11, 0, 20, 10))
+
+
+def brute_force_distance(a, b):
+    """The paper's three sets of distances in full (and 0 for overlapping snakes)."""
+    if polygons_overlap(a, b):
+        return 0.0
+    point_to_point = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2).min()
+    return float(min(point_to_point, point_to_segment_distances(a, b).min(),
+                     point_to_segment_distances(b, a).min()))
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_the_pruned_distance_is_the_brute_force_one(seed):
+    # Wobbly outlines of 10 to 150 points at every distance, from overlapping to far apart,
+    # some nested: the pruning must never change the answer.
+    rng = np.random.default_rng(seed)
+
+    def wobbly(centre, radius, count):
+        angles = np.sort(rng.uniform(0, 2 * np.pi, count))
+        radii = radius * (1 + 0.15 * rng.standard_normal(count).clip(-2, 2))
+        return np.column_stack([centre[0] + radii * np.cos(angles),
+                                centre[1] + radii * np.sin(angles)])
+
+    a = wobbly((0.0, 0.0), rng.uniform(5, 60), int(rng.integers(10, 150)))
+    for shift in (rng.uniform(0, 150), rng.uniform(0, 10), 0.0):
+        direction = rng.normal(size=2)
+        centre = shift * direction / np.linalg.norm(direction)
+        b = wobbly(centre, rng.uniform(2, 60), int(rng.integers(10, 150)))
+        assert snake_distance(a, b) == pytest.approx(brute_force_distance(a, b), abs=1e-9)
