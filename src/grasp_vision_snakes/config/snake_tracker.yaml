@@ -45,7 +45,7 @@ snake_tracker:
     motion_prediction: true
     velocity_smoothing: 0.5
     subpixel_outline: true
-    outline_max_segment_px: 4.0
+    outline_max_sagitta_px: 0.1
     reference_area_rate: 0.05
     settling_frames: 5
     loss:

@@ -157,7 +157,39 @@ def remove_short_segments(points: Points, min_length: float) -> Points:
 def split_long_segments(points: Points, max_length: float) -> Points:
     """Split every segment longer than ``max_length`` into equal pieces (vectorised)."""
     lengths = segment_lengths(points)
-    pieces = np.maximum(np.ceil(lengths / max_length).astype(int), 1)
+    return _split_segments(points, np.maximum(np.ceil(lengths / max_length).astype(int), 1))
+
+
+def split_curved_segments(points: Points, max_sagitta: float,
+                          noise_turn: float = 0.25) -> Points:
+    """Split segments where the contour bends, so that no chord strays ``max_sagitta`` px
+    from the arc it stands for.
+
+    The curvature at a point is the turn (radians) between the chords to its second
+    neighbours on either side, over their mean length: chords of two segments, so that the
+    rounding of whole-pixel points (±0.5 px) turns them by less than ``noise_turn`` (0.25
+    rad) on a straight side, which counts as straight. A segment of length L on an arc of
+    curvature κ is κ·L²/8 from it, so it gets ⌈L·√(κ / (8·max_sagitta))⌉ equal pieces, with
+    κ the larger of its two ends'.
+    """
+    if max_sagitta <= 0:
+        raise ValueError(f'max_sagitta must be positive, got {max_sagitta}')
+    if len(points) < 5:
+        return points
+    back = points - preceding(preceding(points))
+    ahead = following(following(points)) - points
+    turn = np.arccos(np.clip(turn_cosine(back, ahead), -1.0, 1.0))
+    turn[turn < noise_turn] = 0.0
+    span = 0.5 * (vector_length(back) + vector_length(ahead))
+    curvature = np.where(span > 0, turn / np.where(span > 0, span, 1.0), 0.0)
+    curvature = np.maximum(curvature, following(curvature))  # both ends of each segment
+    lengths = segment_lengths(points)
+    pieces = np.ceil(lengths * np.sqrt(curvature / (8.0 * max_sagitta)) - 1e-9).astype(int)
+    return _split_segments(points, np.maximum(pieces, 1))
+
+
+def _split_segments(points: Points, pieces: np.ndarray) -> Points:
+    """Segment i (point i to i + 1) cut into ``pieces[i]`` equal parts."""
     if np.all(pieces == 1):
         return points
     nxt = following(points)

@@ -109,8 +109,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   'velocity estimate', 0.0, 1.0),
     ParameterSpec('subpixel_outline', 'tracker', 'publish each outline refined onto the edge '
                   'to a fraction of a pixel (beyond the paper); tracking stays on whole pixels'),
-    ParameterSpec('outline_max_segment_px', 'tracker', 'longest segment of the refined outline '
-                  '(points are added between the snake\'s; 0 = none added), px', 0.0, 100.0),
+    ParameterSpec('outline_max_sagitta_px', 'tracker', 'points are added to the refined '
+                  'outline where it bends, until no chord is further than this from the curve '
+                  '(0 = none added), px', 0.0, 10.0),
     ParameterSpec('reference_area_rate', 'tracker', 'how fast the reference area (for '
                   'collapse detection) follows a good track', 0.0, 1.0),
     ParameterSpec('settling_frames', 'tracker', 'frames after an initialisation during which '
@@ -166,9 +167,9 @@ def tracker_parameters(
             f'max_segment_px ({params.max_segment_px}) must be at least 2 × min_segment_px '
             f'({params.min_segment_px})'
         )
-    if 0 < params.outline_max_segment_px < 1:
-        problems.append(f'outline_max_segment_px ({params.outline_max_segment_px}) must be 0 '
-                        '(no points added) or at least 1 px')
+    if 0 < params.outline_max_sagitta_px < 0.01:
+        problems.append(f'outline_max_sagitta_px ({params.outline_max_sagitta_px}) must be 0 '
+                        '(no points added) or at least 0.01 px')
     if params.loss.warn_colour_fraction < params.loss.lost_colour_fraction:
         problems.append('loss.warn_colour_fraction must not be below loss.lost_colour_fraction')
     if problems:

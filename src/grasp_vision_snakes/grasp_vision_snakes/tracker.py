@@ -29,7 +29,7 @@ from grasp_vision_snakes.geometry import (
     remove_folds,
     resample,
     signed_area,
-    split_long_segments,
+    split_curved_segments,
 )
 from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
 from grasp_vision_snakes.initialisation import polygon_from_colour
@@ -58,9 +58,10 @@ class TrackerParameters:
     motion_prediction: bool = True  # start each frame's fit shifted by the object's velocity
     velocity_smoothing: float = 0.5  # weight of the newest displacement in the velocity
     subpixel_outline: bool = True  # publish the outline refined onto the edge (sub-pixel)
-    # Longest segment of the published (refined) outline: a chord of 8 px cuts a fingertip of
-    # radius 16 px by 0.5 px, one of 4 px by 0.125 px. 0: the snake's own points only.
-    outline_max_segment_px: float = 4.0
+    # Points are added to the published (refined) outline where it bends, until no chord is
+    # further than this from the curve (8 px chords cut a fingertip of radius 16 px by 0.5 px).
+    # 0: the snake's own points only.
+    outline_max_sagitta_px: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -266,11 +267,11 @@ class SnakeTracker:
     def _refine(self, results: dict[str, ObjectResult], rgb: np.ndarray, names: list[str],
                 maps: FeatureMaps) -> None:
         """Give every tracked object its sub-pixel outline (all in one batch)."""
-        spacing = self.params.outline_max_segment_px
+        sagitta = self.params.outline_max_sagitta_px
         chosen = [(i, n) for i, n in enumerate(names) if results[n].polygon is not None]
         outlines = [results[n].polygon for _, n in chosen]
-        if spacing > 0:
-            outlines = [split_long_segments(outline, spacing) for outline in outlines]
+        if sagitta > 0:
+            outlines = [split_curved_segments(outline, sagitta) for outline in outlines]
         refined = refine_outlines(
             rgb, outlines, [maps.masks[i] for i, _ in chosen],
             [(maps.regions[i].x0, maps.regions[i].y0) for i, _ in chosen])

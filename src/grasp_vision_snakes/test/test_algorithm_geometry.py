@@ -18,6 +18,7 @@ from grasp_vision_snakes.geometry import (
     segments_intersect,
     self_intersecting_segments,
     signed_area,
+    split_curved_segments,
 )
 from grasp_vision_snakes.synthetic import boundary_distances, disc_outline
 
@@ -221,3 +222,38 @@ def test_points_in_polygon():
     assert points_in_polygon(inside, ell).all()
     assert not points_in_polygon(outside, ell).any()
     assert points_in_polygon(inside, ell[::-1]).all()  # either winding
+
+
+@pytest.mark.parametrize('radius', [8.0, 16.0, 40.0])
+def test_curved_segments_are_split_until_their_chords_would_hug_the_arc(radius):
+    # Points about 8 px apart on a circle, as a converged snake has them. The new points lie
+    # on the chords (the tracker then moves them onto the edge): what is checked is that the
+    # pieces are short enough for a chord of that length to lie within 0.1 px of the arc,
+    # ℓ²/(8r) ≤ 0.1, give or take the curvature estimate.
+    count = max(int(2 * np.pi * radius / 8), 6)
+    exact = disc_outline((50.3, 60.7), radius, count)
+    split = split_curved_segments(exact, 0.1)
+    assert segment_lengths(exact).max() ** 2 / (8 * radius) > 0.15  # before: too long
+    assert segment_lengths(split).max() ** 2 / (8 * radius) < 0.12
+    assert {tuple(p) for p in exact} <= {tuple(p) for p in split}  # every point kept
+    # on whole pixels, as the tracker has them: split about as much (no runaway)
+    assert len(split_curved_segments(np.rint(exact), 0.1)) <= 1.5 * len(split)
+
+
+def test_straight_sides_keep_their_points():
+    # a rectangle's sides with whole-pixel noise: no point added on them; the corners, where
+    # the contour does turn, get a few on their two segments either side
+    rng = np.random.default_rng(0)
+    top = np.column_stack([np.arange(10, 200, 8), 20 + rng.integers(-1, 2, 24) * 0.5])
+    right = np.column_stack([200 + rng.integers(-1, 2, 12) * 0.5, np.arange(20, 116, 8)])
+    bottom = np.column_stack([np.arange(200, 10, -8), 116 + rng.integers(-1, 2, 24) * 0.5])
+    left = np.column_stack([10 + rng.integers(-1, 2, 12) * 0.5, np.arange(116, 20, -8)])
+    rectangle = np.vstack([top, right, bottom, left])
+    split = split_curved_segments(rectangle, 0.1)
+    added = {tuple(p) for p in split} - {tuple(p) for p in rectangle}
+    assert len(split) <= len(rectangle) + 4 * 10
+    corners = np.array([[10, 20], [200, 20], [200, 116], [10, 116]], float)
+    for point in added:
+        assert np.hypot(*(corners - point).T).min() < 2 * 8 + 1
+    with pytest.raises(ValueError):
+        split_curved_segments(rectangle, 0.0)

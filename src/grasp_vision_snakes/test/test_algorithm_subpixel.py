@@ -171,8 +171,8 @@ def test_the_tracker_publishes_the_refined_outline_and_tracks_on_whole_pixels():
 @pytest.mark.parametrize('gap', [0.8, 1.0, 1.2, 1.4, 2.0])
 def test_a_fingertip_near_a_bolt_is_measured_through_the_tracker(gap):
     # A fingertip of radius 16 px (the simulator's) ``gap`` px from a bolt's side, both
-    # tracked: the published outlines have points every 4 px or less, so their chords do not
-    # cut the tip (8 px chords would by up to half a pixel), and the distance is the gap.
+    # tracked: the published tip has points every few px, so its chords do not cut the tip
+    # (8 px chords would by up to half a pixel), and the distance is the gap.
     bolt = box(120.0, 20.0, 180.0, 220.0)
     tip = disc_outline((120.0 - gap - 16.0, 120.3), 16.0)
     image = compose([(bolt, BOLT), (tip, FINGER)], seed=3)
@@ -181,6 +181,7 @@ def test_a_fingertip_near_a_bolt_is_measured_through_the_tracker(gap):
                                                            count=16))])
     for _ in range(8):
         results = {r.name: r.polygon for r in tracker.process(image)}
-    for polygon in results.values():
-        assert np.hypot(*np.diff(np.vstack([polygon, polygon[:1]]), axis=0).T).max() <= 6.0
+    tip_segments = np.hypot(*np.diff(np.vstack([results['tip'], results['tip'][:1]]), axis=0).T)
+    assert tip_segments.max() <= 5.5  # the tip got points; the bolt's straight sides did not
+    assert len(results['bolt']) <= len(tracker.snake('bolt')) + 4 * 10  # its corners may
     assert snake_distance(results['tip'], results['bolt']) == pytest.approx(gap, abs=0.2)

@@ -126,9 +126,9 @@ def test_parameter_problems_are_all_reported():
         assert part in message
     with pytest.raises(ValueError, match='max_segment_px'):
         tracker_parameters({'min_segment_px': 8.0, 'max_segment_px': 10.0})
-    with pytest.raises(ValueError, match='outline_max_segment_px'):
-        tracker_parameters({'outline_max_segment_px': 0.2})  # would add points by thousands
-    assert tracker_parameters({'outline_max_segment_px': 0}).outline_max_segment_px == 0
+    with pytest.raises(ValueError, match='outline_max_sagitta_px'):
+        tracker_parameters({'outline_max_sagitta_px': 0.001})  # would add points by thousands
+    assert tracker_parameters({'outline_max_sagitta_px': 0}).outline_max_sagitta_px == 0
 
 
 def test_object_specs_from_parameters():
