@@ -80,6 +80,19 @@ def inverse(pose: FingerPose, geometry: FingerGeometry) -> np.ndarray:
     return mean + (2.0 / 3.0) * (_CHAMBER_DIRECTIONS @ c)
 
 
+def arc(pose: FingerPose, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(radial, axial) offsets (m) of the centre line at arc fractions ``u`` in [0, 1].
+
+    A constant-curvature arc of length l bent by θ: radial l·(1 − cos θu)/θ, axial
+    l·sin(θu)/θ; a straight finger (θ ≈ 0) is the axis itself.
+    """
+    if pose.theta > THETA_EPSILON:
+        angle = pose.theta * u
+        return (pose.length * (1.0 - np.cos(angle)) / pose.theta,
+                pose.length * np.sin(angle) / pose.theta)
+    return np.zeros_like(u), pose.length * u
+
+
 def backbone(pose: FingerPose, samples: int) -> np.ndarray:
     """Points of the finger's centre line, base to tip, in the finger's own frame (m).
 
@@ -87,14 +100,7 @@ def backbone(pose: FingerPose, samples: int) -> np.ndarray:
     lateral along the perpendicular axis, axial from the base towards the tip); shape
     (samples, 3). The arc has curvature θ/l; a straight finger is the axis itself.
     """
-    u = np.linspace(0.0, 1.0, samples)
-    if pose.theta > THETA_EPSILON:
-        angle = pose.theta * u
-        radial = pose.length * (1.0 - np.cos(angle)) / pose.theta
-        axial = pose.length * np.sin(angle) / pose.theta
-    else:
-        radial = np.zeros_like(u)
-        axial = pose.length * u
+    radial, axial = arc(pose, np.linspace(0.0, 1.0, samples))
     return np.column_stack((radial * math.cos(pose.phi), radial * math.sin(pose.phi), axial))
 
 

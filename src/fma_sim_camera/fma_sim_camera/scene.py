@@ -13,7 +13,7 @@ import numpy as np
 
 from fma_sim_camera.finger_outline import centre_line_world, silhouette
 from fma_sim_camera.geometry import polygons_overlap, rectangle
-from fma_sim_camera.kinematics import THETA_EPSILON, FingerPose
+from fma_sim_camera.kinematics import FingerPose, arc
 from fma_sim_camera.projection import Projection
 from fma_sim_camera.scenario import FingerSpec, ObjectSpec, Scenario
 
@@ -85,13 +85,7 @@ class SceneGeometry:
         """
         length_px = self.projection.pixels(max(pose.length, finger.length))
         u = _unit_samples(max(16, math.ceil(length_px * _SAMPLES_PER_PX) + 1))
-        if pose.theta > THETA_EPSILON:
-            angle = pose.theta * u
-            radial = pose.length * (1.0 - np.cos(angle)) / pose.theta
-            axial = pose.length * np.sin(angle) / pose.theta
-        else:
-            radial = np.zeros_like(u)
-            axial = pose.length * u
+        radial, axial = arc(pose, u)
         c, s = math.cos(finger.mount_angle), math.sin(finger.mount_angle)
         x = c * (radial * math.cos(pose.phi)) - s * (radial * math.sin(pose.phi))
         base = self.finger_base(finger, z)
