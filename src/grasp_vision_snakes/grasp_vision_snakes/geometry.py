@@ -178,7 +178,7 @@ def split_curved_segments(points: Points, max_sagitta: float,
         return points
     back = points - preceding(preceding(points))
     ahead = following(following(points)) - points
-    turn = np.arccos(np.clip(turn_cosine(back, ahead), -1.0, 1.0))
+    turn = np.arccos(np.minimum(np.maximum(turn_cosine(back, ahead), -1.0), 1.0))
     turn[turn < noise_turn] = 0.0
     span = 0.5 * (vector_length(back) + vector_length(ahead))
     curvature = np.where(span > 0, turn / np.where(span > 0, span, 1.0), 0.0)

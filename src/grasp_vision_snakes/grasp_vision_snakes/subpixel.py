@@ -45,8 +45,18 @@ def _surround(colours: np.ndarray, j: np.ndarray, snake: np.ndarray, snakes: int
     for index in range(snakes):
         own = snake == index
         chosen = own & uniform
-        medians[index] = np.median(second[chosen if chosen.any() else own], axis=0)
+        medians[index] = _median(second[chosen if chosen.any() else own])
     return medians[snake]
+
+
+def _median(values: np.ndarray) -> np.ndarray:
+    """np.median(values, axis=0) of a few rows, without its wrapper's cost (the same
+    values: the middle row of the sorted columns, or the mean of the middle two)."""
+    ordered = np.sort(values, axis=0)
+    middle = len(ordered) // 2
+    if len(ordered) % 2:
+        return ordered[middle]
+    return (ordered[middle - 1] + ordered[middle]) / 2.0
 
 
 def _object_shares(window: np.ndarray, inside: np.ndarray, beyond: np.ndarray,
@@ -75,7 +85,7 @@ def _object_shares(window: np.ndarray, inside: np.ndarray, beyond: np.ndarray,
     neighbour = (gg >= floor) & (determinant > 0.05 * aa * gg)
     three = (gg[:, None] * ab - ag[:, None] * gb) / np.where(neighbour, determinant, 1.0)[:, None]
     share = np.where(neighbour[:, None], three, two)
-    return np.clip(share, 0.0, 1.0), usable
+    return np.minimum(np.maximum(share, 0.0), 1.0), usable  # np.clip, without its wrapper
 
 
 def refine_outline(
@@ -133,8 +143,8 @@ def refine_outlines(
     t = np.arange(-half, half + 1)
     base = np.rint(points)
     pixels = base[:, None, :] + t[None, :, None] * step[:, None, :]
-    x = np.clip(pixels[..., 0].astype(np.intp), 0, width - 1)
-    y = np.clip(pixels[..., 1].astype(np.intp), 0, height - 1)
+    x = np.minimum(np.maximum(pixels[..., 0].astype(np.intp), 0), width - 1)
+    y = np.minimum(np.maximum(pixels[..., 1].astype(np.intp), 0), height - 1)
     colours = rgb[y, x].astype(np.float64)  # (P, T, 3)
     # Every mask in one flat buffer: pixel (mx, my) of snake s at offset[s] + my·w[s] + mx.
     flat = np.concatenate([masks[i].ravel() for i in chosen] + [np.zeros(1, np.uint8)])
