@@ -44,9 +44,10 @@ class Region:
         h, w = image_shape[:2]
         x0, y0 = np.floor(points.min(axis=0)).astype(int) - margin
         x1, y1 = np.ceil(points.max(axis=0)).astype(int) + margin + 1
-        # Never empty, even for points wholly outside the image.
-        x0, y0 = int(np.clip(x0, 0, w - 1)), int(np.clip(y0, 0, h - 1))
-        return cls(x0, y0, int(np.clip(x1, x0 + 1, w)), int(np.clip(y1, y0 + 1, h)))
+        # Never empty, even for points wholly outside the image (plain ints: np.clip's
+        # wrapper costs more than the rest of this on four numbers).
+        x0, y0 = min(max(int(x0), 0), w - 1), min(max(int(y0), 0), h - 1)
+        return cls(x0, y0, min(max(int(x1), x0 + 1), w), min(max(int(y1), y0 + 1), h))
 
 
 def edge_strength(rgb: np.ndarray, blur_sigma: float = 0.0) -> np.ndarray:
@@ -97,8 +98,10 @@ class FeatureMaps:
     def flat_index(self, snake: np.ndarray, xy: np.ndarray) -> np.ndarray:
         """Buffer index of pixel ``xy`` (..., 2) of snake ``snake`` (broadcast), clamped."""
         width, height = self.widths[snake], self.heights[snake]
-        x = np.clip(np.rint(xy[..., 0]).astype(np.intp) - self.x0[snake], 0, width - 1)
-        y = np.clip(np.rint(xy[..., 1]).astype(np.intp) - self.y0[snake], 0, height - 1)
+        x = np.minimum(np.maximum(np.rint(xy[..., 0]).astype(np.intp) - self.x0[snake], 0),
+                       width - 1)
+        y = np.minimum(np.maximum(np.rint(xy[..., 1]).astype(np.intp) - self.y0[snake], 0),
+                       height - 1)
         return self.offsets[snake] + y * width + x
 
 

@@ -243,7 +243,8 @@ class SnakeTracker:
             # never be taken back, and a residual velocity would never decay (a snake on a
             # still object would creep for ever).
             limit = self.params.search_margin_px / 2
-            starts = [s.snake + np.round(np.clip(s.velocity, -limit, limit)) for s in active]
+            starts = [s.snake + np.round(np.minimum(np.maximum(s.velocity, -limit), limit))
+                      for s in active]
         if active:
             regions = [Region.around(s, self.params.search_margin_px, rgb.shape) for s in starts]
             maps = compute_feature_maps(
@@ -297,10 +298,7 @@ class SnakeTracker:
         share = maps.fraction[maps.flat_index(np.full(len(snake), index), snake)]
         threshold = params.greedy.balloon_threshold
         edge_fraction = float(np.mean((share >= 1 - threshold) & (share <= threshold)))
-        on_border = (
-            (snake[:, 0] <= 0) | (snake[:, 1] <= 0)
-            | (snake[:, 0] >= width - 1) | (snake[:, 1] >= height - 1)
-        )
+        on_border = (snake <= 0).any(axis=1) | (snake >= (width - 1, height - 1)).any(axis=1)
         assessment = assess_track(
             area, state.reference_area, colour_fraction, float(on_border.mean()), params.loss,
             edge_fraction,
