@@ -305,9 +305,14 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
               crashed: list[str]) -> dict:
     """Rates in the window [start, end) and the latency from image stamp to ``output``."""
     seconds = (end - start) / 1e9
-    frames = first_receipts(listener.window('camera_info', start, end))
     images = listener.window('image', start, end)
     snakes = first_receipts(listener.window('snake', start, end))
+    # The frames the camera made: every stamp seen on camera_info, and also on the images and
+    # snakes (this listener, busy with 900 KB images, can miss camera_info messages of a
+    # publisher that does not wait for it: replayed frames at 30 Hz came out as 24 Hz).
+    frames = first_receipts(listener.window('camera_info', start, end)
+                            + [(r, s) for r, s in snakes]
+                            + [(r, s) for r, s in first_receipts(images)])
     # Outputs may arrive a little after the window for frames made inside it.
     outputs = first_receipts(listener.window(output, start, end + 500_000_000))
     frame_stamps = {s for _, s in frames}
