@@ -308,8 +308,8 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
     images = listener.window('image', start, end)
     snakes = first_receipts(listener.window('snake', start, end))
     # The frames the camera made: every stamp seen on camera_info, and also on the images and
-    # snakes (this listener, busy with 900 KB images, can miss camera_info messages of a
-    # publisher that does not wait for it: replayed frames at 30 Hz came out as 24 Hz).
+    # snakes (this listener can miss camera_info messages: in one run of replayed frames at
+    # 30 Hz it counted 24 Hz of them where the tracker processed 30).
     frames = first_receipts(listener.window('camera_info', start, end)
                             + [(r, s) for r, s in snakes]
                             + [(r, s) for r, s in first_receipts(images)])
