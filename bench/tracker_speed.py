@@ -258,6 +258,8 @@ def main() -> None:
               f'{r["boundary_px_mean"]:>12.2f}', flush=True)
     print('median, p95: wall time per frame; CPU: median CPU time of the frame (this thread),'
           ' which other jobs on the machine do not inflate')
+    print('boundary px: mean distance of the outlines from the circles asked for; OpenCV\'s '
+          'anti-aliased cv2.circle draws them about 0.6 px larger (accuracy: compare_peers.py)')
     skipped = [] if args.quick else skipped_rows(args.frames)
     if skipped:
         print('do not fit (discs side by side with room to move): ' + ', '.join(
