@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
-from grasp_bringup.cli_args import split_ros_args
+from grasp_bringup.cli_args import non_negative_number, positive_number, split_ros_args
 from grasp_bringup.message_types import UnknownMessageTypeError, message_class
 from grasp_bringup.playback import PlaybackClock, PlaybackError, parse_remaps
 from grasp_bringup.qos_adaptation import describe, publisher_qos
@@ -169,30 +169,16 @@ class BagPlayer(Node):
                   f'decode ({parts})', flush=True)
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0 or value == float('inf'):
-        raise argparse.ArgumentTypeError(f'{text}: must be a positive number')
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = float(text)
-    if not value >= 0 or value == float('inf'):
-        raise argparse.ArgumentTypeError(f'{text}: must be zero or a positive number')
-    return value
-
-
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='bag_play', description=__doc__.split('\n\n')[0])
     p.add_argument('bag', type=Path, help='rosbag2 directory, .mcap or .db3 file')
-    p.add_argument('--rate', '-r', type=_positive, default=1.0,
+    p.add_argument('--rate', '-r', type=positive_number, default=1.0,
                    help='playback speed factor (default 1.0)')
     p.add_argument('--loop', '-l', action='store_true', help='start again at the end')
     p.add_argument('--topics', nargs='+', help='play only these topics')
     p.add_argument('--remap', '-m', action='append', metavar='OLD:=NEW',
                    help='publish topic OLD as NEW (repeatable)')
-    p.add_argument('--start-offset', type=_non_negative, default=0.0,
+    p.add_argument('--start-offset', type=non_negative_number, default=0.0,
                    help='skip this many seconds from the start of the bag')
     p.add_argument('--restamp', action='store_true',
                    help='move header stamps to the replay time (differences kept)')
@@ -200,9 +186,9 @@ def parser() -> argparse.ArgumentParser:
                    default='recorded', help='publisher reliability (default: as recorded)')
     p.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                    help='start once every topic has N subscribers (see --wait-timeout)')
-    p.add_argument('--wait-timeout', type=_non_negative, default=10.0,
+    p.add_argument('--wait-timeout', type=non_negative_number, default=10.0,
                    help='longest wait for subscribers, s (default 10)')
-    p.add_argument('--delay', type=_non_negative, default=1.0,
+    p.add_argument('--delay', type=non_negative_number, default=1.0,
                    help='seconds to wait before playing, for discovery (default 1)')
     return p
 

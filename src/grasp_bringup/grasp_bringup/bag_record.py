@@ -24,7 +24,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from grasp_bringup.cli_args import split_ros_args
+from grasp_bringup.cli_args import non_negative_number, positive_number, split_ros_args
 from grasp_bringup.message_types import UnknownMessageTypeError, message_class
 from grasp_bringup.qos_adaptation import describe, subscription_qos
 from grasp_bringup.rclpy_qos import to_bag_qos, to_rclpy_qos
@@ -151,29 +151,15 @@ def _megabytes(text: str) -> int:
     return int(value * 1024 * 1024)
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f'{text}: must be positive')
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = float(text)
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f'{text}: must be zero or positive')
-    return value
-
-
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='bag_record', description=__doc__.split('\n\n')[0])
     p.add_argument('topics', nargs='*', help='topics to record')
     p.add_argument('--output', '-o', type=Path, required=True, help='bag directory to write')
     p.add_argument('--all', '-a', action='store_true',
                    help='record every topic that appears (except /rosout, /parameter_events)')
-    p.add_argument('--wait', type=_non_negative, default=10.0,
+    p.add_argument('--wait', type=non_negative_number, default=10.0,
                    help='seconds to wait for the topics to appear before warning (default 10)')
-    p.add_argument('--max-duration', type=_non_negative, default=0.0,
+    p.add_argument('--max-duration', type=non_negative_number, default=0.0,
                    help='stop this many seconds after the first message (0: until stopped)')
     p.add_argument('--max-messages', type=int, default=0,
                    help='stop after this many messages in all (0: until stopped)')
@@ -183,7 +169,7 @@ def parser() -> argparse.ArgumentParser:
                    help='MCAP chunk size in MB (default 1)')
     p.add_argument('--split-size', dest='split_bytes', type=_megabytes, default=0,
                    help='start a new file when one reaches this many MB (0: never)')
-    p.add_argument('--flush-interval', type=_positive, default=1.0,
+    p.add_argument('--flush-interval', type=positive_number, default=1.0,
                    help='seconds between flushes to disk (default 1)')
     p.add_argument('--overwrite', action='store_true', help='replace an existing DIR')
     return p

@@ -24,6 +24,7 @@ import sys
 import time
 
 from grasp_bringup.bag_data import PROBE_FILE
+from grasp_bringup.cli_args import positive_number
 from grasp_bringup.environment import apply_dds_defaults, domain_id
 from grasp_bringup.plan import (
     STOP_STAGES,
@@ -78,13 +79,6 @@ def _non_negative_int(text: str) -> int:
     return value
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f'{text}: must be positive')
-    return value
-
-
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='demo', description=__doc__.split('\n\n')[0])
     p.add_argument('--scenario', default=None,
@@ -92,7 +86,7 @@ def parser() -> argparse.ArgumentParser:
                         '(default: touch, then grasp_extract)')
     p.add_argument('--seed', type=_non_negative_int, default=0,
                    help='0: the scenarios as written; N > 0: their randomised variant N')
-    p.add_argument('--timeout', type=_positive, default=120.0,
+    p.add_argument('--timeout', type=positive_number, default=120.0,
                    help='seconds a scenario may take before it counts as failed (default 120)')
     p.add_argument('--output', type=Path, default=Path('runs'),
                    help='where run directories go (default runs/); runs/latest is the newest')
