@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>domain_coordinator</exec_depend>
   <exec_depend>python3-pytest</exec_depend>

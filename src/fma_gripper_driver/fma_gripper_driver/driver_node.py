@@ -22,13 +22,11 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-import rclpy
 from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
     ParameterException,
 )
-from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -46,6 +44,7 @@ from fma_gripper_driver.driver_core import (
     describe_flags,
 )
 from fma_gripper_driver.pneumatics import PneumaticConfig
+from grasp_runtime import run_node
 
 NODE_NAME = 'driver'
 
@@ -429,27 +428,12 @@ def diagnostic_status(snapshot: DriverDiagnostics, name: str) -> DiagnosticStatu
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
     try:
-        node = DriverNode()
-        rclpy.spin(node)
+        run_node(DriverNode, args)
     except ConfigurationError as error:
         get_logger(NODE_NAME).error(f'cannot start: {error}')
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal that shuts the context down while the executor is between waits makes
-        # rclpy raise RCLError (a RuntimeError) instead: that is a clean stop too.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        return 2
+    return 0
 
 
 if __name__ == '__main__':

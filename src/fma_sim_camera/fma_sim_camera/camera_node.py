@@ -32,9 +32,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,6 +45,7 @@ from fma_sim_camera.file_source import FileSource, SourceError
 from fma_sim_camera.projection import default_intrinsics
 from fma_sim_camera.scenario import CHAMBER_NAMES, ScenarioError
 from fma_sim_camera.world import World
+from grasp_runtime import run_node
 
 SOURCES = ('sim', 'device', 'file')
 IMAGE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
@@ -474,17 +473,4 @@ class CameraNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = CameraNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal that shuts the context down while the executor is between waits makes
-        # rclpy raise RCLError (a RuntimeError) instead: that is a clean stop too.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(CameraNode, args)

@@ -70,7 +70,7 @@ def _required_key(module: str, package: str) -> str | None:
 
 def test_the_workspace_has_its_packages():
     expected = {'grasp_vision_snakes', 'grasp_supervisor', 'fma_gripper_driver',
-                'fma_sim_camera', 'grasp_bringup', 'grasp_testing'}
+                'fma_sim_camera', 'grasp_bringup', 'grasp_testing', 'grasp_runtime'}
     assert expected <= set(PACKAGES)
 
 

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import signal
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
+
+from grasp_runtime import run_node
 
 
 class Talker(Node):
@@ -39,26 +39,9 @@ class Echo(Node):
         self.subscription = self.create_subscription(String, 'input', self.publisher.publish, 10)
 
 
-def _run(node_class: type[Node], args: list[str] | None) -> None:
-    rclpy.init(args=args)
-    node = node_class()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal that shuts the context down while the executor is between waits makes
-        # rclpy raise RCLError (a RuntimeError) instead: that is a clean stop too.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
 def talker_main(args: list[str] | None = None) -> None:
-    _run(Talker, args)
+    run_node(Talker, args)
 
 
 def echo_main(args: list[str] | None = None) -> None:
-    _run(Echo, args)
+    run_node(Echo, args)

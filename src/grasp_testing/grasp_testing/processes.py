@@ -1,36 +1,21 @@
-"""Installed executables run as subprocesses, as ``ros2 run`` would start them."""
+"""Installed executables run as subprocesses, as ``ros2 run`` would start them.
+
+Finding and stopping them is :mod:`grasp_runtime.processes` (shared with the demo); this
+adds the ``--ros-args`` of a test's parameters and a fixture's bookkeeping.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-import contextlib
 import os
 from pathlib import Path
-import signal
-import subprocess
 import time
 from typing import Any
 
+from grasp_runtime.processes import ChildProcess, ExecutableNotFoundError, installed_executable
 
-class ExecutableNotFoundError(FileNotFoundError):
-    """The executable is not in the sourced install space."""
-
-
-def installed_executable(package: str, executable: str) -> Path:
-    """Path of ``lib/<package>/<executable>`` in the sourced install space.
-
-    This is what ``ros2 run package executable`` starts; it exists only after
-    ``colcon build``.
-    """
-    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    for prefix in prefixes:
-        candidate = Path(prefix) / 'lib' / package / executable
-        if candidate.is_file() and os.access(candidate, os.X_OK):
-            return candidate
-    raise ExecutableNotFoundError(
-        f'{package}/{executable} is not installed in any prefix of AMENT_PREFIX_PATH '
-        f'({len(prefixes)} searched); run `make build` and source install/setup.bash'
-    )
+__all__ = ['ExecutableNotFoundError', 'NodeProcess', 'NodeProcesses', 'installed_executable',
+           'ros_arguments']
 
 
 def _parameter_value(value: Any) -> str:
@@ -63,10 +48,9 @@ def ros_arguments(
     return ['--ros-args', *args] if args else []
 
 
-class NodeProcess:
-    """One installed executable running in its own process group.
+class NodeProcess(ChildProcess):
+    """One installed executable running in its own process group (see ChildProcess).
 
-    Output goes to a log file (a pipe that nobody reads would block the node).
     :meth:`stop` sends SIGINT (what Ctrl-C and launch send), then SIGTERM, then SIGKILL
     to the whole group, so nothing is left running even if the node ignores signals.
     """
@@ -78,31 +62,9 @@ class NodeProcess:
         env: Mapping[str, str] | None = None,
         cwd: Path | None = None,
     ) -> None:
-        self.command = [str(c) for c in command]
-        self.log_path = Path(log_path)
-        self._log = open(self.log_path, 'wb')  # noqa: SIM115  closed in stop()
-        self.process = subprocess.Popen(
-            self.command,
-            stdout=self._log,
-            stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL,
-            env=dict(os.environ if env is None else env),
-            cwd=cwd,
-            start_new_session=True,
-        )
-
-    @property
-    def pid(self) -> int:
-        return self.process.pid
-
-    def running(self) -> bool:
-        return self.process.poll() is None
-
-    def output(self) -> str:
-        """Everything the process printed so far."""
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text(errors='replace')
+        # No code in the child before the executable: pytest runs executors in threads.
+        super().__init__(Path(str(command[0])).name, command, log_path, env, cwd=cwd,
+                         die_with_parent=False)
 
     def wait_for_output(self, text: str, timeout: float = 10.0) -> str:
         """Wait until the process printed ``text``; raise with its output if it did not."""
@@ -119,28 +81,9 @@ class NodeProcess:
             f'(exit code {self.process.poll()}); output:\n{self.output()[-4000:]}'
         )
 
-    def _signal_group(self, sig: signal.Signals) -> None:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.process.pid, sig)
-
     def stop(self, sigint_timeout: float = 5.0, sigterm_timeout: float = 3.0) -> int:
         """Stop the process and everything it started; return its exit code."""
-        for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout)):
-            if self.process.poll() is not None:
-                break
-            self._signal_group(sig)
-            try:
-                self.process.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                continue
-        if self.process.poll() is None:
-            self._signal_group(signal.SIGKILL)
-            self.process.wait(timeout=5.0)
-        # Children that outlived their parent are still in the group.
-        self._signal_group(signal.SIGKILL)
-        if not self._log.closed:
-            self._log.close()
-        return self.process.returncode
+        return super().stop(sigint_timeout, sigterm_timeout)
 
 
 class NodeProcesses:

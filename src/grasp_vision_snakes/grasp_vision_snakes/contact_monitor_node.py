@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from geometry_msgs.msg import PolygonStamped
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -19,6 +17,7 @@ from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from grasp_runtime import run_node
 from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.geometry import InvalidPolygonError
 from grasp_vision_snakes.messages import contacts_message, polygon_points
@@ -66,20 +65,7 @@ class ContactMonitorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = ContactMonitorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal that shuts the context down while the executor is between waits makes
-        # rclpy raise RCLError (a RuntimeError) instead: that is a clean stop too.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ContactMonitorNode, args)
 
 
 if __name__ == '__main__':
