@@ -25,6 +25,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
@@ -34,6 +35,7 @@ from grasp_bringup.message_types import UnknownMessageTypeError, message_class
 from grasp_bringup.playback import PlaybackClock, PlaybackError, parse_remaps
 from grasp_bringup.qos_adaptation import describe, publisher_qos
 from grasp_bringup.rclpy_qos import to_rclpy_qos
+from grasp_runtime import stopped_by_signal
 from grasp_vision_snakes.bag_io import BagError, BagReader, normalise_topic
 
 MAX_WARNINGS = 5
@@ -223,8 +225,9 @@ def main(args: list[str] | None = None) -> int:
     except BagError as error:
         log(f'error: {error}')
         status = 1
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException, RuntimeError) as error:
+        if not stopped_by_signal(error):
+            raise
     finally:
         if node is not None:
             if status != 2:

@@ -28,6 +28,7 @@ from grasp_bringup.cli_args import non_negative_number, positive_number, split_r
 from grasp_bringup.message_types import UnknownMessageTypeError, message_class
 from grasp_bringup.qos_adaptation import describe, subscription_qos
 from grasp_bringup.rclpy_qos import to_bag_qos, to_rclpy_qos
+from grasp_runtime import stopped_by_signal
 from grasp_vision_snakes.bag_io import COMPRESSIONS, BagError, BagWriter
 
 # Recorded by --all only when named: they are about the graph, not the experiment.
@@ -195,8 +196,9 @@ def main(args: list[str] | None = None) -> int:
     try:
         while rclpy.ok() and not node.finished:
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException, RuntimeError) as error:
+        if not stopped_by_signal(error):
+            raise
     finally:
         status = node.close()
         executor.shutdown(timeout_sec=1.0)

@@ -36,6 +36,7 @@ from grasp_bringup.plan import (
 )
 from grasp_bringup.processes import ExecutableNotFoundError, ProcessGroup, installed_executable
 from grasp_bringup.run_layout import new_run_directory, point_latest
+from grasp_runtime import StopRequest, StopRequestedError
 
 
 class Console:
@@ -108,26 +109,24 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-class TerminatedError(Exception):
-    """SIGTERM while the graph runs (handled like Ctrl-C)."""
-
-
-def _raise_interrupted(signum, frame) -> None:
-    raise TerminatedError(signal.Signals(signum).name)
-
-
-def _wait(executor, condition, timeout: float) -> bool:
+def _wait(executor, condition, timeout: float, stop: StopRequest) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
+        stop.raise_if_requested()
         if condition():
             return True
         executor.spin_once(timeout_sec=0.05)
+    stop.raise_if_requested()
     return condition()
 
 
 def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
-                 linger: float) -> dict:
-    """Run one graph until the supervisor ends; stop it; what happened (also run.json)."""
+                 linger: float, stop: StopRequest) -> dict:
+    """Run one graph until the supervisor ends; stop it; what happened (also run.json).
+
+    Ctrl-C and SIGTERM (recorded by ``stop``) end the wait between two spins: the graph is
+    stopped and :class:`StopRequestedError` raised after that.
+    """
     from rclpy.executors import SingleThreadedExecutor
 
     from grasp_bringup.supervisor_watch import SupervisorWatch
@@ -159,12 +158,13 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
 
     try:
         for spec in plan.nodes:
+            stop.raise_if_requested()
             if spec.name == 'supervisor':
                 # Every input of the loop is live and recorded before the run starts.
                 ready = _wait(executor, lambda: (
                     watch.subscribed('/camera/image_raw', 'bag_record')
                     and watch.published('/snakes/status')
-                    and watch.subscribed('/snakes/status', 'bag_record')), 30.0)
+                    and watch.subscribed('/snakes/status', 'bag_record')), 30.0, stop)
                 if not ready:
                     outcome['problems'].append('the tracker or the recorder was not up after '
                                                '30 s; starting the supervisor anyway')
@@ -179,6 +179,7 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
         deadline = started + timeout
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
+            stop.raise_if_requested()
             report_changes()
             if watch.phase in TERMINAL_PHASES:
                 break
@@ -195,17 +196,13 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
                                        f'(phase {watch.phase})')
             say(f'{tag} {outcome["problems"][-1]}')
         if watch.phase in TERMINAL_PHASES:
-            _wait(executor, lambda: False, linger)  # the final frames into the bag
+            _wait(executor, lambda: False, linger, stop)  # the final frames into the bag
             report_changes()
-    finally:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: still stop
+    finally:  # a second Ctrl-C here changes nothing (``stop`` records the first): still stop
         running_for = time.monotonic() - started
         outcome['cpu_percent'] = {c.name: round(100 * c.cpu_seconds() / running_for, 1)
                                   for c in group.children if c.cpu_seconds() is not None}
-        try:
-            outcome['exit_codes'] = group.stop_all(STOP_STAGES)
-        finally:
-            signal.signal(signal.SIGINT, previous)
+        outcome['exit_codes'] = group.stop_all(STOP_STAGES)
         report_changes(force=True)
         executor.remove_node(watch)
         watch.destroy_node()
@@ -232,6 +229,33 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     return outcome
 
 
+def _run_scenarios(args: argparse.Namespace, scenarios: list[str], share_of: dict[str, Path],
+                   run_dir: Path, stop: StopRequest, outcomes: list[dict]) -> None:
+    """Each scenario in its own graph, in one ROS context of a free domain; each outcome is
+    appended as it ends, so that an interrupted run keeps those before."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    with domain_id() as domain:
+        say(f'demo: run {run_dir} (scenarios {", ".join(scenarios)}, seed {args.seed}, '
+            f'ROS_DOMAIN_ID {domain}, ROS_AUTOMATIC_DISCOVERY_RANGE '
+            f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
+        context = Context()
+        rclpy.init(context=context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            for scenario in scenarios:
+                out_dir = run_dir / scenario
+                plan = build_plan(scenario, args.seed, share_of.__getitem__,
+                                  out_dir / 'bag', args.record_debug_image,
+                                  args.recorder_nice, args.compression)
+                outcomes.append(run_scenario(plan, out_dir, context, args.timeout,
+                                             args.linger, stop))
+        finally:
+            rclpy.try_shutdown(context=context)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
@@ -252,40 +276,19 @@ def main(argv: list[str] | None = None) -> int:
     run_dir = new_run_directory(args.output)
     point_latest(args.output, run_dir)
     say.open(run_dir / 'demo.log')
-    previous_term = signal.signal(signal.SIGTERM, _raise_interrupted)
     outcomes: list[dict] = []
     status = 1
-    try:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.signals import SignalHandlerOptions
-
-        with domain_id() as domain:
-            say(f'demo: run {run_dir} (scenarios {", ".join(scenarios)}, seed {args.seed}, '
-                f'ROS_DOMAIN_ID {domain}, ROS_AUTOMATIC_DISCOVERY_RANGE '
-                f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
-            context = Context()
-            rclpy.init(context=context, domain_id=domain,
-                       signal_handler_options=SignalHandlerOptions.NO)
-            try:
-                for scenario in scenarios:
-                    out_dir = run_dir / scenario
-                    plan = build_plan(scenario, args.seed, share_of.__getitem__,
-                                      out_dir / 'bag', args.record_debug_image,
-                                      args.recorder_nice, args.compression)
-                    outcomes.append(run_scenario(plan, out_dir, context, args.timeout,
-                                                 args.linger))
-            finally:
-                rclpy.try_shutdown(context=context)
-        status = 0 if outcomes and all(o['phase'] == 'done' for o in outcomes) else 1
-    except (KeyboardInterrupt, TerminatedError) as why:
-        say(f'demo: interrupted ({why or "SIGINT"}); every process was stopped')
-        status = 130
-    except PlanError as error:
-        say(f'demo: error: {error}')
-        status = 2
-    finally:
-        signal.signal(signal.SIGTERM, previous_term)
+    with StopRequest() as stop:
+        try:
+            _run_scenarios(args, scenarios, share_of, run_dir, stop, outcomes)
+            stop.raise_if_requested()
+            status = 0 if outcomes and all(o['phase'] == 'done' for o in outcomes) else 1
+        except (KeyboardInterrupt, StopRequestedError) as why:
+            say(f'demo: interrupted ({why or "SIGINT"}); every process was stopped')
+            status = 130
+        except PlanError as error:
+            say(f'demo: error: {error}')
+            status = 2
     if outcomes and not args.no_report and status != 130:
         try:
             from grasp_bringup.report import write_reports
@@ -295,6 +298,9 @@ def main(argv: list[str] | None = None) -> int:
             say(f'demo: report {run_dir / "report.md"}')
             for line in summary:
                 say(line)
+        except KeyboardInterrupt:
+            say(f'demo: interrupted while writing the report; the bags are in {run_dir}')
+            status = 130
         except Exception as error:  # the run happened: say why its report did not
             say(f'demo: error: the report failed: {type(error).__name__}: {error}')
             status = status or 1

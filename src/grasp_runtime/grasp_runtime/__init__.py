@@ -1,6 +1,8 @@
 """How the workspace's processes run and stop: :func:`run_node`, the ``main()`` of every
-node, and :mod:`grasp_runtime.processes` for installed executables run as children."""
+node; :class:`StopRequest`, a stop signal remembered for a process that spins its own loop;
+and :mod:`grasp_runtime.processes` for installed executables run as children."""
 
-from grasp_runtime.node_main import run_node
+from grasp_runtime.node_main import run_node, stopped_by_signal
+from grasp_runtime.stop_request import StopRequest, StopRequestedError
 
-__all__ = ['run_node']
+__all__ = ['StopRequest', 'StopRequestedError', 'run_node', 'stopped_by_signal']

@@ -71,3 +71,16 @@ def test_a_node_that_cannot_be_made_still_shuts_rclpy_down(fake_rclpy):
     with pytest.raises(ValueError, match='bad parameter'):
         run_node(broken)
     assert log == ['init None', 'shutdown']  # no spin, nothing to destroy
+
+
+@pytest.mark.parametrize(('error', 'context_ok', 'is_stop'), [
+    (KeyboardInterrupt(), True, True),
+    (ExternalShutdownException(), True, True),
+    # pybind11's wrapping of a KeyboardInterrupt raised inside take_message's conversion
+    (RuntimeError("Unable to convert call argument '0' to Python object"), False, True),
+    (RuntimeError('a real bug'), True, False),
+    (ValueError('bad'), False, False),
+])
+def test_stopped_by_signal_tells_a_stop_from_a_bug(monkeypatch, error, context_ok, is_stop):
+    monkeypatch.setattr(node_main.rclpy, 'ok', lambda: context_ok)
+    assert node_main.stopped_by_signal(error) is is_stop

@@ -1,0 +1,56 @@
+"""A stop signal (SIGINT, SIGTERM) remembered, for a process that spins an executor itself.
+
+Python runs a signal handler between two bytecodes, and that includes the bytecodes of a
+message's Python constructor, which rclpy's C++ calls while it takes a message. An exception
+raised there (``KeyboardInterrupt``) does not come out of ``spin_once`` as itself: pybind11
+turns it into ``RuntimeError: Unable to convert call argument '0' to Python object`` (seen in
+CI: the demo, stopped by Ctrl-C, ended with that traceback and exit 1 instead of 130). So a
+process that owns its context (``SignalHandlerOptions.NO``) and its loop records the signal
+in the handler and looks at it between spins, where stopping is safe.
+"""
+
+from __future__ import annotations
+
+import signal
+from types import FrameType
+
+
+class StopRequestedError(Exception):
+    """A stop signal arrived; the message is the signal's name (``SIGINT``, ``SIGTERM``)."""
+
+
+class StopRequest:
+    """While entered, SIGINT and SIGTERM set :attr:`signal_name` instead of raising.
+
+    ``with StopRequest() as stop: while ...: executor.spin_once(0.1); stop.raise_if_requested()``
+    The handlers in place before are restored on exit. A second signal changes nothing: the
+    first one is what the process is already acting on.
+    """
+
+    def __init__(self, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)):
+        self.signals = signals
+        self.signal_name: str | None = None
+        self._previous: dict[signal.Signals, object] = {}
+
+    def _record(self, signum: int, frame: FrameType | None) -> None:
+        if self.signal_name is None:
+            self.signal_name = signal.Signals(signum).name
+
+    @property
+    def requested(self) -> bool:
+        return self.signal_name is not None
+
+    def raise_if_requested(self) -> None:
+        """Raise :class:`StopRequestedError` if a stop signal has arrived."""
+        if self.signal_name is not None:
+            raise StopRequestedError(self.signal_name)
+
+    def __enter__(self) -> StopRequest:
+        for sig in self.signals:
+            self._previous[sig] = signal.signal(sig, self._record)
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
