@@ -219,7 +219,7 @@ class PlainGreedySnake:
             cy = min(max(py + oy, 0.0), height - 1.0)
             bx, by = cx - prev[0], cy - prev[1]
             fx, fy = nxt[0] - cx, nxt[1] - cy
-            back, forward = math.hypot(bx, by), math.hypot(fx, fy)
+            back, forward = math.sqrt(bx * bx + by * by), math.sqrt(fx * fx + fy * fy)
             cont = max(abs(mean_spacing - back), abs(mean_spacing - forward))
             conts.append(cont if cont - 0.1 * mean_spacing > 0 else 0.0)
             curvs.append(_curvature(bx, by, fx, fy))
@@ -312,12 +312,16 @@ def _lookup_in(region: Region):
 
 def _curvature(bx: float, by: float, fx: float, fy: float) -> float:
     """Equation 5: |v_i/|v_i| − v_{i+1}/|v_{i+1}||² = 2 − 2 cos(turn); 4 without direction."""
-    lengths = math.hypot(bx, by) * math.hypot(fx, fy)
+    lengths = math.sqrt(bx * bx + by * by) * math.sqrt(fx * fx + fy * fy)
     return 2.0 - 2.0 * (bx * fx + by * fy) / lengths if lengths > 0 else 4.0
 
 
 def _inward_normal(px: float, py: float, prev, nxt) -> tuple[float, float]:
-    """Unit bisector of ∠p_{i−1} p_i p_{i+1}, towards the object (on the left, y down)."""
+    """Bisector of ∠p_{i−1} p_i p_{i+1}, towards the object (on the left, y down).
+
+    Not scaled to unit length: the balloon wants only the side of it a candidate is on
+    (``energies.inward_directions_of``, the same numbers).
+    """
     ax, ay = prev[0] - px, prev[1] - py
     bx, by = nxt[0] - px, nxt[1] - py
     la, lb = math.hypot(ax, ay), math.hypot(bx, by)
@@ -329,5 +333,4 @@ def _inward_normal(px: float, py: float, prev, nxt) -> tuple[float, float]:
         sx, sy = left_x, left_y
     if sx * left_x + sy * left_y < 0:
         sx, sy = -sx, -sy
-    length = math.hypot(sx, sy)
-    return (sx / length, sy / length) if length > 0 else (0.0, 0.0)
+    return sx, sy

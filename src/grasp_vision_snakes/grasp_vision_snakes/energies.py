@@ -68,7 +68,8 @@ class WindowVectors:
     def of(cls, candidates: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> WindowVectors:
         back = candidates - prev[:, None, :]
         forward = nxt[:, None, :] - candidates
-        return cls(back, forward, np.stack((vector_length(back), vector_length(forward))))
+        return cls(back, forward, np.stack((window_length(back[..., 0], back[..., 1]),
+                                            window_length(forward[..., 0], forward[..., 1]))))
 
     @classmethod
     def of_planes(cls, planes: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> WindowVectors:
@@ -78,7 +79,20 @@ class WindowVectors:
         np.subtract(planes, prev.T[:, None, :], out=vectors[0])
         np.subtract(nxt.T[:, None, :], planes, out=vectors[1])
         return cls(vectors[0].transpose(2, 1, 0), vectors[1].transpose(2, 1, 0),
-                   np.hypot(vectors[:, 0], vectors[:, 1]).transpose(0, 2, 1))
+                   window_length(vectors[:, 0], vectors[:, 1]).transpose(0, 2, 1))
+
+
+def window_length(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """|(x, y)| of the window vectors as √(x² + y²), not ``np.hypot``.
+
+    The snake's points and offsets are whole pixels, so x² + y² is an exact integer and its
+    square root correctly rounded; glibc's ``hypot``, which guards against overflow that
+    pixel vectors never reach, is not always correctly rounded and costs four times as much
+    (a sixth of a greedy iteration, measured).
+    """
+    length = np.multiply(x, x)
+    length += y * y
+    return np.sqrt(length, out=length)
 
 
 def continuity_energy(
@@ -140,6 +154,25 @@ def inward_normals_of(
     ``to_neighbours`` (2, P, 2) is p_{i−1} − p_i and p_{i+1} − p_i, ``distances`` (2, P)
     their lengths, ``chord`` (P, 2) p_{i+1} − p_{i−1}.
     """
+    bisector = inward_directions_of(to_neighbours, distances, chord)
+    length = vector_length(bisector)[:, None]
+    if (length > 0).all():
+        bisector /= length
+        return bisector
+    with np.errstate(divide='ignore', invalid='ignore'):
+        bisector /= length
+    np.copyto(bisector, 0.0, where=~(length > 0))
+    return bisector
+
+
+def inward_directions_of(
+    to_neighbours: np.ndarray, distances: np.ndarray, chord: np.ndarray
+) -> np.ndarray:
+    """:func:`inward_normals_of` before its scaling to unit length (P, 2).
+
+    The balloon needs only the side of the normal a candidate lies on, the sign of n·o,
+    which the scale does not change: the greedy iteration skips the division.
+    """
     if (distances > 0).all():
         bisector = to_neighbours[0] / distances[0][:, None]
         bisector += to_neighbours[1] / distances[1][:, None]
@@ -155,13 +188,6 @@ def inward_normals_of(
     side = bisector[:, 0] * left[:, 0]
     side += bisector[:, 1] * left[:, 1]
     np.negative(bisector, out=bisector, where=(side < 0)[:, None])
-    length = vector_length(bisector)[:, None]
-    if (length > 0).all():
-        bisector /= length
-        return bisector
-    with np.errstate(divide='ignore', invalid='ignore'):
-        bisector /= length
-    np.copyto(bisector, 0.0, where=~(length > 0))
     return bisector
 
 
@@ -177,7 +203,8 @@ def balloon_energy(offsets: np.ndarray, normals: np.ndarray, regions: np.ndarray
 
     INSIDE: candidates on the object side +1, the others −1 (push outward); OUTSIDE the
     reverse (pull inward). Candidates on the tangent line itself (the current position
-    among them) get 0.
+    among them) get 0. ``normals`` need not be unit vectors (the greedy iteration gives
+    :func:`inward_directions_of`): only the sign of n·o counts.
     """
     # region · sign(n·o), +1 on the object side for INSIDE, computed as sign((region · n)·o):
     # region is −1, 0 or +1, and negation is exact.

@@ -34,7 +34,7 @@ from grasp_vision_snakes.energies import (
     classify_regions,
     continuity_energy,
     curvature_energy,
-    inward_normals_of,
+    inward_directions_of,
     normalise_windows,
     window_offsets,
 )
@@ -89,11 +89,6 @@ class SnakeBatch:
     def around(self) -> np.ndarray:
         """(2, P) ``prev`` and ``next``: both neighbours of every point in one index."""
         return np.stack((self.prev, self.next))
-
-    @cached_property
-    def snake_twice(self) -> np.ndarray:
-        """(2P,) ``snake`` and ``snake + S``: two sets of per-snake sums in one bincount."""
-        return np.concatenate((self.snake, self.snake + len(self.counts)))
 
     @cached_property
     def starts(self) -> np.ndarray:
@@ -153,12 +148,30 @@ class _FitConstants:
         self.floors = np.array(
             [params.continuity_floor, params.curvature_floor, params.image_floor]
         ).reshape(3, 1, 1)
+        # Buffer index of window position k of a point at (x, y), less y·width + x: (K, P).
+        self.window_index = self.start + offsets[:, 1:] * self.row + offsets[:, :1]
+        self.reach = float(np.abs(offsets).max())  # px a point moves at most per iteration
         # α, β (per point: corners relax it), and −γ: the stack holds g, not E_image = −g.
         self.weights = np.empty((3, count, 1))
         self.weights[0], self.weights[2] = params.alpha, -params.gamma
         # E_cont, E_curv and g, then the same normalised and weighted: (3, P, K) views.
         self.raw = np.empty((3, len(offsets), count)).transpose(0, 2, 1)
         self.terms = np.empty((3, len(offsets), count)).transpose(0, 2, 1)
+
+    def iterations_inside(self, points: np.ndarray) -> int:
+        """How many iterations starting from ``points`` keep every candidate inside its
+        snake's region (so inside the image too), given whole-pixel ``points``; 0 if not.
+
+        A point moves by at most ``reach`` px an iteration, so iteration t's candidates
+        lie within t·reach of where the fit started. Those iterations need no clamping
+        and find their pixels by one addition (:func:`_greedy_step`'s fast path). The
+        region has the tracker's search margin all round, so that is most of a fit.
+        """
+        if not (points == np.rint(points)).all():
+            return 0
+        xy = points.T[:, None, :]  # (2, 1, P), like low and high
+        room = min(float((xy - self.low).min()), float((self.high - xy).min()))
+        return max(int(room // self.reach), 0)
 
     def flat_index(self, planes: np.ndarray) -> np.ndarray:
         """Buffer index of pixels (2, K, P) in point p's snake's maps, clamped: (K, P).
@@ -187,16 +200,28 @@ def greedy_step(
     return _greedy_step(points, batch, _FitConstants(batch, maps, params, offsets, image_size))
 
 
-def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) -> StepResult:
-    """:func:`greedy_step` with the fit's constants (equation 2 for every candidate)."""
+def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants,
+                 inside: bool = False) -> StepResult:
+    """:func:`greedy_step` with the fit's constants (equation 2 for every candidate).
+
+    ``inside``: every candidate is a whole pixel inside its region (the fit knows when,
+    :meth:`_FitConstants.iterations_inside`); then nothing needs clamping and the pixels'
+    buffer indices are exact integer sums, the same values :meth:`~_FitConstants.flat_index`
+    finds by rounding and clamping.
+    """
     params, maps = fixed.params, fixed.maps
     around = points[batch.around]  # (2, P, 2): p_{i−1}, p_{i+1}
     prev, nxt = around
     to_around = around - points
     distance = vector_length(to_around)  # |p_{i−1} − p_i|, |p_{i+1} − p_i|
     planes = fixed.offset_planes + points.T[:, None, :]  # (2, K, P): x, y of each candidate
-    np.maximum(planes, 0.0, out=planes)  # np.clip to the image, without its wrapper
-    np.minimum(planes, fixed.image_last, out=planes)
+    if inside:
+        pixel = fixed.window_index + (points[:, 1] * fixed.row + points[:, 0])
+        pixel = pixel.astype(np.intp)
+    else:
+        np.maximum(planes, 0.0, out=planes)  # np.clip to the image, without its wrapper
+        np.minimum(planes, fixed.image_last, out=planes)
+        pixel = fixed.flat_index(planes)
     candidates = planes.transpose(2, 1, 0)  # (P, K, 2)
 
     mean_spacing = (batch.per_snake_sum(distance[1]) / batch.counts)[batch.snake]
@@ -204,14 +229,13 @@ def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) ->
     raw = fixed.raw
     continuity_energy(vectors, mean_spacing, out=raw[0])
     curvature_energy(vectors, out=raw[1])
-    pixel = fixed.flat_index(planes)
     edge = maps.edge[pixel].T  # (P, K)
     raw[2] = edge
     terms = normalise_windows(raw, fixed.floors, out=fixed.terms)
     # Offset (0, 0) comes first: its pixel is the point's own (clamping to the image, then
     # to the region inside it, is clamping to the region).
     regions = classify_regions(maps.fraction[pixel[0]], params.balloon_threshold)
-    normals = inward_normals_of(to_around, distance, nxt - prev)
+    normals = inward_directions_of(to_around, distance, nxt - prev)  # the sign is enough
     balloon = balloon_energy(fixed.offsets, normals, regions)
 
     weights = fixed.weights
@@ -220,9 +244,10 @@ def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) ->
         # the curvature of the current position (offset 0 comes first) is a local maximum,
         # above a threshold, on a strong edge.
         here = raw[1, :, 0]
-        corner = (here >= here[batch.around]).all(axis=0)
-        corner &= here > params.corner_curvature
-        corner &= edge[:, 0] > params.corner_edge
+        corner = here > params.corner_curvature
+        if corner.any():  # a smooth contour (a disc) has none: skip the rest
+            corner &= (here >= here[batch.around]).all(axis=0)
+            corner &= edge[:, 0] > params.corner_edge
         np.multiply(~corner, params.beta, out=weights[1, :, 0])  # β, or 0 at a corner
     else:
         weights[1] = params.beta
@@ -230,7 +255,8 @@ def _greedy_step(points: np.ndarray, batch: SnakeBatch, fixed: _FitConstants) ->
     terms *= weights  # α·E_cont, β·E_curv, −γ·(normalised g) = γ·E_image
     total = np.add(terms[0], terms[1])
     total += terms[2]
-    balloon *= params.delta
+    if params.delta != 1.0:
+        balloon *= params.delta
     total += balloon
     best = total.argmin(axis=1)
     rows = fixed.rows
@@ -289,10 +315,20 @@ def _near_pairs(
     return near[0] & near[1]
 
 
+def winding_of(points: np.ndarray, batch: SnakeBatch) -> np.ndarray:
+    """(S,) the sign of each snake's signed area: its winding, which no move may flip."""
+    return np.sign(batch.signed_areas(points))
+
+
 def _offending_moves(
-    old: np.ndarray, new: np.ndarray, batch: SnakeBatch, min_spacing: float, min_cosine: float
+    old: np.ndarray, new: np.ndarray, batch: SnakeBatch, min_spacing: float, min_cosine: float,
+    winding: np.ndarray,
 ) -> np.ndarray:
-    """Moved points of ``new`` that take part in an invalid configuration (P,) bool."""
+    """Moved points of ``new`` that take part in an invalid configuration (P,) bool.
+
+    ``winding`` is :func:`winding_of` ``old`` (a fit keeps it: it refuses the moves that
+    would change it).
+    """
     following, preceding = batch.next, batch.prev
     moved = _rows_differ(new, old)
     if not moved.any():
@@ -327,12 +363,10 @@ def _offending_moves(
         bad_segment |= folds | folds[following]
     # A point is an endpoint of its own segment and of its predecessor's.
     offending = (bad_segment | bad_segment[preceding]) & moved
-    # Winding: both shoelace sums (SnakeBatch.signed_areas) in one bincount.
-    old_ends = old[following]
-    cross = np.concatenate((new[:, 0] * ends[:, 1] - ends[:, 0] * new[:, 1],
-                            old[:, 0] * old_ends[:, 1] - old_ends[:, 0] * old[:, 1]))
-    areas = 0.5 * np.bincount(batch.snake_twice, weights=cross, minlength=2 * len(batch.counts))
-    flipped = np.sign(areas[:len(batch.counts)]) != np.sign(areas[len(batch.counts):])
+    # Winding: the shoelace sum of SnakeBatch.signed_areas (its sign; the ½ changes none).
+    cross = new[:, 0] * ends[:, 1]
+    cross -= ends[:, 0] * new[:, 1]
+    flipped = np.sign(batch.per_snake_sum(cross)) != winding
     if flipped.any():
         offending |= flipped[batch.snake] & moved
     return offending
@@ -383,6 +417,7 @@ def keep_valid_moves(
     min_spacing: float,
     max_turn_degrees: float = 120.0,
     max_repairs: int = 16,
+    winding: np.ndarray | None = None,
 ) -> np.ndarray:
     """The validation pass: the proposed moves that keep every snake valid.
 
@@ -398,15 +433,17 @@ def keep_valid_moves(
     leaving it there would lock them: they would propose the same clash forever.
     """
     min_cosine = np.cos(np.radians(max_turn_degrees))
+    if winding is None:
+        winding = winding_of(old, batch)
     new = step.proposed.copy()
-    offending = _offending_moves(old, new, batch, min_spacing, min_cosine)
+    offending = _offending_moves(old, new, batch, min_spacing, min_cosine, winding)
     if not offending.any():
         return new
     repairs = np.flatnonzero(offending)
     new[offending] = old[offending]
     # Setting points back can still leave clashes among the moves kept: rare, set back too.
     for _ in range(len(old)):
-        clash = _offending_moves(old, new, batch, min_spacing, min_cosine)
+        clash = _offending_moves(old, new, batch, min_spacing, min_cosine, winding)
         if not clash.any():
             break
         new[clash] = old[clash]
@@ -459,9 +496,12 @@ def fit_snakes(
     moved_total = np.zeros(len(snakes), dtype=np.intp)
     before_last = np.full_like(points, np.nan)
     step = None
+    inside_until = fixed.iterations_inside(points)
+    winding = winding_of(points, batch)  # kept by every iteration: computed once
     for iteration in range(1, params.max_iterations + 1):
-        step = _greedy_step(points, batch, fixed)
-        new = keep_valid_moves(points, step, batch, params.min_spacing, params.max_turn_degrees)
+        step = _greedy_step(points, batch, fixed, iteration <= inside_until)
+        new = keep_valid_moves(points, step, batch, params.min_spacing, params.max_turn_degrees,
+                               winding=winding)
         progressing = _rows_differ(new, points)
         if progressing.any():
             progressing &= _rows_differ(new, before_last)

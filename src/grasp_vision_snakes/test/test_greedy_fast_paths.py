@@ -42,6 +42,7 @@ from grasp_vision_snakes.greedy import (
     _offending_moves,
     greedy_step,
     keep_valid_moves,
+    winding_of,
 )
 from grasp_vision_snakes.synthetic import draw_l_shape, ellipse_outline
 
@@ -265,7 +266,8 @@ def test_offending_moves_equal_the_all_pairs_test():
         batch = SnakeBatch.of(snakes)
         for spacing, turn in ((0.5, 120.0), (2.0, 100.0)):
             cosine = np.cos(np.radians(turn))
-            offending = _offending_moves(old, new, batch, spacing, cosine)
+            offending = _offending_moves(old, new, batch, spacing, cosine,
+                                         winding_of(old, batch))
             assert np.array_equal(offending, plain_offending_moves(old, new, batch, spacing,
                                                                    cosine))
             found += offending.sum()
