@@ -14,6 +14,7 @@ strong as a brightness edge, which a gray-level gradient would miss.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import cv2
 import numpy as np
@@ -56,20 +57,43 @@ def edge_strength(rgb: np.ndarray, blur_sigma: float = 0.0) -> np.ndarray:
     The values stay below 2·4·255 = 2040, so int16 holds them; OpenCV's per-channel
     max is much faster than numpy's reduction over a last axis of 3.
     """
-    image = rgb
+    return _edge_strength_in(rgb, None, blur_sigma)
+
+
+def _edge_strength_in(image: np.ndarray, inner: tuple[slice, slice] | None,
+                      blur_sigma: float) -> np.ndarray:
+    """``edge_strength(image, blur_sigma)[inner]`` (None: all), the Sobel on ``inner`` + 1 px.
+
+    The Sobel of a pixel reads its 8 neighbours only, so those of ``inner`` are all in the
+    grown view, or, where the view is cut by the image's edge, mirrored there as on the
+    whole image: the same values, without the gradient of the border the caller drops.
+    The blur stays on the whole image: on a smaller view it was no faster (OpenCV's SIMD
+    rows make its cost depend on the row's length more than on the pixel count).
+    """
     if blur_sigma > 0:
         size = 2 * int(np.ceil(2 * blur_sigma)) + 1
         image = cv2.GaussianBlur(image, (size, size), blur_sigma)
-    gx = cv2.Sobel(image, cv2.CV_16S, 1, 0, ksize=3)
-    gy = cv2.Sobel(image, cv2.CV_16S, 0, 1, ksize=3)
-    magnitude = cv2.add(cv2.absdiff(gx, 0), cv2.absdiff(gy, 0))
-    if magnitude.ndim == 2:
-        return magnitude
-    channels = cv2.split(magnitude)
-    strongest = channels[0]
-    for channel in channels[1:]:
-        strongest = cv2.max(strongest, channel)
-    return strongest
+    view, keep = image, (slice(None), slice(None))
+    if inner is not None:
+        rows, cols = inner
+        top, left = max(rows.start - 1, 0), max(cols.start - 1, 0)
+        view = image[top:rows.stop + 1, left:cols.stop + 1]
+        keep = (slice(rows.start - top, rows.stop - top),
+                slice(cols.start - left, cols.stop - left))
+    gx = cv2.Sobel(view, cv2.CV_16S, 1, 0, ksize=3)
+    gy = cv2.Sobel(view, cv2.CV_16S, 0, 1, ksize=3)
+    # In place (dst=): every fresh 16-bit array is memory the cache has not seen (5-7 % of
+    # this function's time). The results are still taken: on a one-channel 4×1 image OpenCV
+    # reads the 0 as an array and answers with a new float64 array instead.
+    gx = cv2.absdiff(gx, 0, dst=gx)
+    gy = cv2.absdiff(gy, 0, dst=gy)
+    strongest = cv2.add(gx, gy, dst=gx)
+    if strongest.ndim == 3:
+        channels = cv2.split(strongest)
+        strongest = channels[0]
+        for channel in channels[1:]:
+            cv2.max(strongest, channel, dst=strongest)
+    return strongest[keep]
 
 
 def object_mask(rgb: np.ndarray, colour: HsvRange, closing_px: int = 0) -> np.ndarray:
@@ -127,21 +151,59 @@ def compute_feature_maps(
         px1, py1 = min(region.x1 + pad, w), min(region.y1 + pad, h)
         patch = np.ascontiguousarray(rgb[py0:py1, px0:px1])
         inner = (slice(region.y0 - py0, region.y1 - py0), slice(region.x0 - px0, region.x1 - px0))
-        edges.append(edge_strength(patch, blur_sigma)[inner].ravel())
+        edges.append(_edge_strength_in(patch, inner, blur_sigma).ravel())
         mask = object_mask(patch, colour, closing_px)
         masks.append(mask[inner])
-        fraction = cv2.blur(mask.astype(np.float32) / 255.0, (window, window),
-                            borderType=cv2.BORDER_REPLICATE)
-        fractions.append(fraction[inner].ravel())
-    sizes = np.array([len(e) for e in edges], dtype=np.intp)
+        fractions.append(_object_fraction(mask, window, inner).ravel())
+    if len(regions) == 1:  # one snake, the usual case: nothing to join, no copy
+        edge, fraction = edges[0], fractions[0]
+    else:
+        edge = np.concatenate(edges) if edges else np.zeros(0, np.int16)
+        fraction = np.concatenate(fractions) if fractions else np.zeros(0, np.float32)
+    offsets = [0]  # the start of each region in the buffers ([0] when there is none)
+    for region in regions[:-1]:
+        offsets.append(offsets[-1] + region.width * region.height)
     return FeatureMaps(
-        edge=np.concatenate(edges) if edges else np.zeros(0, np.int16),
-        fraction=np.concatenate(fractions) if fractions else np.zeros(0, np.float32),
+        edge=edge,
+        fraction=fraction,
         regions=list(regions),
         masks=masks,
-        offsets=np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.intp),
+        offsets=np.array(offsets, dtype=np.intp),
         widths=np.array([r.width for r in regions], dtype=np.intp),
         heights=np.array([r.height for r in regions], dtype=np.intp),
         x0=np.array([r.x0 for r in regions], dtype=np.intp),
         y0=np.array([r.y0 for r in regions], dtype=np.intp),
     )
+
+
+def _object_fraction(mask: np.ndarray, window: int, inner: tuple[slice, slice]) -> np.ndarray:
+    """Share of object pixels in the window × window box around each pixel of ``mask[inner]``.
+
+    ``mask`` holds 0 and 255. By definition the float32
+    ``cv2.blur(mask / 255, (window, window), borderType=BORDER_REPLICATE)[inner]``; computed
+    instead as the count of object pixels in each box (an 8-bit box sum of the 0/1 mask)
+    looked up in a table of the definition's values: the same floats in 2/3 of the time.
+    """
+    if window * window > 255:  # the count would not fit 8 bits: the definition itself
+        return cv2.blur(mask.astype(np.float32) / 255.0, (window, window),
+                        borderType=cv2.BORDER_REPLICATE)[inner]
+    # numpy's & 1, not cv2.bitwise_and(mask, 1): OpenCV takes the 1 for a 4×1 array when the
+    # mask is 1×1 or 4×1.
+    counts = cv2.boxFilter(mask & 1, -1, (window, window), normalize=False,
+                           borderType=cv2.BORDER_REPLICATE)
+    return cv2.LUT(counts[inner], _fraction_table(window))  # contiguous: ravel() copies nothing
+
+
+@cache
+def _fraction_table(window: int) -> np.ndarray:
+    """float32 table: object pixels in the box (0 … window²) -> the definition's fraction.
+
+    Each entry is what cv2.blur gives for a box holding that many object pixels, so the table
+    holds the definition's floats to the last bit (k / window² rounded to float32).
+    """
+    table = np.zeros(256, np.float32)
+    for count in range(window * window + 1):
+        box = (np.arange(window * window) < count).astype(np.float32).reshape(window, window)
+        table[count] = cv2.blur(box, (window, window),
+                                borderType=cv2.BORDER_REPLICATE)[window // 2, window // 2]
+    return table
