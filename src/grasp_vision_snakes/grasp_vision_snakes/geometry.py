@@ -8,6 +8,8 @@ visually counter-clockwise order, whose shoelace area (:func:`signed_area`) is n
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 Points = np.ndarray  # (N, 2) float64, (x, y)
@@ -66,7 +68,8 @@ def signed_area(points: Points) -> float:
 def centroid(points: Points) -> np.ndarray:
     """Area centroid of the polygon (the mean of its points where it has no area)."""
     x, y = points[:, 0], points[:, 1]
-    xn, yn = following(x), following(y)
+    nxt = following(points)
+    xn, yn = nxt[:, 0], nxt[:, 1]
     cross = x * yn - xn * y
     area = cross.sum() / 2.0
     if abs(area) < 1e-9:
@@ -86,8 +89,18 @@ def vector_length(vectors: np.ndarray) -> np.ndarray:
 
 def turn_cosine(incoming: np.ndarray, outgoing: np.ndarray) -> np.ndarray:
     """cos of the turn between (..., 2) direction vectors; −1 where one of them is zero."""
-    norms = vector_length(incoming) * vector_length(outgoing)
+    return _turn_cosine(incoming, outgoing, vector_length(incoming) * vector_length(outgoing))
+
+
+def _turn_cosine(incoming: np.ndarray, outgoing: np.ndarray, norms: np.ndarray,
+                 directed: bool | None = None) -> np.ndarray:
+    """:func:`turn_cosine` given norms = |incoming|·|outgoing| (a caller may have them), and
+    ``directed``, whether they are all positive, if the caller knows."""
     dot = incoming[..., 0] * outgoing[..., 0] + incoming[..., 1] * outgoing[..., 1]
+    if directed is None:
+        directed = bool((norms > 0).all())
+    if directed:  # the common case: no zero vector, no errstate (it costs a few us)
+        return dot / norms
     with np.errstate(divide='ignore', invalid='ignore'):
         return np.where(norms > 0, dot / norms, -1.0)
 
@@ -107,6 +120,12 @@ def resample(points: Points, min_length: float, max_length: float) -> Points:
     """
     if not 0 < min_length * 2 <= max_length:
         raise ValueError(f'need 0 < 2 * min_length <= max_length, got {min_length}, {max_length}')
+    points = np.asarray(points, dtype=np.float64)
+    lengths = segment_lengths(points)
+    # The common case, every segment already within bounds: nothing to remove or split (the
+    # two passes below would each measure the segments again to find that out).
+    if len(points) and lengths.min() >= min_length and lengths.max() <= max_length:
+        return points
     return split_long_segments(remove_short_segments(points, min_length), max_length)
 
 
@@ -131,7 +150,7 @@ def remove_short_segments(points: Points, min_length: float) -> Points:
     kept: set[tuple[float, ...]] = set()  # segments that cannot go (by their endpoints)
     while len(points) > 3:
         lengths = segment_lengths(points)
-        if not (lengths < min_length).any():  # the common case, without the scan below
+        if lengths.min() >= min_length:  # the common case, without the scan below
             break
         order = np.argsort(lengths)
         shortest = next((int(i) for i in order if lengths[i] < min_length
@@ -157,6 +176,8 @@ def remove_short_segments(points: Points, min_length: float) -> Points:
 def split_long_segments(points: Points, max_length: float) -> Points:
     """Split every segment longer than ``max_length`` into equal pieces (vectorised)."""
     lengths = segment_lengths(points)
+    if not len(points) or lengths.max() <= max_length:  # every ⌈L / max⌉ is 1: the usual case
+        return points
     return _split_segments(points, np.maximum(np.ceil(lengths / max_length).astype(int), 1))
 
 
@@ -176,12 +197,20 @@ def split_curved_segments(points: Points, max_sagitta: float,
         raise ValueError(f'max_sagitta must be positive, got {max_sagitta}')
     if len(points) < 5:
         return points
-    back = points - preceding(preceding(points))
-    ahead = following(following(points)) - points
-    turn = np.arccos(np.minimum(np.maximum(turn_cosine(back, ahead), -1.0), 1.0))
+    # np.roll by ±2 in one concatenate each (the second neighbours on either side).
+    back = points - np.concatenate((points[-2:], points[:-2]))
+    ahead = np.concatenate((points[2:], points[:2])) - points
+    back_length, ahead_length = vector_length(back), vector_length(ahead)
+    norms = back_length * ahead_length
+    directed = (norms > 0).all()  # no chord of length 0: no 0/0 below (the usual case)
+    cosine = _turn_cosine(back, ahead, norms, directed)
+    turn = np.arccos(np.minimum(np.maximum(cosine, -1.0), 1.0))
     turn[turn < noise_turn] = 0.0
-    span = 0.5 * (vector_length(back) + vector_length(ahead))
-    curvature = np.where(span > 0, turn / np.where(span > 0, span, 1.0), 0.0)
+    span = 0.5 * (back_length + ahead_length)
+    if directed:  # then every span is positive too
+        curvature = turn / span
+    else:
+        curvature = np.where(span > 0, turn / np.where(span > 0, span, 1.0), 0.0)
     curvature = np.maximum(curvature, following(curvature))  # both ends of each segment
     lengths = segment_lengths(points)
     pieces = np.ceil(lengths * np.sqrt(curvature / (8.0 * max_sagitta)) - 1e-9).astype(int)
@@ -190,13 +219,13 @@ def split_curved_segments(points: Points, max_sagitta: float,
 
 def _split_segments(points: Points, pieces: np.ndarray) -> Points:
     """Segment i (point i to i + 1) cut into ``pieces[i]`` equal parts."""
-    if np.all(pieces == 1):
+    if not len(pieces) or pieces.max() == 1:  # pieces are ≥ 1: all 1, nothing to split
         return points
-    nxt = following(points)
-    owner = np.repeat(np.arange(len(points)), pieces)
-    fraction = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces))
-    fraction = fraction / pieces[owner]
-    return points[owner] + fraction[:, None] * (nxt[owner] - points[owner])
+    owner = np.arange(len(points)).repeat(pieces)  # (methods: np.repeat's wrapper costs)
+    ends = pieces.cumsum()
+    fraction = (np.arange(ends[-1]) - (ends - pieces)[owner]) / pieces[owner]
+    # (next − point)[owner] is next[owner] − point[owner]: one gather fewer.
+    return points[owner] + fraction[:, None] * (following(points) - points)[owner]
 
 
 def remove_folds(points: Points, max_turn_degrees: float = 120.0) -> Points:
@@ -205,12 +234,23 @@ def remove_folds(points: Points, max_turn_degrees: float = 120.0) -> Points:
     Removes every other such point per call (never two neighbours at once) and never goes
     below 3 points.
     """
-    cosines = turn_cosine(points - preceding(points), following(points) - points)
-    spikes = cosines < np.cos(np.radians(max_turn_degrees))
+    incoming = points - preceding(points)
+    outgoing = following(incoming)  # point i → i + 1 is the incoming segment of point i + 1
+    lengths = vector_length(incoming)
+    cosines = _turn_cosine(incoming, outgoing, lengths * following(lengths))
+    spikes = cosines < _cos_degrees(max_turn_degrees)
+    if not spikes.any():  # the common case: no spike, nothing to drop
+        return points
     spikes &= ~preceding(spikes)
     if not spikes.any() or len(points) - spikes.sum() < 3:
         return points
     return points[~spikes]
+
+
+@functools.lru_cache(maxsize=16)
+def _cos_degrees(degrees: float) -> float:
+    """np.cos(np.radians(degrees)), once per value (numpy's scalar calls cost ~1 us each)."""
+    return float(np.cos(np.radians(degrees)))
 
 
 def resample_evenly(points: Points, count: int) -> Points:

@@ -26,66 +26,158 @@ contrast is too low, or the colour does not change near the point, the point sta
 
 from __future__ import annotations
 
-import numpy as np
+from itertools import accumulate
 
-from grasp_vision_snakes.energies import inward_normals
+import numpy as np
 
 #: Pixels sampled on each side of a point along its axis.
 PROFILE_HALF_LENGTH = 4
+_T = np.arange(-PROFILE_HALF_LENGTH, PROFILE_HALF_LENGTH + 1)  # profile offsets, px
+#: The edge search looks at profile pixels 2 … 2·half − 2 only (it needs two pixels inside
+#: the last object pixel and three beyond it): their object bits, as a number, index
+#: _LAST_OBJECT.
+_SEARCHED = slice(2, 2 * PROFILE_HALF_LENGTH - 1)
+_BITS = 1 << np.arange(_SEARCHED.stop - _SEARCHED.start)
+#: Profile pixels j − 2 … j + 3 around j, the last object pixel: O, the four that hold
+#: the edge, and N (the first sure to be past it).
+_AROUND = np.arange(-2, 4)
+#: Where the edge search starts for each j: the inner side of pixel j − 1.
+_EDGE_START = _T[np.arange(len(_T)) - 1] - 0.5
+_X_AXIS = np.array([True, False])  # along x == this: which of (x, y) a profile runs along
+_PREVIOUS_NEXT = np.array([[-1], [1]])
 
 
-def _surround(colours: np.ndarray, j: np.ndarray, snake: np.ndarray, snakes: int,
+def _last_object_pixel_table() -> np.ndarray:
+    """j for each pattern of object bits of the searched pixels, by its definition: the
+    last object pixel before a non-object one (with two pixels inside it and three beyond
+    it in the profile), the one nearest the point, the inner one on a tie; 0 if none."""
+    patterns = np.arange(1 << len(_BITS))
+    is_object = np.zeros((len(patterns), len(_T)), bool)
+    is_object[:, _SEARCHED] = (patterns[:, None] & _BITS) > 0
+    change = is_object[:, :-1] & ~is_object[:, 1:]  # pixel k object, k + 1 not
+    change[:, :2] = False
+    change[:, -2:] = False
+    return np.argmin(np.where(change, np.abs(_T[:-1] + 0.5)[None], np.inf), axis=1)
+
+
+_LAST_OBJECT = _last_object_pixel_table()
+
+
+def _surround(differences: np.ndarray, beyond: np.ndarray, bounds: list[tuple[int, int]],
               min_contrast: float) -> np.ndarray:
-    """Each point's surroundings colour (P, 3): the median, over its snake's points whose
-    outside is uniform, of the colour three pixels past the edge."""
-    rows = np.arange(len(j))
-    first, second = colours[rows, j + 2], colours[rows, j + 3]
-    uniform = np.abs(first - second).sum(axis=1) < min_contrast
-    medians = np.empty((snakes, 3))
-    for index in range(snakes):
-        own = snake == index
-        chosen = own & uniform
-        medians[index] = _median(second[chosen if chosen.any() else own])
-    return medians[snake]
+    """Each snake's surroundings colour (3, S): the median, over its points whose outside
+    is uniform (the pixels two and three past the edge alike: ``differences`` (3, P)
+    between them), of ``beyond``, the colour three pixels past the edge (3, P).
+    ``bounds``: each snake's points, [start, end)."""
+    uniform = np.abs(differences).sum(axis=0) < min_contrast
+    medians = np.empty((3, len(bounds)))
+    for index, (start, end) in enumerate(bounds):
+        chosen = uniform[start:end]
+        own = beyond[:, start:end]
+        medians[:, index] = _median(own[:, chosen] if chosen.any() else own)
+    return medians
 
 
 def _median(values: np.ndarray) -> np.ndarray:
-    """np.median(values, axis=0) of a few rows, without its wrapper's cost (the same
-    values: the middle row of the sorted columns, or the mean of the middle two)."""
-    ordered = np.sort(values, axis=0)
-    middle = len(ordered) // 2
-    if len(ordered) % 2:
-        return ordered[middle]
-    return (ordered[middle - 1] + ordered[middle]) / 2.0
+    """np.median(values, axis=1) of a few columns, without its wrapper's cost (the same
+    values: the middle column of the sorted rows, or the mean of the middle two)."""
+    ordered = np.sort(values, axis=1)
+    middle = ordered.shape[1] // 2
+    if ordered.shape[1] % 2:
+        return ordered[:, middle]
+    return (ordered[:, middle - 1] + ordered[:, middle]) / 2.0
 
 
-def _object_shares(window: np.ndarray, inside: np.ndarray, beyond: np.ndarray,
-                   surround: np.ndarray, min_contrast: float) -> tuple[np.ndarray, np.ndarray]:
-    """Object share of each pixel of ``window`` (P, K, 3), and whether it could be told.
+def _object_shares(differences: np.ndarray, found: np.ndarray,
+                   min_contrast: float) -> tuple[np.ndarray, np.ndarray]:
+    """Object share of the four edge pixels of each point (4, P), and whether it could be
+    told (only where ``found``, an edge in the profile).
 
-    Two colours (object ``inside``, ``beyond`` it) where beyond is the surroundings; three
-    where ``beyond`` is another object, close enough that the gap between them (of the
-    ``surround`` colour) is one or two pixels: each pixel is unmixed into its shares of the
-    three by least squares, the shares summing to one.
+    ``differences`` (3, 6, P): the colours of profile pixels j − 2 … j + 3 less N, that of
+    pixel j + 3 (the first sure to be past the edge); the first, O − N, is the object's (two
+    pixels inside the edge); the last (N − N, nothing) holds G − N instead, G the
+    surroundings' colour. Two colours (O, N) where N is the surroundings; three where N is
+    another object, close enough that the gap between them (of colour G) is one or two
+    pixels: each pixel is unmixed into its shares of the three by least squares, the shares
+    summing to one.
     """
-    contrast = inside - beyond  # (P, 3) O − N
-    gap = surround - beyond  # (P, 3) G − N
-    offsets = window - beyond[:, None, :]  # (P, K, 3) I − N
-    aa = np.einsum('pc,pc->p', contrast, contrast)
-    gg = np.einsum('pc,pc->p', gap, gap)
-    ag = np.einsum('pc,pc->p', contrast, gap)
-    ab = np.einsum('pkc,pc->pk', offsets, contrast)
-    gb = np.einsum('pkc,pc->pk', offsets, gap)
+    # Every dot product at once, over the channels: (O − N, I − N …, G − N)·(O − N) and
+    # ·(G − N), (2, 6, P). The colours are whole levels and G a median of them (a half level
+    # at most), so each is exact in float64, whatever order it is summed in.
+    ends = differences[:, ::5, None]  # O − N, G − N (3, 2, 1, P)
+    dots = (differences[:, None] * ends).sum(axis=0)
+    aa, ab = dots[0, 0], dots[0, 1:5]  # (O − N)², (I − N)·(O − N)
+    ag, gb, gg = dots[1, 0], dots[1, 1:5], dots[1, 5]  # ·(G − N)
     floor = min_contrast ** 2
     usable = aa >= floor
-    two = ab / np.where(usable, aa, 1.0)[:, None]
+    share = ab / np.where(usable, aa, 1.0)
     # Normal equations of I − N = a·(O − N) + g·(G − N), per point; only where the three
     # colours are distinct and not on one line.
-    determinant = aa * gg - ag * ag
-    neighbour = (gg >= floor) & (determinant > 0.05 * aa * gg)
-    three = (gg[:, None] * ab - ag[:, None] * gb) / np.where(neighbour, determinant, 1.0)[:, None]
-    share = np.where(neighbour[:, None], three, two)
-    return np.minimum(np.maximum(share, 0.0), 1.0), usable  # np.clip, without its wrapper
+    neighbour = found & (gg >= floor)
+    if neighbour.any():  # a colour past the edge unlike the surroundings': most frames, none
+        determinant = aa * gg - ag * ag
+        neighbour &= determinant > 0.05 * aa * gg
+        three = (gg * ab - ag * gb) / np.where(neighbour, determinant, 1.0)
+        share = np.where(neighbour, three, share)
+    return np.minimum(np.maximum(share, 0.0), 1.0), usable & found  # np.clip, no wrapper
+
+
+def _outward_steps(points: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+    """Each point's profile direction (2, P): (±1, 0) or (0, ±1), the image axis its
+    outward normal is closest to, x on a tie; (1, 0) where it has none (it will not move).
+    ``neighbours`` (2, P): the indices of each point's previous and next point.
+
+    The normal is −:func:`~grasp_vision_snakes.energies.inward_normals`, computed here the
+    same way, operation for operation (so to the bit), with x and y as rows of the points:
+    numpy's inner loops then run over the points, not over pairs of coordinates.
+    """
+    xy = points.T
+    ring = xy[:, neighbours]  # (2, 2, P): x, y of p_{i−1}, p_{i+1}
+    to_neighbours = ring - xy[:, None]
+    distances = np.hypot(to_neighbours[0], to_neighbours[1])
+    if (distances > 0).all():
+        unit = to_neighbours / distances
+        bisector = unit[:, 0] + unit[:, 1]
+    else:  # a neighbour on top of the point: 0/0, no direction (then the chord's normal)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            unit = to_neighbours / distances
+            bisector = unit[:, 0] + unit[:, 1]
+        np.copyto(bisector, 0.0, where=np.isnan(bisector))
+    chord = ring[:, 1] - ring[:, 0]  # its left, (dy, −dx), is the object's side
+    length = np.hypot(bisector[0], bisector[1])
+    straight = length < 1e-9
+    if straight.any():
+        bisector = np.where(straight, np.stack((chord[1], -chord[0])), bisector)
+        length = np.hypot(bisector[0], bisector[1])
+    side = bisector[0] * chord[1]
+    side -= bisector[1] * chord[0]  # the dot product with the left, (dy, −dx)
+    np.negative(bisector, out=bisector, where=side < 0)  # |bisector| stays: length holds
+    if (length > 0).all():
+        normal = bisector / length
+    else:
+        with np.errstate(divide='ignore', invalid='ignore'):
+            normal = bisector / length
+        np.copyto(normal, 0.0, where=~(length > 0))
+    size = np.abs(normal)
+    away = np.where(normal > 0, -1.0, 1.0)  # sign of the outward normal; +1 where it is 0
+    return np.where((size[0] >= size[1]) == _X_AXIS[:, None], away, 0.0)
+
+
+def _padded_masks(masks: list[np.ndarray], origins: list[tuple[int, int]]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The masks, each with a border of one 0 pixel, in one flat buffer; and per mask (as
+    columns) its origin x, y, width, height, the buffer index of its pixel (0, 0), and its
+    padded width (the index of pixel (mx, my) is that + my·padded width + mx, for mx in
+    −1 … width and my in −1 … height: a pixel outside, clamped to those, is not object)."""
+    shapes = [(h + 2, w + 2) for h, w in (mask.shape for mask in masks)]
+    flat = np.zeros(sum(h * w for h, w in shapes), np.uint8)
+    table = np.empty((6, len(masks)), np.intp)
+    offset = 0
+    for index, (mask, (x0, y0), (h, w)) in enumerate(zip(masks, origins, shapes, strict=True)):
+        flat[offset:offset + h * w].reshape(h, w)[1:-1, 1:-1] = mask
+        table[:, index] = x0, y0, w - 2, h - 2, offset + w + 1, w
+        offset += h * w
+    return flat, table
 
 
 def refine_outline(
@@ -118,63 +210,58 @@ def refine_outlines(
     at these sizes, so three snakes cost about what one does.
     """
     snakes = [np.asarray(points, dtype=np.float64) for points in snakes]
-    refined = [points.copy() for points in snakes]
     chosen = [i for i, points in enumerate(snakes) if len(points) >= 3]
+    refined = [points if i in chosen else points.copy() for i, points in enumerate(snakes)]
     if not chosen:
         return refined
-    counts = np.array([len(snakes[i]) for i in chosen])
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    snake = np.repeat(np.arange(len(chosen)), counts)
-    local = np.arange(counts.sum()) - starts[snake]
-    points = np.concatenate([snakes[i] for i in chosen])
-    previous = points[starts[snake] + (local - 1) % counts[snake]]
-    following = points[starts[snake] + (local + 1) % counts[snake]]
-    count = len(points)
+    counts = [len(snakes[i]) for i in chosen]
+    ends = list(accumulate(counts))
+    bounds = [(end - n, end) for end, n in zip(ends, counts, strict=True)]
+    points = snakes[chosen[0]] if len(chosen) == 1 else np.concatenate([snakes[i] for i in chosen])
+    count = ends[-1]
     height, width = rgb.shape[:2]
+    # Previous and next point of each point (2, P), within its own snake.
+    neighbours = np.arange(count) + _PREVIOUS_NEXT
+    for start, end in bounds:
+        neighbours[0, start], neighbours[1, end - 1] = end - 1, start
+    step = _outward_steps(points, neighbours)
 
-    outward = -inward_normals(points, previous, following)
-    along_x = np.abs(outward[:, 0]) >= np.abs(outward[:, 1])
-    step = np.zeros((count, 2))
-    step[along_x, 0] = np.sign(outward[along_x, 0])
-    step[~along_x, 1] = np.sign(outward[~along_x, 1])
-    step[~step.any(axis=1), 0] = 1.0  # a point with no normal: any axis, it will not move
-
-    half = PROFILE_HALF_LENGTH
-    t = np.arange(-half, half + 1)
+    # The arrays below have the points last (…, P): numpy's inner loops then run over the
+    # points, not over 2 coordinates or 3 channels, several times cheaper at these sizes.
+    # Profile pixel k of each point: (x, y) = base + t[k]·step, clamped to the image
+    # (2, T, P; whole numbers, so in integers).
     base = np.rint(points)
-    pixels = base[:, None, :] + t[None, :, None] * step[:, None, :]
-    x = np.minimum(np.maximum(pixels[..., 0].astype(np.intp), 0), width - 1)
-    y = np.minimum(np.maximum(pixels[..., 1].astype(np.intp), 0), height - 1)
-    colours = rgb[y, x].astype(np.float64)  # (P, T, 3)
-    # Every mask in one flat buffer: pixel (mx, my) of snake s at offset[s] + my·w[s] + mx.
-    flat = np.concatenate([masks[i].ravel() for i in chosen] + [np.zeros(1, np.uint8)])
-    shapes = np.array([masks[i].shape for i in chosen], dtype=np.intp).reshape(-1, 2)
-    offsets = np.concatenate([[0], np.cumsum(shapes[:, 0] * shapes[:, 1])[:-1]])
-    origins = np.array([mask_origins[i] for i in chosen], dtype=np.intp).reshape(-1, 2)
-    mx = x - origins[snake, 0][:, None]
-    my = y - origins[snake, 1][:, None]
-    mask_w, mask_h = shapes[snake, 1][:, None], shapes[snake, 0][:, None]
-    in_mask = (mx >= 0) & (my >= 0) & (mx < mask_w) & (my < mask_h)
-    index = np.where(in_mask, offsets[snake][:, None] + my * mask_w + mx, len(flat) - 1)
-    is_object = flat[index] > 0
+    profile = base.T.astype(np.intp, order='C')[:, None] + (
+        step.astype(np.intp)[:, None] * _T[:, None])
+    profile = np.minimum(np.maximum(profile, 0), np.array([width - 1, height - 1])[:, None, None])
+    # The searched pixels' object bits (5, P). The masks, each with a border of 0, in one
+    # buffer: a pixel outside its snake's region, clamped into that border, is not object.
+    flat, table = _padded_masks([masks[i] for i in chosen], [mask_origins[i] for i in chosen])
+    snake = np.repeat(np.arange(len(chosen)), counts) if len(chosen) > 1 else slice(None)
+    table = table[:, snake]  # each point's (one snake: the column of all)
+    inner = np.minimum(np.maximum(profile[:, _SEARCHED] - table[0:2, None], -1),
+                       table[2:4, None])  # (mx, my), −1 … size
+    is_object = np.take(flat, table[4] + inner[1] * table[5] + inner[0]) > 0
 
-    # j: the last object pixel before a non-object one, the one nearest the point; it
-    # needs two pixels inside it and three beyond it in the profile.
-    change = is_object[:, :-1] & ~is_object[:, 1:]  # (P, T-1): pixel k object, k+1 not
-    change[:, :2] = False
-    change[:, -2:] = False
-    found = change.any(axis=1)
-    j = np.argmin(np.where(change, np.abs(t[:-1] + 0.5)[None], np.inf), axis=1)  # into t
-    rows = np.arange(count)
-    inside = colours[rows, j - 2]  # O: two pixels in from the last object pixel
-    beyond = colours[rows, j + 3]  # the first pixel sure to be past the edge
-    window = colours[rows[:, None], j[:, None] + np.arange(-1, 3)[None]]  # (P, 4, 3)
-    surround = _surround(colours, j, snake, len(chosen), min_contrast)
-    share, usable = _object_shares(window, inside, beyond, surround, min_contrast)
-    usable &= found
+    # j: the last object pixel before a non-object one, the one nearest the point (a table
+    # of the searched pixels' object bits); 0, no edge found.
+    j = np.take(_LAST_OBJECT, _BITS @ is_object)
+    found = j > 0
+    # The colours of pixels j − 2 … j + 3 (3, 6, P). Where no edge was found (j = 0), j − 2
+    # and j − 1 wrap round to the profile's end; of those points only pixels j + 2 and
+    # j + 3 are used, by _surround.
+    pixels = (profile[1] * width + profile[0])[j + _AROUND[:, None], np.arange(count)]
+    colours = np.take(rgb.reshape(-1, 3), pixels, axis=0).transpose(2, 0, 1).astype(
+        np.float64, order='C')
+    beyond = colours[:, 5]  # N
+    differences = colours - beyond[:, None]
+    medians = _surround(differences[:, 4], beyond, bounds, min_contrast)
+    # Row 5, N − N, is nothing: it takes G − N.
+    differences[:, 5] = medians[:, snake] - beyond
+    share, usable = _object_shares(differences, found, min_contrast)
     # Pixels j−1 … j+2 hold the edge: it lies their total object share past j−1's inner side.
-    edge = t[j - 1] - 0.5 + share.sum(axis=1)
-    moved = np.where(usable[:, None], base + edge[:, None] * step, points)
-    for k, i in enumerate(chosen):
-        refined[i] = moved[starts[k]:starts[k] + counts[k]]
+    edge = np.take(_EDGE_START, j) + share.sum(axis=0)
+    moved = np.where(usable[:, None], base + edge[:, None] * step.T, points)
+    for i, (start, end) in zip(chosen, bounds, strict=True):
+        refined[i] = moved[start:end]
     return refined

@@ -77,4 +77,7 @@ def assess_track(
         return TrackAssessment(TrackLevel.WARN, f'degraded: area changed {ratio:.1f}×')
     if border_fraction > 0:
         return TrackAssessment(TrackLevel.WARN, 'degraded: touching the image border')
-    return TrackAssessment(TrackLevel.OK, 'tracking')
+    return _TRACKING
+
+
+_TRACKING = TrackAssessment(TrackLevel.OK, 'tracking')  # frozen: one for every good frame

@@ -100,6 +100,7 @@ class _ObjectState:
     lost_reason: str = 'not initialised yet'
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # px per frame
     frames_since_start: int = 0
+    snake_centre: np.ndarray | None = None  # centroid(snake) once computed, else None
 
     def start(self, polygon: Points) -> None:
         """A fresh snake: its own reference area, no motion yet.
@@ -108,9 +109,16 @@ class _ObjectState:
         settles onto the outline, its reference area follows it.
         """
         self.snake = polygon
+        self.snake_centre = None
         self.reference_area = abs(signed_area(polygon))
         self.velocity = np.zeros(2)
         self.frames_since_start = 0
+
+    def snake_centroid(self) -> np.ndarray:
+        """centroid(snake), computed once per snake (the previous frame's judge has it)."""
+        if self.snake_centre is None:
+            self.snake_centre = centroid(self.snake)
+        return self.snake_centre
 
 
 def _validated_frame(rgb: np.ndarray) -> np.ndarray:
@@ -123,13 +131,22 @@ def _validated_frame(rgb: np.ndarray) -> np.ndarray:
     return rgb
 
 
+def _border_fraction(snake: Points, width: int, height: int) -> float:
+    """Share of the points on (or beyond) the border of a width × height image."""
+    right, bottom = snake.max(axis=0).tolist()
+    if snake.min() > 0 and right < width - 1 and bottom < height - 1:
+        return 0.0  # the common case, in three reductions
+    on_border = (snake <= 0).any(axis=1) | (snake >= (width - 1, height - 1)).any(axis=1)
+    return float(on_border.mean())
+
+
 def colour_fraction_inside(polygon: Points, mask: np.ndarray, region: Region) -> float:
     """Share of the pixels enclosed by ``polygon`` that the colour mask accepts."""
     inside = polygon_mask(mask.shape, polygon, (region.x0, region.y0))
     total = cv2.countNonZero(inside)
     if total == 0:
         return 0.0
-    return cv2.countNonZero(cv2.bitwise_and(inside, mask)) / total
+    return cv2.countNonZero(cv2.bitwise_and(inside, mask, dst=inside)) / total
 
 
 class SnakeTracker:
@@ -294,14 +311,15 @@ class SnakeTracker:
             state.reference_area = area
         colour_fraction = colour_fraction_inside(snake, maps.masks[index], maps.regions[index])
         # The balloon's own test: a snake on its outline has mixed neighbourhoods (EDGE); one
-        # that collapsed inside its object, or drifted off it, has uniform ones.
-        share = maps.fraction[maps.flat_index(np.full(len(snake), index), snake)]
+        # that collapsed inside its object, or drifted off it, has uniform ones. (A scalar
+        # index broadcasts: no per-point copies of the region's numbers.)
+        share = maps.fraction[maps.flat_index(index, snake)]
         threshold = params.greedy.balloon_threshold
-        edge_fraction = float(np.mean((share >= 1 - threshold) & (share <= threshold)))
-        on_border = (snake <= 0).any(axis=1) | (snake >= (width - 1, height - 1)).any(axis=1)
+        edge = (share >= 1 - threshold) & (share <= threshold)
+        edge_fraction = int(np.count_nonzero(edge)) / len(edge)  # np.mean, without its wrapper
         assessment = assess_track(
-            area, state.reference_area, colour_fraction, float(on_border.mean()), params.loss,
-            edge_fraction,
+            area, state.reference_area, colour_fraction,
+            _border_fraction(snake, width, height), params.loss, edge_fraction,
         )
         level, message = assessment.level, assessment.message
         if level == TrackLevel.ERROR:
@@ -315,8 +333,8 @@ class SnakeTracker:
                                     area, energy, colour_fraction, edge_fraction)
         else:
             rate = params.velocity_smoothing
-            displacement = centroid(snake) - centroid(state.snake)
-            state.velocity = (1 - rate) * state.velocity + rate * displacement
+            previous, state.snake_centre = state.snake_centroid(), centroid(snake)
+            state.velocity = (1 - rate) * state.velocity + rate * (state.snake_centre - previous)
             state.snake = snake
             if level == TrackLevel.OK:
                 rate = params.reference_area_rate
