@@ -197,10 +197,12 @@ def split_curved_segments(points: Points, max_sagitta: float,
         raise ValueError(f'max_sagitta must be positive, got {max_sagitta}')
     if len(points) < 5:
         return points
-    # np.roll by ±2 in one concatenate each (the second neighbours on either side).
+    # The chords to the second neighbours: back p_i − p_{i−2} (np.roll by 2, in one
+    # concatenate), and ahead p_{i+2} − p_i, which is back two points on.
     back = points - np.concatenate((points[-2:], points[:-2]))
-    ahead = np.concatenate((points[2:], points[:2])) - points
-    back_length, ahead_length = vector_length(back), vector_length(ahead)
+    ahead = np.concatenate((back[2:], back[:2]))
+    back_length = vector_length(back)
+    ahead_length = np.concatenate((back_length[2:], back_length[:2]))
     norms = back_length * ahead_length
     directed = (norms > 0).all()  # no chord of length 0: no 0/0 below (the usual case)
     cosine = _turn_cosine(back, ahead, norms, directed)
@@ -212,20 +214,25 @@ def split_curved_segments(points: Points, max_sagitta: float,
     else:
         curvature = np.where(span > 0, turn / np.where(span > 0, span, 1.0), 0.0)
     curvature = np.maximum(curvature, following(curvature))  # both ends of each segment
-    lengths = segment_lengths(points)
+    segments = following(points) - points
+    lengths = vector_length(segments)
     pieces = np.ceil(lengths * np.sqrt(curvature / (8.0 * max_sagitta)) - 1e-9).astype(int)
-    return _split_segments(points, np.maximum(pieces, 1))
+    return _split_segments(points, np.maximum(pieces, 1), segments)
 
 
-def _split_segments(points: Points, pieces: np.ndarray) -> Points:
-    """Segment i (point i to i + 1) cut into ``pieces[i]`` equal parts."""
+def _split_segments(points: Points, pieces: np.ndarray,
+                    segments: np.ndarray | None = None) -> Points:
+    """Segment i (point i to i + 1) cut into ``pieces[i]`` equal parts; ``segments``, the
+    vectors p_{i+1} − p_i, if the caller has them."""
     if not len(pieces) or pieces.max() == 1:  # pieces are ≥ 1: all 1, nothing to split
         return points
+    if segments is None:
+        segments = following(points) - points
     owner = np.arange(len(points)).repeat(pieces)  # (methods: np.repeat's wrapper costs)
     ends = pieces.cumsum()
     fraction = (np.arange(ends[-1]) - (ends - pieces)[owner]) / pieces[owner]
     # (next − point)[owner] is next[owner] − point[owner]: one gather fewer.
-    return points[owner] + fraction[:, None] * (following(points) - points)[owner]
+    return points[owner] + fraction[:, None] * segments[owner]
 
 
 def remove_folds(points: Points, max_turn_degrees: float = 120.0) -> Points:
