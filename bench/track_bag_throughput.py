@@ -6,9 +6,11 @@ executable, no DDS) on the sample bags in ``bags/`` and on a synthetic 640×480 
 three coloured objects (disc, square, L-shape) moving 4 px a frame, written here with
 ``grasp_vision_snakes.bag_io.BagWriter``. Reports track_bag's own rate (its summary line:
 frames from the first read to the last write, start-up excluded) and the wall-clock rate of
-the whole command (Python start-up and imports included). OpenCV, BLAS and OpenMP threads 1.
+the whole command (Python start-up and imports included), the median of ``--runs`` runs of
+each bag (3; the bags take turns), with the spread. OpenCV, BLAS and OpenMP threads 1.
 
-    source tools/env.sh && python bench/track_bag_throughput.py [--frames 150] [--quick]
+    source tools/env.sh && python bench/track_bag_throughput.py [--frames 150] [--runs 3]
+        [--quick]
 
 Prints a table; writes bench/out/track_bag_throughput.json.
 """
@@ -116,35 +118,53 @@ def run_track_bag(bag: Path, params: Path, output: Path, env: dict) -> dict:
     }
 
 
+def median_run(label: str, what: str, results: list[dict]) -> dict:
+    """The run of median track_bag rate (its figures), with the spread of the rates."""
+    rates = [r['frames_per_s'] for r in results]
+    middle = sorted(results, key=lambda r: r['frames_per_s'])[len(results) // 2]
+    return {'bag': label, 'content': what, **middle, 'runs': len(results),
+            'frames_per_s_min': min(rates), 'frames_per_s_max': max(rates)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--frames', type=int, default=150, help='frames of the synthetic bag')
-    parser.add_argument('--quick', action='store_true', help='a 60-frame synthetic bag')
+    parser.add_argument('--quick', action='store_true', help='a 60-frame synthetic bag, 1 run')
+    parser.add_argument('--runs', type=int, default=3,
+                        help='runs of each bag, taking turns; the median is reported (default '
+                        '3: the bags are short, one run varies by a third on a shared machine)')
     parser.add_argument('--output', type=Path, default=OUT / 'track_bag_throughput.json')
     args = parser.parse_args()
     if args.quick:
-        args.frames = min(args.frames, 60)
+        args.frames, args.runs = min(args.frames, 60), 1
+    if args.runs < 1:
+        parser.error('--runs must be at least 1')
     env = {**os.environ, 'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
            'MKL_NUM_THREADS': '1', 'OPENCV_FOR_THREADS_NUM': '1'}
-    rows = []
     with tempfile.TemporaryDirectory(prefix='bench-track-bag-') as scratch:
         scratch = Path(scratch)
-        for name, params, what in SAMPLE_BAGS:
-            result = run_track_bag(BAGS / name, BAGS / params, scratch / f'{name}_out', env)
-            rows.append({'bag': f'bags/{name}', 'content': what, **result})
+        cases = [(f'bags/{name}', what, BAGS / name, BAGS / params)
+                 for name, params, what in SAMPLE_BAGS]
         synthetic_bag = scratch / 'synthetic'
         write_synthetic_bag(synthetic_bag, args.frames)
         params = scratch / 'synthetic_tracker.yaml'
         params.write_text(SYNTHETIC_PARAMS)
-        result = run_track_bag(synthetic_bag, params, scratch / 'synthetic_out', env)
-        rows.append({'bag': f'synthetic ({args.frames} frames)',
-                     'content': '640x480 rgb8 Image, 3 objects', **result})
-    print(f'{"bag":<26} {"content":<40} {"frames":>6} {"frames/s":>9} {"wall frames/s":>13} '
-          f'{"lost":>5}')
+        cases.append((f'synthetic ({args.frames} frames)', '640x480 rgb8 Image, 3 objects',
+                      synthetic_bag, params))
+        runs: list[list[dict]] = [[] for _ in cases]
+        for _ in range(args.runs):  # the bags take turns: load drifts hit all alike
+            for index, (_, _, bag, params) in enumerate(cases):
+                runs[index].append(run_track_bag(bag, params, scratch / 'out', env))
+    rows = [median_run(label, what, results)
+            for (label, what, _, _), results in zip(cases, runs, strict=True)]
+    print(f'{"bag":<26} {"content":<40} {"frames":>6} {"frames/s":>9} {"(min-max)":>13} '
+          f'{"wall frames/s":>13} {"lost":>5}')
     for r in rows:
         lost = sum(o['lost'] for o in r['objects'].values())
+        spread = f'{r["frames_per_s_min"]:.0f}-{r["frames_per_s_max"]:.0f}'
         print(f'{r["bag"]:<26} {r["content"]:<40} {r["frames"]:>6} {r["frames_per_s"]:>9.1f} '
-              f'{r["wall_frames_per_s"]:>13.1f} {lost:>5}')
+              f'{spread:>13} {r["wall_frames_per_s"]:>13.1f} {lost:>5}')
+    print(f'median of {args.runs} run(s) of each bag')
     summary = {f'track_bag_fps_{Path(r["bag"].split()[0]).name}': r['frames_per_s'] for r in rows}
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps({'summary': summary, 'rows': rows}, indent=2))
