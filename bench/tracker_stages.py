@@ -6,7 +6,8 @@ of ``SnakeTracker.process`` by wrapping the functions it calls with a timer (a f
 overhead each). Twice: *warm*, the tracker alone frame after frame, and *cold*, the
 plain-loop snake run on each frame before the tracker, as in compare_peers, whose 38 ms of
 Python between two frames leave the caches to the tracker cold. Also counts the greedy
-iterations a frame and the time of one (``_greedy_step`` + ``keep_valid_moves``).
+iterations a frame and the time of one (``_greedy_step`` + ``keep_valid_moves``), and what one
+step costs for fewer points of the same snake (the part of it that is numpy's per-call cost).
 
     source tools/env.sh && python bench/tracker_stages.py [--frames 35]
 
@@ -30,7 +31,8 @@ import compare_peers  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from grasp_vision_snakes import greedy, tracker  # noqa: E402
+from grasp_vision_snakes import features, greedy, tracker  # noqa: E402
+from grasp_vision_snakes.energies import window_offsets  # noqa: E402
 
 STAGES = (
     # (label, owner, attribute): the function of ``owner`` timed as stage ``label``
@@ -103,6 +105,31 @@ def print_table(timings: Timings, title: str) -> None:
         print(f'  {label:<20} {per_frame:>17.3f} {per_frame / frame:>6.0%} {per_call:>16.1f}')
 
 
+def step_cost_by_points(sequence, repeats: int = 2000) -> list[tuple[int, float]]:
+    """Median µs of one greedy step for the sequence's first snake and for subsets of its
+    points: how much of a step is numpy's fixed cost per call, which does not shrink with
+    the points."""
+    frame, snake = sequence.frames[0], sequence.inits[0]
+    params = tracker.TrackerParameters()
+    colour = compare_peers.learned_colours(sequence)[0]
+    region = features.Region.around(snake, params.search_margin_px, frame.shape)
+    maps = features.compute_feature_maps(frame, [region], [colour], params.greedy.window)
+    costs = []
+    for every in (1, 2, 4, 8):
+        points = np.round(snake[::every])
+        batch = greedy.SnakeBatch.of([points])
+        fixed = greedy._FitConstants(batch, maps, params.greedy,
+                                     window_offsets(params.greedy.window), frame.shape[1::-1])
+        inside = fixed.iterations_inside(points) > 0
+        samples = []
+        for _ in range(repeats):
+            started = time.perf_counter()
+            greedy._greedy_step(points, batch, fixed, inside)
+            samples.append(time.perf_counter() - started)
+        costs.append((len(points), float(np.median(samples)) * 1e6))
+    return costs
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--frames', type=int, default=35, help='frames per sequence')
@@ -113,6 +140,11 @@ def main() -> None:
     for cold in (False, True):
         print_table(run(sequences, cold), 'cold (after the plain loop, as in compare_peers)'
                     if cold else 'warm (the tracker alone)')
+    costs = step_cost_by_points(sequences[-1])  # the L-shape: the most points
+    print('one greedy step, warm, by the points of the snake: '
+          + ', '.join(f'{count} points {us:.0f} us' for count, us in costs)
+          + f' ({costs[-1][1] / costs[0][1]:.0%} of the time for '
+          f'{costs[-1][0] / costs[0][0]:.0%} of the points)')
 
 
 if __name__ == '__main__':
