@@ -187,17 +187,7 @@ def test_normalise_windows_is_normalise_window_and_the_negated_image_term():
     assert np.array_equal(-out[2], normalise_image(terms[2], 20.0))
 
 
-def random_polygons(rng, count):
-    for trial in range(count):
-        points = np.round(rng.uniform(0, 20, (int(rng.integers(3, 30)), 2)) * 2) / 2
-        if trial % 3 == 0:
-            points[rng.integers(len(points))] = points[rng.integers(len(points))]  # coincident
-        if trial % 5 == 0:
-            points[1] = (points[0] + points[2]) / 2  # collinear neighbours
-        yield points
-
-
-def test_energy_terms_equal_their_plain_versions():
+def test_energy_terms_equal_their_plain_versions(random_polygons):
     rng = np.random.default_rng(7)
     offsets = window_offsets(5)
     for points in random_polygons(rng, 300):

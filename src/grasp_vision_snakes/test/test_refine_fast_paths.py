@@ -299,21 +299,9 @@ def test_refine_outlines_takes_frames_of_any_layout():
         assert np.array_equal(a, b)
 
 
-def random_polygons(rng, count):
-    for trial in range(count):
-        points = np.round(rng.uniform(0, 20, (int(rng.integers(3, 30)), 2)) * 2) / 2
-        if trial % 3 == 0:
-            points[rng.integers(len(points))] = points[rng.integers(len(points))]  # coincident
-        if trial % 5 == 0:
-            points[1] = (points[0] + points[2]) / 2  # collinear neighbours
-        if trial % 7 == 0:
-            points[:] = points[0]  # all on one point
-        if trial % 2:
-            points = points + rng.uniform(-0.5, 0.5, points.shape)
-        yield points
 
 
-def test_outward_steps_are_the_axis_of_the_outward_normal():
+def test_outward_steps_are_the_axis_of_the_outward_normal(random_polygons):
     rng = np.random.default_rng(22)
     for points in random_polygons(rng, 2000):
         n = len(points)
