@@ -9,6 +9,14 @@ Edge strength (the paper's |∂x| + |∂y| of the Sobel gradient), colour-aware:
 gradient of each of the R, G and B channels, |∂x| + |∂y| per channel, and the largest of the
 three. An edge between two colours of equal brightness (a red finger on a green bolt) is as
 strong as a brightness edge, which a gray-level gradient would miss.
+
+With a :class:`~grasp_vision_snakes.appearance.HistogramAppearance` instead of an HSV box, the
+object mask is where the object's posterior P(object | colour), lightly smoothed, exceeds one
+half (a positive log-ratio), and pixels that another tracked object covers (``exclude``) are
+never this object's. The edge term then favours edges *between object-like and
+background-like regions*: the image's edge strength where the posterior changes across it,
+√(edge · posterior edge), so that texture inside the object or inside the background, where
+the posterior is flat, no longer holds the snake.
 """
 
 from __future__ import annotations
@@ -19,7 +27,11 @@ from functools import cache
 import cv2
 import numpy as np
 
+from grasp_vision_snakes.appearance import HistogramAppearance
 from grasp_vision_snakes.colour_model import HsvRange
+
+#: What a snake's object looks like: the paper's HSV box, or colour histograms.
+Appearance = HsvRange | HistogramAppearance
 
 
 @dataclass(frozen=True)
@@ -105,6 +117,23 @@ def object_mask(rgb: np.ndarray, colour: HsvRange, closing_px: int = 0) -> np.nd
     return mask
 
 
+def posterior_mask(
+    patch: np.ndarray, model: HistogramAppearance, closing_px: int = 0,
+    exclude: np.ndarray | None = None, inner: tuple[slice, slice] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The object mask of ``patch`` from the posterior (255 where P > 1/2, smoothed) and the
+    posterior's own edge strength on ``inner`` (|∂x| + |∂y| of P × 255, int16)."""
+    posterior = model.posterior(patch)
+    if exclude is not None:
+        posterior[exclude > 0] = 0
+    posterior = cv2.GaussianBlur(posterior, (5, 5), 1.0)
+    _, mask = cv2.threshold(posterior, 127, 255, cv2.THRESH_BINARY)
+    if closing_px > 0:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * closing_px + 1,) * 2)
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+    return mask, _edge_strength_in(posterior, inner, 0.0)
+
+
 @dataclass
 class FeatureMaps:
     """Edge strength and object fraction of every snake's region, in one flat buffer."""
@@ -132,16 +161,18 @@ class FeatureMaps:
 def compute_feature_maps(
     rgb: np.ndarray,
     regions: list[Region],
-    colours: list[HsvRange],
+    colours: list[Appearance],
     window: int,
     blur_sigma: float = 1.0,
     closing_px: int = 2,
+    exclude: list[np.ndarray | None] | None = None,
 ) -> FeatureMaps:
-    """Edge and object-fraction maps of each region (one region and colour per snake).
+    """Edge and object-fraction maps of each region (one region and appearance per snake).
 
     ``rgb`` is an (H, W, 3) uint8 frame.
     Each region is cut with a border of a few pixels so that neither the Sobel kernel nor
-    the fraction window sees the cut.
+    the fraction window sees the cut. ``exclude``: per snake, None or a whole-frame uint8
+    mask (255 = another object's pixel), used by the histogram appearance only.
     """
     pad = window // 2 + 2 + int(np.ceil(2 * blur_sigma))
     h, w = rgb.shape[:2]
@@ -151,8 +182,15 @@ def compute_feature_maps(
         px1, py1 = min(region.x1 + pad, w), min(region.y1 + pad, h)
         patch = np.ascontiguousarray(rgb[py0:py1, px0:px1])
         inner = (slice(region.y0 - py0, region.y1 - py0), slice(region.x0 - px0, region.x1 - px0))
-        edges.append(_edge_strength_in(patch, inner, blur_sigma).ravel())
-        mask = object_mask(patch, colour, closing_px)
+        edge = _edge_strength_in(patch, inner, blur_sigma)
+        if isinstance(colour, HistogramAppearance):
+            cut = None if exclude is None or exclude[len(masks)] is None else \
+                exclude[len(masks)][py0:py1, px0:px1]
+            mask, posterior_edge = posterior_mask(patch, colour, closing_px, cut, inner)
+            edge = np.sqrt(edge.astype(np.float32) * posterior_edge).astype(np.int16)
+        else:
+            mask = object_mask(patch, colour, closing_px)
+        edges.append(edge.ravel())
         masks.append(mask[inner])
         fractions.append(_object_fraction(mask, window, inner).ravel())
     if len(regions) == 1:  # one snake, the usual case: nothing to join, no copy

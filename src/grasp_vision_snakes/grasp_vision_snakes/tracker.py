@@ -18,8 +18,9 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
+from grasp_vision_snakes.appearance import HistogramAppearance
 from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range, polygon_mask
-from grasp_vision_snakes.features import FeatureMaps, Region, compute_feature_maps
+from grasp_vision_snakes.features import Appearance, FeatureMaps, Region, compute_feature_maps
 from grasp_vision_snakes.geometry import (
     InvalidPolygonError,
     Points,
@@ -32,7 +33,8 @@ from grasp_vision_snakes.geometry import (
     split_curved_segments,
 )
 from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
-from grasp_vision_snakes.initialisation import polygon_from_colour
+from grasp_vision_snakes.image_motion import MotionParameters, estimate_motion, to_gray
+from grasp_vision_snakes.initialisation import polygon_from_colour, polygon_from_posterior
 from grasp_vision_snakes.subpixel import refine_outlines
 from grasp_vision_snakes.track_status import (
     LossThresholds,
@@ -62,6 +64,15 @@ class TrackerParameters:
     # further than this from the curve (8 px chords cut a fingertip of radius 16 px by 0.5 px).
     # 0: the snake's own points only.
     outline_max_sagitta_px: float = 0.1
+    # The histogram appearance (appearance.py) and what comes with it
+    image_motion: bool = True  # move each histogram snake by its measured motion first
+    motion: MotionParameters = field(default_factory=MotionParameters)
+    appearance_update_rate: float = 0.05  # how fast the histograms follow the light
+    max_growth_per_frame: float = 1.35  # area beyond this × the moved snake's: a leak
+    search_radius_factor: float = 2.0  # a lost object is searched this × its size around
+
+
+APPEARANCES = ('hsv_box', 'histogram')
 
 
 @dataclass(frozen=True)
@@ -71,6 +82,12 @@ class ObjectSpec:
     name: str
     polygon: Points | None = None
     colour: HsvRange | None = None
+    appearance: str = 'histogram'  # or 'hsv_box', the paper's
+
+    def __post_init__(self):
+        if self.appearance not in APPEARANCES:
+            raise ValueError(f'object {self.name!r}: appearance must be one of '
+                             f'{", ".join(APPEARANCES)}, got {self.appearance!r}')
 
 
 @dataclass(frozen=True)
@@ -101,6 +118,16 @@ class _ObjectState:
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # px per frame
     frames_since_start: int = 0
     snake_centre: np.ndarray | None = None  # centroid(snake) once computed, else None
+    model: HistogramAppearance | None = None  # the histogram appearance, once learned
+    last_seen: Points | None = None  # the last snake before the object was lost
+
+    @property
+    def uses_histogram(self) -> bool:
+        return self.spec.appearance == 'histogram'
+
+    def appearance(self) -> Appearance:
+        """What the feature maps test pixels against."""
+        return self.model if self.uses_histogram and self.model is not None else self.colour
 
     def start(self, polygon: Points) -> None:
         """A fresh snake: its own reference area, no motion yet.
@@ -159,6 +186,7 @@ class SnakeTracker:
         if len(set(names)) != len(names):
             raise ValueError(f'object names must be unique, got {names}')
         self.params = params or TrackerParameters()
+        self._previous_gray: np.ndarray | None = None
         self._states: dict[str, _ObjectState] = {}
         for spec in objects:
             if spec.polygon is None and spec.colour is None:
@@ -220,21 +248,26 @@ class SnakeTracker:
         if state.pending_polygon is not None:
             polygon, state.pending_polygon = state.pending_polygon, None
             state.pending_colour_init = False
-            if state.spec.colour is None:
-                try:
+            try:
+                if state.spec.colour is None and not state.uses_histogram:
                     state.colour = learn_hsv_range(rgb, polygon)
-                except ValueError as error:
-                    state.snake, state.lost_reason = None, f'cannot learn colour: {error}'
-                    return None
+                if state.uses_histogram:
+                    state.model = HistogramAppearance.learn(
+                        rgb, polygon, self.params.search_margin_px,
+                        self._others_mask(state, rgb.shape, [polygon]))
+            except ValueError as error:
+                state.snake, state.lost_reason = None, f'cannot learn colour: {error}'
+                return None
             state.start(polygon)
             return 'initialised from polygon'
-        lost_and_may_retry = (
-            state.snake is None and state.colour is not None and self.params.auto_reinitialize
-        )
-        if state.pending_colour_init or lost_and_may_retry:
+        if state.pending_colour_init:
             state.pending_colour_init = False
-            found = self._from_colour(state, rgb)
-            return 'initialised from colour' if found else None
+            return 'initialised from colour' if self._from_colour(state, rgb) else None
+        if state.snake is None and self.params.auto_reinitialize:
+            if state.uses_histogram and state.model is not None and state.last_seen is not None:
+                return 'found again' if self._search(state, rgb) else None
+            if state.colour is not None:
+                return 'initialised from colour' if self._from_colour(state, rgb) else None
         return None
 
     def _from_colour(self, state: _ObjectState, rgb: np.ndarray) -> bool:
@@ -244,8 +277,65 @@ class SnakeTracker:
         if polygon is None:
             state.snake, state.lost_reason = None, 'lost: its colour is nowhere in the image'
             return False
+        if state.uses_histogram:
+            try:
+                state.model = HistogramAppearance.learn(rgb, polygon,
+                                                        self.params.search_margin_px)
+            except ValueError as error:
+                state.snake, state.lost_reason = None, f'cannot learn colour: {error}'
+                return False
         state.start(polygon)
         return True
+
+    def _search(self, state: _ObjectState, rgb: np.ndarray) -> bool:
+        """Look for a lost histogram object near where it was last seen, on its posterior."""
+        polygon = polygon_from_posterior(
+            rgb, state.model, state.last_seen, self.params.search_radius_factor,
+            self.params.point_spacing_px, self.params.loss.min_area_px, state.reference_area)
+        if polygon is None:
+            state.lost_reason = 'lost: nothing like it near where it was last seen'
+            return False
+        reference = state.reference_area
+        state.start(polygon)
+        state.reference_area = reference or state.reference_area
+        return True
+
+    def _others_mask(self, state: _ObjectState, shape: tuple[int, ...],
+                     extra: list[Points] = ()) -> np.ndarray | None:
+        """uint8 mask of the pixels inside the other objects' snakes (None: no other)."""
+        others = [s.snake for s in self._states.values()
+                  if s is not state and s.snake is not None]
+        if not others:
+            return None
+        mask = np.zeros(shape[:2], np.uint8)
+        for snake in others:
+            cv2.fillPoly(mask, [np.round(snake * 16).astype(np.int32)], 255, cv2.LINE_8, shift=4)
+        return mask
+
+    def _start_of(self, state: _ObjectState, gray: np.ndarray | None,
+                  others: np.ndarray | None, just_started: bool) -> tuple[Points, bool]:
+        """Where this frame's fit starts: the snake moved by its measured motion, or by its
+        velocity (a prediction), or where it was; and whether the image gave the motion."""
+        params = self.params
+        if gray is not None and self._previous_gray is not None and not just_started:
+            estimate = estimate_motion(self._previous_gray, gray, state.snake, params.motion,
+                                       others)
+            if estimate is not None:
+                moved = np.round(estimate.apply(state.snake))
+                try:
+                    moved = resample(remove_folds(moved, params.greedy.max_turn_degrees),
+                                     params.min_segment_px, params.max_segment_px)
+                    return moved, True
+                except InvalidPolygonError:
+                    pass
+        if params.motion_prediction:
+            # Whole pixels: the fit moves points by whole pixels, so a sub-pixel shift could
+            # never be taken back, and a residual velocity would never decay (a snake on a
+            # still object would creep for ever).
+            limit = params.search_margin_px / 2
+            return state.snake + np.round(np.minimum(np.maximum(state.velocity, -limit),
+                                                     limit)), False
+        return state.snake, False
 
     def process(self, rgb: np.ndarray) -> list[ObjectResult]:
         """Track every object in ``rgb`` ((H, W, 3) uint8); one result per object, in order."""
@@ -254,39 +344,46 @@ class SnakeTracker:
         notes = {name: self._initialise(state, rgb) for name, state in self._states.items()}
         active = [s for s in self._states.values() if s.snake is not None]
         results: dict[str, ObjectResult] = {}
-        starts = [s.snake for s in active]
-        if self.params.motion_prediction:
-            # Whole pixels: the fit moves points by whole pixels, so a sub-pixel shift could
-            # never be taken back, and a residual velocity would never decay (a snake on a
-            # still object would creep for ever).
-            limit = self.params.search_margin_px / 2
-            starts = [s.snake + np.round(np.minimum(np.maximum(s.velocity, -limit), limit))
-                      for s in active]
+        histogram = [s for s in active if s.uses_histogram]
+        gray = to_gray(rgb) if histogram and self.params.image_motion else None
+        others = {id(s): self._others_mask(s, rgb.shape) if s.uses_histogram else None
+                  for s in active}
+        starts = [self._start_of(s, gray if s.uses_histogram else None, others[id(s)],
+                                 notes[s.spec.name] is not None)[0] for s in active]
         if active:
             regions = [Region.around(s, self.params.search_margin_px, rgb.shape) for s in starts]
             maps = compute_feature_maps(
-                rgb, regions, [s.colour for s in active], self.params.greedy.window,
+                rgb, regions, [s.appearance() for s in active], self.params.greedy.window,
                 self.params.edge_blur_sigma, self.params.mask_closing_px,
+                [others[id(s)] for s in active],
             )
             fit = fit_snakes(starts, maps, self.params.greedy, (width, height))
             for index, state in enumerate(active):
                 results[state.spec.name] = self._judge(
                     state, rgb, fit.snakes[index], maps, index,
                     int(fit.iterations[index]), int(fit.points_moved[index]),
-                    float(fit.energy[index]), notes[state.spec.name],
+                    float(fit.energy[index]), notes[state.spec.name], starts[index],
                 )
-            if self.params.subpixel_outline:
-                self._refine(results, rgb, [s.spec.name for s in active], maps)
+            refined = [s.spec.name for s in active if not s.uses_histogram]
+            if self.params.subpixel_outline and refined:
+                self._refine(results, rgb, [s.spec.name for s in active], maps, set(refined))
+            for state in histogram:
+                if results[state.spec.name].level == TrackLevel.OK and state.snake is not None:
+                    state.model = state.model.updated(
+                        rgb, state.snake, self.params.appearance_update_rate,
+                        self.params.search_margin_px, self._others_mask(state, rgb.shape))
+        self._previous_gray = gray
         return [
             results.get(name) or ObjectResult(name, None, TrackLevel.ERROR, state.lost_reason)
             for name, state in self._states.items()
         ]
 
     def _refine(self, results: dict[str, ObjectResult], rgb: np.ndarray, names: list[str],
-                maps: FeatureMaps) -> None:
-        """Give every tracked object its sub-pixel outline (all in one batch)."""
+                maps: FeatureMaps, refined: set[str]) -> None:
+        """Give the ``refined`` objects their sub-pixel outlines (all in one batch)."""
         sagitta = self.params.outline_max_sagitta_px
-        chosen = [(i, n) for i, n in enumerate(names) if results[n].polygon is not None]
+        chosen = [(i, n) for i, n in enumerate(names)
+                  if n in refined and results[n].polygon is not None]
         outlines = [results[n].polygon for _, n in chosen]
         if sagitta > 0:
             outlines = [split_curved_segments(outline, sagitta) for outline in outlines]
@@ -299,6 +396,7 @@ class SnakeTracker:
     def _judge(
         self, state: _ObjectState, rgb: np.ndarray, snake: Points, maps: FeatureMaps,
         index: int, iterations: int, moved: int, energy: float, note: str | None,
+        start: Points,
     ) -> ObjectResult:
         params = self.params
         snake = remove_folds(snake, params.greedy.max_turn_degrees)
@@ -306,6 +404,18 @@ class SnakeTracker:
             snake = resample(snake, params.min_segment_px, params.max_segment_px)
         height, width = rgb.shape[:2]
         area = abs(signed_area(snake))
+        pulled_back = None
+        if state.uses_histogram:
+            # The object's own motion scales its reference area (an object coming closer
+            # grows); growth beyond that within one frame is a leak: the snake goes back to
+            # where the motion put it.
+            start_area = abs(signed_area(start))
+            previous_area = abs(signed_area(state.snake))
+            if previous_area > 0:
+                state.reference_area *= start_area / previous_area
+            if area > params.max_growth_per_frame * max(start_area, params.loss.min_area_px):
+                pulled_back = f'pulled back: the area grew {area / start_area:.1f}× in a frame'
+                snake, area = start, start_area
         state.frames_since_start += 1
         if state.frames_since_start <= params.settling_frames:
             state.reference_area = area
@@ -322,7 +432,19 @@ class SnakeTracker:
             _border_fraction(snake, width, height), params.loss, edge_fraction,
         )
         level, message = assessment.level, assessment.message
-        if level == TrackLevel.ERROR:
+        if pulled_back is not None and level == TrackLevel.OK:
+            level, message = TrackLevel.WARN, pulled_back
+        if level == TrackLevel.ERROR and state.uses_histogram:
+            state.last_seen = state.snake
+            if params.auto_reinitialize and state.model is not None and self._search(state, rgb):
+                snake, level = state.snake, TrackLevel.WARN
+                area = state.reference_area
+                message = f'searched again after {message}'
+            else:
+                state.snake, state.lost_reason = None, message
+                return ObjectResult(state.spec.name, None, level, message, iterations, moved,
+                                    area, energy, colour_fraction, edge_fraction)
+        elif level == TrackLevel.ERROR:
             if params.auto_reinitialize and self._from_colour(state, rgb):
                 snake, level = state.snake, TrackLevel.WARN
                 area = state.reference_area

@@ -1,0 +1,219 @@
+"""A discriminative colour model per object: what the object looks like *against its surroundings*.
+
+The paper's object model is one HSV box learned inside the first contour; it knows nothing
+of the background, so wherever a background pixel falls in the box the balloon pushes out.
+Here, after Bibby & Reid ("Robust Real-Time Visual Tracking using Pixel-Wise Posteriors",
+ECCV 2008, equations 3–5), each object keeps two colour histograms, of its own pixels and of
+its surroundings, and every pixel near the snake gets its posterior
+
+    P(object | c) = H_o(c) / (H_o(c) + H_b(c))                                    (1)
+
+with H_o and H_b normalised to sum 1 (equal priors: a contour's pixels are as likely to be
+either). The surroundings are the band just outside the contour, where the snake may leak,
+and the rest of the region of interest, each with half the weight. Colours are binned in
+HSV, 16 bins a channel (measured on the development videos against RGB, YCrCb and Lab and
+8–32 bins: see docs/snake_algorithm.md).
+
+The histograms follow slow changes of light (:meth:`HistogramAppearance.updated`): a
+running average, learned only from confident pixels (well inside the contour, and well
+outside it), at a rate that is a parameter, and never from pixels that another tracked
+object covers (``exclude``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from grasp_vision_snakes.colour_model import polygon_mask
+from grasp_vision_snakes.geometry import Points
+
+#: Bins per channel (H, S, V; OpenCV's full-range hue, 0–255).
+BINS = (16, 16, 16)
+_RANGES = [0, 256, 0, 256, 0, 256]
+#: Pseudo-count added to every bin of both histograms (as a share of the total): a colour
+#: seen in neither gets P = 0.5, unknown, instead of 0/0.
+_PRIOR = 1e-4
+
+
+def to_model_space(rgb: np.ndarray) -> np.ndarray:
+    """The colour space the histograms are binned in (HSV, hue 0–255), from uint8 RGB."""
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV_FULL)
+
+
+def _histogram(image: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """(bins) float32 histogram of the pixels of ``image`` (model space) where ``mask`` > 0."""
+    return cv2.calcHist([image], [0, 1, 2], mask, list(BINS), _RANGES)
+
+
+def _normalised(histogram: np.ndarray) -> np.ndarray:
+    total = float(histogram.sum())
+    return histogram / total if total > 0 else histogram
+
+
+@dataclass(frozen=True)
+class AppearanceSamples:
+    """The pixels to learn from around a contour, as masks of one region of the image."""
+
+    inside: np.ndarray  # uint8 masks (255 = used), of the region
+    band: np.ndarray
+    rest: np.ndarray
+
+
+def sample_masks(
+    shape: tuple[int, int], polygon: Points, offset: tuple[int, int],
+    inner_px: int, band_px: int, exclude: np.ndarray | None = None,
+) -> AppearanceSamples:
+    """Masks of a region of ``shape`` (h, w) at ``offset`` in the image: the contour's
+    inside shrunk by ``inner_px`` (pixels sure to be the object), the band from ``inner_px``
+    to ``inner_px + band_px`` outside it, and the rest of the region beyond the band. Where
+    ``exclude`` (uint8, 255 = another object's pixel) is set, no mask takes the pixel.
+    """
+    inside = polygon_mask(shape, polygon, offset)
+    if inner_px > 0:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * inner_px + 1,) * 2)
+        core = cv2.erode(inside, kernel)
+        if cv2.countNonZero(core) >= 20:  # a thin object: keep what there is
+            inside_core = core
+        else:
+            inside_core = inside
+        near = cv2.dilate(inside, kernel)
+    else:
+        inside_core, near = inside, inside
+    far_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * (inner_px + band_px) + 1,) * 2)
+    far = cv2.dilate(inside, far_kernel)
+    band = cv2.subtract(far, near)
+    rest = cv2.bitwise_not(far)
+    if exclude is not None:
+        keep = cv2.bitwise_not(exclude)
+        inside_core, band, rest = (cv2.bitwise_and(m, keep) for m in (inside_core, band, rest))
+    return AppearanceSamples(inside_core, band, rest)
+
+
+@dataclass(frozen=True)
+class HistogramAppearance:
+    """Object and surroundings colour histograms (normalised) and the posterior they give."""
+
+    object_histogram: np.ndarray  # float32 (BINS), sums to 1
+    background_histogram: np.ndarray  # float32 (BINS), sums to 1
+
+    @classmethod
+    def learn(cls, rgb: np.ndarray, polygon: Points, margin_px: int = 24,
+              exclude: np.ndarray | None = None) -> HistogramAppearance:
+        """Learn both histograms on a frame from the object's contour.
+
+        The region is the contour's bounding box grown by ``margin_px`` and by a quarter of
+        the object's size (the surroundings the snake will see); the band outside the
+        contour is a sixth of the object's size, at least 3 px.
+        Raises ValueError when the contour holds too few pixels or lies off the image.
+        """
+        image, samples = _samples(rgb, polygon, margin_px, exclude)
+        if cv2.countNonZero(samples.inside) < 5:
+            raise ValueError('the contour holds too few pixels to learn a colour model')
+        inside = _normalised(_histogram(image, samples.inside))
+        return cls(inside, _background(image, samples, inside))
+
+    def posterior(self, rgb: np.ndarray) -> np.ndarray:
+        """(H, W) uint8 P(object | colour) × 255 of every pixel of an RGB image, equation (1)."""
+        return posterior_map(to_model_space(rgb), self._posterior_table)
+
+    @property
+    def _posterior_table(self) -> np.ndarray:
+        table = self.__dict__.get('_table')
+        if table is None:
+            o = self.object_histogram + _PRIOR
+            b = self.background_histogram + _PRIOR
+            table = (o / (o + b)).astype(np.float32)
+            object.__setattr__(self, '_table', table)
+        return table
+
+    def updated(self, rgb: np.ndarray, polygon: Points, rate: float, margin_px: int = 24,
+                exclude: np.ndarray | None = None) -> HistogramAppearance:
+        """The model after one frame of slow adaptation: H ← (1 − rate)·H + rate·H_frame.
+
+        Only confident pixels teach it: the inside shrunk by a sixth of the object's size and
+        the surroundings past the band. A frame whose inside looks less like the object than
+        like the background (a leaked or occluded snake) teaches nothing.
+        """
+        if rate <= 0:
+            return self
+        image, samples = _samples(rgb, polygon, margin_px, exclude)
+        if cv2.countNonZero(samples.inside) < 20:
+            return self
+        inside = _normalised(_histogram(image, samples.inside))
+        table = self._posterior_table
+        if float((inside * table).sum()) < 0.5:  # the inside is not the object any more
+            return self
+        background = _background(image, samples, inside)
+        return HistogramAppearance(
+            ((1 - rate) * self.object_histogram + rate * inside).astype(np.float32),
+            ((1 - rate) * self.background_histogram + rate * background).astype(np.float32),
+        )
+
+    def separability(self) -> float:
+        """How well the colours tell object from surroundings: 1 − the Bhattacharyya
+        coefficient of the two histograms (0: the same colours, 1: no colour in common)."""
+        return float(1.0 - np.sqrt(self.object_histogram * self.background_histogram).sum())
+
+
+def posterior_map(model_image: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """(H, W) uint8: ``table`` (BINS, values in [0, 1]) × 255 looked up at every pixel's bin.
+
+    What ``cv2.calcBackProject`` is meant to do; OpenCV 5.1's answered 0.5 everywhere for
+    these tables (a constant map, seen on the development videos), so the bin index is built
+    with three 8-bit look-ups instead.
+    """
+    steps = _bin_tables()
+    flat = steps[0][model_image[..., 0]]
+    flat += steps[1][model_image[..., 1]]
+    flat += steps[2][model_image[..., 2]]
+    return _scaled(table).take(flat)
+
+
+def _bin_tables() -> list[np.ndarray]:
+    """For each channel, value (0–255) → its bin's share of the flat bin index (uint16)."""
+    cached = _BIN_TABLES.get(BINS)
+    if cached is None:
+        strides = (BINS[1] * BINS[2], BINS[2], 1)
+        cached = [((np.arange(256) * bins) // 256 * stride).astype(np.uint16)
+                  for bins, stride in zip(BINS, strides, strict=True)]
+        _BIN_TABLES[BINS] = cached
+    return cached
+
+
+_BIN_TABLES: dict[tuple[int, int, int], list[np.ndarray]] = {}
+
+
+def _scaled(table: np.ndarray) -> np.ndarray:
+    return np.rint(table.ravel() * 255.0).astype(np.uint8)
+
+
+def _samples(rgb: np.ndarray, polygon: Points, margin_px: int,
+             exclude: np.ndarray | None) -> tuple[np.ndarray, AppearanceSamples]:
+    height, width = rgb.shape[:2]
+    low, high = polygon.min(axis=0), polygon.max(axis=0)
+    size = float(np.sqrt(max((high - low).prod(), 1.0)))
+    grow = int(margin_px + size / 4)
+    x0, y0 = (max(int(np.floor(v)) - grow, 0) for v in low)
+    x1, y1 = min(int(np.ceil(high[0])) + grow + 1, width), min(int(np.ceil(high[1])) + grow + 1,
+                                                                height)
+    if x1 <= x0 or y1 <= y0:
+        raise ValueError('the contour lies outside the image')
+    image = to_model_space(np.ascontiguousarray(rgb[y0:y1, x0:x1]))
+    inner = max(2, int(size / 12))
+    band = max(3, int(size / 6))
+    cut = None if exclude is None else exclude[y0:y1, x0:x1]
+    return image, sample_masks((y1 - y0, x1 - x0), polygon, (x0, y0), inner, band, cut)
+
+
+def _background(image: np.ndarray, samples: AppearanceSamples,
+                inside: np.ndarray) -> np.ndarray:
+    """The surroundings' histogram: band and rest, half the weight each (the one there is,
+    when the other is empty; the object's own, flattened, when both are)."""
+    parts = [_normalised(_histogram(image, m)) for m in (samples.band, samples.rest)
+             if cv2.countNonZero(m) > 0]
+    if not parts:
+        return np.full_like(inside, 1.0 / inside.size)
+    return (sum(parts) / len(parts)).astype(np.float32)
