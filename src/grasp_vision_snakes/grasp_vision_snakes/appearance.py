@@ -72,20 +72,16 @@ def sample_masks(
     ``exclude`` (uint8, 255 = another object's pixel) is set, no mask takes the pixel.
     """
     inside = polygon_mask(shape, polygon, offset)
-    if inner_px > 0:
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * inner_px + 1,) * 2)
-        core = cv2.erode(inside, kernel)
-        if cv2.countNonZero(core) >= 20:  # a thin object: keep what there is
-            inside_core = core
-        else:
-            inside_core = inside
-        near = cv2.dilate(inside, kernel)
-    else:
-        inside_core, near = inside, inside
-    far_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * (inner_px + band_px) + 1,) * 2)
-    far = cv2.dilate(inside, far_kernel)
-    band = cv2.subtract(far, near)
-    rest = cv2.bitwise_not(far)
+    # Distances to the contour, inside and outside (a distance transform costs the same
+    # whatever the band's width; a dilation by a large disc did not: 80 ms a frame).
+    outside_distance = cv2.distanceTransform(cv2.bitwise_not(inside), cv2.DIST_L2, 3)
+    inside_distance = cv2.distanceTransform(inside, cv2.DIST_L2, 3)
+    inside_core = np.where(inside_distance > inner_px, 255, 0).astype(np.uint8)
+    if cv2.countNonZero(inside_core) < 20:  # a thin object: keep what there is
+        inside_core = inside
+    band = np.where((outside_distance > inner_px) & (outside_distance <= inner_px + band_px),
+                    255, 0).astype(np.uint8)
+    rest = np.where(outside_distance > inner_px + band_px, 255, 0).astype(np.uint8)
     if exclude is not None:
         keep = cv2.bitwise_not(exclude)
         inside_core, band, rest = (cv2.bitwise_and(m, keep) for m in (inside_core, band, rest))

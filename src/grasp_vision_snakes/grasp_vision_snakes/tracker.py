@@ -68,7 +68,9 @@ class TrackerParameters:
     image_motion: bool = True  # move each histogram snake by its measured motion first
     motion: MotionParameters = field(default_factory=MotionParameters)
     appearance_update_rate: float = 0.05  # how fast the histograms follow the light
-    max_growth_per_frame: float = 1.35  # area beyond this × the moved snake's: a leak
+    max_growth: float = 1.25  # area beyond this × the (motion-scaled) reference: a leak
+    max_snake_points: int = 64  # a histogram snake has at most about this many points
+    max_deformation: float = 0.05  # a point moves at most this × the object's size a frame
     search_radius_factor: float = 2.0  # a lost object is searched this × its size around
 
 
@@ -165,6 +167,20 @@ def _border_fraction(snake: Points, width: int, height: int) -> float:
         return 0.0  # the common case, in three reductions
     on_border = (snake <= 0).any(axis=1) | (snake >= (width - 1, height - 1)).any(axis=1)
     return float(on_border.mean())
+
+
+def _bounded_deformation(snake: Points, start: Points, share: float) -> Points:
+    """``snake`` with no point further than ``share`` × the object's size (√ of its bounding
+    box's area, at least 2 px) from where it started the fit: the image motion moves the
+    whole object, the fit only adjusts its outline."""
+    low, high = start.min(axis=0), start.max(axis=0)
+    limit = max(2.0, share * float(np.sqrt(max((high - low).prod(), 1.0))))
+    moves = snake - start
+    length = np.sqrt((moves * moves).sum(axis=1))
+    if not (length > limit).any():
+        return snake
+    scale = np.minimum(1.0, limit / np.maximum(length, 1e-9))
+    return np.round(start + moves * scale[:, None])
 
 
 def colour_fraction_inside(polygon: Points, mask: np.ndarray, region: Region) -> float:
@@ -312,6 +328,18 @@ class SnakeTracker:
             cv2.fillPoly(mask, [np.round(snake * 16).astype(np.int32)], 255, cv2.LINE_8, shift=4)
         return mask
 
+    def _segment_range(self, state: _ObjectState, snake: Points) -> tuple[float, float]:
+        """Shortest and longest segment of a resampled snake. A histogram snake keeps to at
+        most ``max_snake_points`` points: on a large real object the outline is not
+        known to a pixel anyway, and the fit's cost grows with the points."""
+        low, high = self.params.min_segment_px, self.params.max_segment_px
+        if state.uses_histogram:
+            steps = np.diff(snake, axis=0, append=snake[:1])
+            perimeter = float(np.sqrt((steps * steps).sum(axis=1)).sum())
+            longest = max(high, perimeter / self.params.max_snake_points)
+            return max(low, longest / 4), longest
+        return low, high
+
     def _start_of(self, state: _ObjectState, gray: np.ndarray | None,
                   others: np.ndarray | None, just_started: bool) -> tuple[Points, bool]:
         """Where this frame's fit starts: the snake moved by its measured motion, or by its
@@ -323,8 +351,8 @@ class SnakeTracker:
             if estimate is not None:
                 moved = np.round(estimate.apply(state.snake))
                 try:
-                    moved = resample(remove_folds(moved, params.greedy.max_turn_degrees),
-                                     params.min_segment_px, params.max_segment_px)
+                    moved = remove_folds(moved, params.greedy.max_turn_degrees)
+                    moved = resample(moved, *self._segment_range(state, moved))
                     return moved, True
                 except InvalidPolygonError:
                     pass
@@ -399,23 +427,29 @@ class SnakeTracker:
         start: Points,
     ) -> ObjectResult:
         params = self.params
+        if state.uses_histogram:
+            snake = _bounded_deformation(snake, start, params.max_deformation)
         snake = remove_folds(snake, params.greedy.max_turn_degrees)
         if params.resample:
-            snake = resample(snake, params.min_segment_px, params.max_segment_px)
+            snake = resample(snake, *self._segment_range(state, snake))
         height, width = rgb.shape[:2]
         area = abs(signed_area(snake))
         pulled_back = None
-        if state.uses_histogram:
+        if state.uses_histogram and state.frames_since_start >= params.settling_frames:
             # The object's own motion scales its reference area (an object coming closer
-            # grows); growth beyond that within one frame is a leak: the snake goes back to
-            # where the motion put it.
+            # grows); more growth than that is a leak: the snake is pulled back to the
+            # reference size around its centre, never left to grow.
             start_area = abs(signed_area(start))
             previous_area = abs(signed_area(state.snake))
             if previous_area > 0:
                 state.reference_area *= start_area / previous_area
-            if area > params.max_growth_per_frame * max(start_area, params.loss.min_area_px):
-                pulled_back = f'pulled back: the area grew {area / start_area:.1f}× in a frame'
-                snake, area = start, start_area
+            limit = params.max_growth * max(state.reference_area, params.loss.min_area_px)
+            if area > limit:
+                pulled_back = (f'pulled back: the area grew to {area / state.reference_area:.2f}× '
+                               'its reference')
+                middle = centroid(snake)
+                snake = middle + (snake - middle) * np.sqrt(limit / area)
+                area = abs(signed_area(snake))
         state.frames_since_start += 1
         if state.frames_since_start <= params.settling_frames:
             state.reference_area = area
