@@ -480,8 +480,12 @@ def fit_snakes(
     maps: FeatureMaps,
     params: GreedyParameters,
     image_size: tuple[int, int],
+    max_iterations: list[int] | None = None,
 ) -> FitResult:
     """Iterate the greedy step until no point moves (or only oscillates), or max_iterations.
+
+    ``max_iterations``: per snake, its own cap (at most ``params.max_iterations``); a snake
+    past its cap keeps its points while the others go on.
 
     The paper saw segments "oscillate between local minima" within a pixel of each other.
     Two things keep that from running every frame to the cap: a point moves only when the
@@ -498,10 +502,17 @@ def fit_snakes(
     step = None
     inside_until = fixed.iterations_inside(points)
     winding = winding_of(points, batch)  # kept by every iteration: computed once
+    caps = None if max_iterations is None else \
+        np.minimum(np.asarray(max_iterations, dtype=np.intp), params.max_iterations)
     for iteration in range(1, params.max_iterations + 1):
         step = _greedy_step(points, batch, fixed, iteration <= inside_until)
         new = keep_valid_moves(points, step, batch, params.min_spacing, params.max_turn_degrees,
                                winding=winding)
+        if caps is not None and (caps < iteration).any():
+            if (caps < iteration).all():
+                break
+            frozen = (caps < iteration)[batch.snake]
+            new[frozen] = points[frozen]
         progressing = _rows_differ(new, points)
         if progressing.any():
             progressing &= _rows_differ(new, before_last)

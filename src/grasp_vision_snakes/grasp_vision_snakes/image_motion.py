@@ -34,6 +34,7 @@ class MotionParameters:
     window_px: int = 15  # Lucas–Kanade window
     pyramid_levels: int = 3
     search_px: int = 48  # the crop reaches this far beyond the contour (the largest motion)
+    detail_px: float = 100.0  # objects larger than this are followed on a half-size image
 
 
 @dataclass(frozen=True)
@@ -76,12 +77,22 @@ def estimate_motion(previous_gray: np.ndarray, gray: np.ndarray, polygon: Points
     after = gray[y0:y1, x0:x1]
     inside = polygon_mask(before.shape, polygon, (x0, y0))
     size = float(np.sqrt(max(cv2.countNonZero(inside), 1)))
+    factor = 1.0
+    if size > params.detail_px:  # a large object has its texture at a coarser scale too
+        factor = 0.5
+        before, after = cv2.pyrDown(before), cv2.pyrDown(after)
+        inside = cv2.resize(inside, (before.shape[1], before.shape[0]),
+                            interpolation=cv2.INTER_NEAREST)
+        size *= factor
     shrink = int(min(max(size / 12, 1), 6))
     core = cv2.erode(inside, np.ones((2 * shrink + 1,) * 2, np.uint8))
     if cv2.countNonZero(core) < 30:
         core = inside
     if exclude is not None:
-        core = cv2.bitwise_and(core, cv2.bitwise_not(exclude[y0:y1, x0:x1]))
+        cut = exclude[y0:y1, x0:x1]
+        if factor != 1.0:
+            cut = cv2.resize(cut, (core.shape[1], core.shape[0]), interpolation=cv2.INTER_NEAREST)
+        core = cv2.bitwise_and(core, cv2.bitwise_not(cut))
     spacing = max(3, int(size / 10))
     corners = cv2.goodFeaturesToTrack(before, params.max_corners, 0.01, spacing, mask=core,
                                       blockSize=5)
@@ -100,10 +111,11 @@ def estimate_motion(previous_gray: np.ndarray, gray: np.ndarray, polygon: Points
         (error < params.max_forward_backward_px)
     if np.count_nonzero(good) < params.min_tracks:
         return None
-    source = corners.reshape(-1, 2)[good] + (x0, y0)
-    target = forward.reshape(-1, 2)[good] + (x0, y0)
+    source = corners.reshape(-1, 2)[good] / factor + (x0, y0)
+    target = forward.reshape(-1, 2)[good] / factor + (x0, y0)
     matrix, inlier_flags = cv2.estimateAffinePartial2D(
-        source, target, method=cv2.RANSAC, ransacReprojThreshold=params.ransac_threshold_px,
+        source, target, method=cv2.RANSAC,
+        ransacReprojThreshold=params.ransac_threshold_px / factor,
         maxIters=200, confidence=0.99)
     if matrix is None:
         return None

@@ -67,8 +67,10 @@ class TrackerParameters:
     # The histogram appearance (appearance.py) and what comes with it
     image_motion: bool = True  # move each histogram snake by its measured motion first
     motion: MotionParameters = field(default_factory=MotionParameters)
-    appearance_update_rate: float = 0.05  # how fast the histograms follow the light
+    appearance_update_rate: float = 0.05  # how fast the histograms follow the light, a frame
     max_growth: float = 1.25  # area beyond this × the (motion-scaled) reference: a leak
+    histogram_max_iterations: int = 8  # the fit of a histogram snake (after its motion)
+    appearance_update_interval: int = 4  # frames between two updates of the histograms
     max_snake_points: int = 64  # a histogram snake has at most about this many points
     max_deformation: float = 0.05  # a point moves at most this × the object's size a frame
     search_radius_factor: float = 2.0  # a lost object is searched this × its size around
@@ -336,8 +338,11 @@ class SnakeTracker:
         if state.uses_histogram:
             steps = np.diff(snake, axis=0, append=snake[:1])
             perimeter = float(np.sqrt((steps * steps).sum(axis=1)).sum())
-            longest = max(high, perimeter / self.params.max_snake_points)
-            return max(low, longest / 4), longest
+            # Segments between half the longest and the longest: perimeter / longest to
+            # twice that many points.
+            longest = 2 * perimeter / self.params.max_snake_points
+            if longest > high:
+                return max(low, longest / 2), longest
         return low, high
 
     def _start_of(self, state: _ObjectState, gray: np.ndarray | None,
@@ -385,7 +390,12 @@ class SnakeTracker:
                 self.params.edge_blur_sigma, self.params.mask_closing_px,
                 [others[id(s)] for s in active],
             )
-            fit = fit_snakes(starts, maps, self.params.greedy, (width, height))
+            caps = None
+            if histogram and \
+                    self.params.histogram_max_iterations != self.params.greedy.max_iterations:
+                caps = [self.params.histogram_max_iterations if s.uses_histogram
+                        else self.params.greedy.max_iterations for s in active]
+            fit = fit_snakes(starts, maps, self.params.greedy, (width, height), caps)
             for index, state in enumerate(active):
                 results[state.spec.name] = self._judge(
                     state, rgb, fit.snakes[index], maps, index,
@@ -395,10 +405,12 @@ class SnakeTracker:
             refined = [s.spec.name for s in active if not s.uses_histogram]
             if self.params.subpixel_outline and refined:
                 self._refine(results, rgb, [s.spec.name for s in active], maps, set(refined))
+            interval = max(1, self.params.appearance_update_interval)
             for state in histogram:
-                if results[state.spec.name].level == TrackLevel.OK and state.snake is not None:
+                if results[state.spec.name].level == TrackLevel.OK and state.snake is not None \
+                        and state.frames_since_start % interval == 0:
                     state.model = state.model.updated(
-                        rgb, state.snake, self.params.appearance_update_rate,
+                        rgb, state.snake, min(1.0, self.params.appearance_update_rate * interval),
                         self.params.search_margin_px, self._others_mask(state, rgb.shape))
         self._previous_gray = gray
         return [
