@@ -129,3 +129,42 @@ def estimate_motion(previous_gray: np.ndarray, gray: np.ndarray, polygon: Points
             abs(rotation) > params.max_rotation_degrees:
         return None
     return estimate
+
+
+def mean_shift(posterior: np.ndarray, window: tuple[int, int, int, int],
+               max_iterations: int = 5, min_mass: float = 0.3) -> np.ndarray | None:
+    """Translation (dx, dy) that centres ``window`` on the posterior's mass (mean shift).
+
+    Comaniciu & Meer's mean shift as OpenCV's CamShift uses it on a back-projection: the
+    window (x, y, width, height, in ``posterior``'s pixels) moves to the centroid of the
+    posterior inside it until it stays. For objects Lucas–Kanade cannot follow (small,
+    blurred, without corners), whose colour the posterior still tells from the background.
+    None when the window holds less than ``min_mass`` × its area of posterior (the object is
+    not there) or the map is empty.
+    """
+    weights = posterior.astype(np.float32) / 255.0 if posterior.dtype == np.uint8 \
+        else posterior.astype(np.float32)
+    weights[weights < 0.5] = 0  # only object-like pixels pull
+    height, width = weights.shape
+    x, y, w, h = window
+    if w < 2 or h < 2:
+        return None
+    start = np.array([x, y], float)
+    position = start.copy()
+    for _ in range(max_iterations):
+        x0, y0 = int(round(position[0])), int(round(position[1]))
+        cx0, cy0 = max(x0, 0), max(y0, 0)
+        cx1, cy1 = min(x0 + w, width), min(y0 + h, height)
+        if cx1 - cx0 < 2 or cy1 - cy0 < 2:
+            return None
+        patch = weights[cy0:cy1, cx0:cx1]
+        moments = cv2.moments(patch)
+        if moments['m00'] < min_mass * w * h:
+            return None
+        centre = np.array([cx0 + moments['m10'] / moments['m00'],
+                           cy0 + moments['m01'] / moments['m00']])
+        step = centre - (position + (w / 2, h / 2))
+        position += step
+        if np.abs(step).max() < 0.5:
+            break
+    return position - start

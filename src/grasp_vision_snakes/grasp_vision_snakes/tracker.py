@@ -33,7 +33,12 @@ from grasp_vision_snakes.geometry import (
     split_curved_segments,
 )
 from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
-from grasp_vision_snakes.image_motion import MotionParameters, estimate_motion, to_gray
+from grasp_vision_snakes.image_motion import (
+    MotionParameters,
+    estimate_motion,
+    mean_shift,
+    to_gray,
+)
 from grasp_vision_snakes.initialisation import polygon_from_colour, polygon_from_posterior
 from grasp_vision_snakes.subpixel import refine_outlines
 from grasp_vision_snakes.track_status import (
@@ -345,7 +350,7 @@ class SnakeTracker:
                 return max(low, longest / 2), longest
         return low, high
 
-    def _start_of(self, state: _ObjectState, gray: np.ndarray | None,
+    def _start_of(self, state: _ObjectState, rgb: np.ndarray, gray: np.ndarray | None,
                   others: np.ndarray | None, just_started: bool) -> tuple[Points, bool]:
         """Where this frame's fit starts: the snake moved by its measured motion, or by its
         velocity (a prediction), or where it was; and whether the image gave the motion."""
@@ -361,14 +366,42 @@ class SnakeTracker:
                     return moved, True
                 except InvalidPolygonError:
                     pass
+        predicted = state.snake
         if params.motion_prediction:
             # Whole pixels: the fit moves points by whole pixels, so a sub-pixel shift could
             # never be taken back, and a residual velocity would never decay (a snake on a
             # still object would creep for ever).
             limit = params.search_margin_px / 2
-            return state.snake + np.round(np.minimum(np.maximum(state.velocity, -limit),
-                                                     limit)), False
-        return state.snake, False
+            predicted = state.snake + np.round(np.minimum(np.maximum(state.velocity, -limit),
+                                                          limit))
+        if gray is not None and state.model is not None and not just_started:
+            shift = self._posterior_shift(state, rgb, predicted, others)
+            if shift is not None:
+                return predicted + np.round(shift), True
+        return predicted, False
+
+    def _posterior_shift(self, state: _ObjectState, rgb: np.ndarray, predicted: Points,
+                         others: np.ndarray | None) -> np.ndarray | None:
+        """Mean shift of the snake's bounding box on its posterior (image_motion.mean_shift),
+        where Lucas–Kanade found nothing to follow."""
+        low, high = predicted.min(axis=0), predicted.max(axis=0)
+        reach = int(self.params.search_margin_px + (high - low).max() / 2)
+        region = Region.around(predicted, reach, rgb.shape)
+        posterior = state.model.posterior(
+            np.ascontiguousarray(rgb[region.y0:region.y1, region.x0:region.x1]))
+        if others is not None:
+            posterior[others[region.y0:region.y1, region.x0:region.x1] > 0] = 0
+        box = (int(np.floor(low[0])) - region.x0, int(np.floor(low[1])) - region.y0,
+               int(np.ceil(high[0] - low[0])) + 1, int(np.ceil(high[1] - low[1])) + 1)
+        shift = mean_shift(posterior, box, min_mass=0.3 * self._fill(predicted, box))
+        if shift is None or np.abs(shift).max() > reach:
+            return None
+        return shift
+
+    @staticmethod
+    def _fill(polygon: Points, box: tuple[int, int, int, int]) -> float:
+        """Share of its bounding box that the polygon covers."""
+        return min(1.0, abs(signed_area(polygon)) / max(box[2] * box[3], 1))
 
     def process(self, rgb: np.ndarray) -> list[ObjectResult]:
         """Track every object in ``rgb`` ((H, W, 3) uint8); one result per object, in order."""
@@ -381,7 +414,7 @@ class SnakeTracker:
         gray = to_gray(rgb) if histogram and self.params.image_motion else None
         others = {id(s): self._others_mask(s, rgb.shape) if s.uses_histogram else None
                   for s in active}
-        starts = [self._start_of(s, gray if s.uses_histogram else None, others[id(s)],
+        starts = [self._start_of(s, rgb, gray if s.uses_histogram else None, others[id(s)],
                                  notes[s.spec.name] is not None)[0] for s in active]
         if active:
             regions = [Region.around(s, self.params.search_margin_px, rgb.shape) for s in starts]
