@@ -3,9 +3,10 @@
 Three signs that a snake has lost its object, each with its own threshold: the area
 collapses (or the snake degenerates), the snake is pushed against the image border (the
 object leaves the image), or what the snake encloses no longer has the object's colour.
-Signs that it is degraded: less of the inside has the colour, the area changed a lot, or few
+Signs that it is degraded: less of the inside has the colour, the area changed a lot, few
 of its points sit on an edge (neighbourhoods neither all object nor all background: a snake
-shrunk inside its object, or strayed off it, has uniform ones).
+shrunk inside its object, or strayed off it, has uniform ones), or, with the histogram
+appearance, much of the band just outside it looks like the object.
 """
 
 from __future__ import annotations
@@ -31,6 +32,9 @@ class LossThresholds:
     warn_colour_fraction: float = 0.7  # below: degraded
     lost_border_fraction: float = 0.5  # share of points on the image border, above: lost
     warn_edge_fraction: float = 0.5  # share of points on the object's edge, below: degraded
+    # Share of object-like pixels just outside the snake (histogram appearance), above:
+    # degraded (on the development videos such frames had a mean IoU of 0.5, the others 0.75)
+    warn_band_fraction: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,7 @@ def assess_track(
     border_fraction: float,
     thresholds: LossThresholds,
     edge_fraction: float = 1.0,
+    band_fraction: float = 0.0,
 ) -> TrackAssessment:
     """The level of a snake after a frame, with the reason in words."""
     if area < thresholds.min_area_px:
@@ -72,6 +77,10 @@ def assess_track(
         return TrackAssessment(
             TrackLevel.WARN, f'degraded: only {edge_fraction:.0%} of the points on an edge'
         )
+    if band_fraction > thresholds.warn_band_fraction:
+        return TrackAssessment(
+            TrackLevel.WARN,
+            f'degraded: {band_fraction:.0%} of its surroundings look like the object')
     ratio = area / reference_area if reference_area > 0 else 1.0
     if ratio > thresholds.growth_warn_ratio or ratio < 1.0 / thresholds.growth_warn_ratio:
         return TrackAssessment(TrackLevel.WARN, f'degraded: area changed {ratio:.1f}×')

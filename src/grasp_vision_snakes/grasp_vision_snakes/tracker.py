@@ -190,6 +190,20 @@ def _bounded_deformation(snake: Points, start: Points, share: float) -> Points:
     return np.round(start + moves * scale[:, None])
 
 
+def band_fraction_outside(polygon: Points, mask: np.ndarray, region: Region,
+                          width_px: int) -> float:
+    """Share of the pixels in a band ``width_px`` wide just outside ``polygon`` that the
+    object mask accepts: high when the surroundings look like the object (the snake may
+    have shrunk inside it, or its colours do not tell it from the background there)."""
+    inside = polygon_mask(mask.shape, polygon, (region.x0, region.y0))
+    kernel = np.ones((2 * width_px + 1,) * 2, np.uint8)
+    band = cv2.subtract(cv2.dilate(inside, kernel), inside)
+    total = cv2.countNonZero(band)
+    if total == 0:
+        return 0.0
+    return cv2.countNonZero(cv2.bitwise_and(band, mask, dst=band)) / total
+
+
 def colour_fraction_inside(polygon: Points, mask: np.ndarray, region: Region) -> float:
     """Share of the pixels enclosed by ``polygon`` that the colour mask accepts."""
     inside = polygon_mask(mask.shape, polygon, (region.x0, region.y0))
@@ -506,9 +520,15 @@ class SnakeTracker:
         threshold = params.greedy.balloon_threshold
         edge = (share >= 1 - threshold) & (share <= threshold)
         edge_fraction = int(np.count_nonzero(edge)) / len(edge)  # np.mean, without its wrapper
+        band_fraction = 0.0
+        if state.uses_histogram:
+            low, high = snake.min(axis=0), snake.max(axis=0)
+            band_width = max(3, int(np.sqrt(max((high - low).prod(), 1.0)) / 8))
+            band_fraction = band_fraction_outside(snake, maps.masks[index], maps.regions[index],
+                                                  min(band_width, params.search_margin_px))
         assessment = assess_track(
             area, state.reference_area, colour_fraction,
-            _border_fraction(snake, width, height), params.loss, edge_fraction,
+            _border_fraction(snake, width, height), params.loss, edge_fraction, band_fraction,
         )
         level, message = assessment.level, assessment.message
         if pulled_back is not None and level == TrackLevel.OK:
