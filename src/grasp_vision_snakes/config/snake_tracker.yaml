@@ -9,10 +9,18 @@ snake_tracker:
     # S and V 0..255; h_lo > h_hi wraps through red). Without a polygon the snake starts on
     # the largest region of the colour; without a colour range it is learned inside the
     # polygon.
+    # And appearance, the object model:
+    #   histogram  colour histograms of the object and of its surroundings, learned on the
+    #              first frame, with the object's motion measured in the image: for real
+    #              scenes, where the object's colours also occur in the background
+    #   hsv_box    the paper's model, one HSV box: uniformly coloured objects (the simulator)
+    #   auto       (default) hsv_box when color_range is given, else histogram
     finger1:
       color_range: [170, 90, 60, 10, 255, 255]   # red
+      appearance: auto
     block:
       color_range: [55, 90, 60, 75, 255, 255]    # green
+      appearance: auto
     image_transport: raw          # or compressed (camera/image_raw/compressed)
     publish_debug_image: true     # only drawn while someone subscribes
     # The paper's snake (section IV-C)
@@ -48,6 +56,15 @@ snake_tracker:
     outline_max_sagitta_px: 0.1
     reference_area_rate: 0.05
     settling_frames: 5
+    # The histogram appearance (objects tracked with appearance: histogram)
+    image_motion: true              # Lucas-Kanade similarity (or mean shift) before the fit
+    appearance_update_rate: 0.05    # histograms follow the light at this rate a frame
+    appearance_update_interval: 4   # ... updated every 4th frame, from confident pixels
+    max_growth: 1.25                # area beyond 1.25 x the motion-scaled reference: pulled back
+    max_deformation: 0.05           # a point moves at most 5 % of the object's size a frame
+    histogram_max_iterations: 8     # greedy iterations a frame once settled
+    max_snake_points: 64            # longer segments on large objects
+    search_radius_factor: 2.0       # a lost object is searched for within 2 x its size
     loss:
       min_area_px: 30.0
       collapse_ratio: 0.25
@@ -56,3 +73,4 @@ snake_tracker:
       warn_colour_fraction: 0.7
       lost_border_fraction: 0.5
       warn_edge_fraction: 0.5
+      warn_band_fraction: 0.25      # histogram objects: surroundings that look like the object

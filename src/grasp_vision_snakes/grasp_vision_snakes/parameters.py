@@ -17,7 +17,10 @@ from grasp_vision_snakes.contacts import PAIR_SEPARATOR
 from grasp_vision_snakes.geometry import as_polygon
 from grasp_vision_snakes.greedy import GreedyParameters
 from grasp_vision_snakes.track_status import LossThresholds
-from grasp_vision_snakes.tracker import ObjectSpec, TrackerParameters
+from grasp_vision_snakes.tracker import APPEARANCES, ObjectSpec, TrackerParameters
+
+#: What ``<object>.appearance`` may be.
+APPEARANCE_CHOICES = ('auto', *APPEARANCES)
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,24 @@ SPECS: tuple[ParameterSpec, ...] = (
                   'collapse detection) follows a good track', 0.0, 1.0),
     ParameterSpec('settling_frames', 'tracker', 'frames after an initialisation during which '
                   'the reference area is the snake\'s own (it settles onto the outline)', 0, 1000),
+    ParameterSpec('image_motion', 'tracker', 'histogram objects: move each snake by the motion '
+                  'measured in the image (Lucas-Kanade and a similarity, or mean shift on the '
+                  'posterior) before the fit'),
+    ParameterSpec('appearance_update_rate', 'tracker', 'histogram objects: how fast the colour '
+                  'histograms follow slow changes of light, per frame (0: never)', 0.0, 1.0),
+    ParameterSpec('appearance_update_interval', 'tracker', 'histogram objects: frames between '
+                  'two updates of the histograms', 1, 1000),
+    ParameterSpec('max_growth', 'tracker', 'histogram objects: an area beyond this × the '
+                  'reference area (scaled by the measured motion) is a leak, pulled back',
+                  1.0, 100.0),
+    ParameterSpec('max_deformation', 'tracker', 'histogram objects: a point moves at most this '
+                  "× the object's size in one frame's fit (after the motion step)", 0.0, 10.0),
+    ParameterSpec('histogram_max_iterations', 'tracker', 'histogram objects: greedy iterations '
+                  'per frame at most, once settled', 1, 200),
+    ParameterSpec('max_snake_points', 'tracker', 'histogram objects: about this many points '
+                  'at most (longer segments on large objects)', 8, 1000),
+    ParameterSpec('search_radius_factor', 'tracker', 'histogram objects: a lost object is '
+                  'searched for within this × its size of where it was last seen', 0.0, 20.0),
     ParameterSpec('loss.min_area_px', 'loss', 'a snake smaller than this (px²) is lost',
                   0.0, 1e7),
     ParameterSpec('loss.collapse_ratio', 'loss', 'lost when the area falls below this share '
@@ -127,6 +148,9 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('loss.warn_colour_fraction', 'loss', 'degraded below this share', 0.0, 1.0),
     ParameterSpec('loss.warn_edge_fraction', 'loss', 'degraded when less than this share of '
                   'the points have a mixed (edge) neighbourhood', 0.0, 1.0),
+    ParameterSpec('loss.warn_band_fraction', 'loss', 'histogram objects: degraded when more '
+                  'than this share of the band just outside the snake looks like the object',
+                  0.0, 1.0),
     ParameterSpec('loss.lost_border_fraction', 'loss', 'lost when more than this share of the '
                   'points lie on the image border', 0.0, 1.0),
 )
@@ -183,9 +207,11 @@ def parameter_values(params: TrackerParameters) -> dict[str, Any]:
     return {spec.name: getattr(holders[spec.group], spec.field) for spec in SPECS}
 
 
-def object_spec(name: str, polygon: Any = None, color_range: Any = None) -> ObjectSpec:
+def object_spec(name: str, polygon: Any = None, color_range: Any = None,
+                appearance: Any = None) -> ObjectSpec:
     """An object from its parameters: ``<name>.polygon`` (flat [x0, y0, ...] or [[x, y], ...])
-    and/or ``<name>.color_range`` ([h_lo, s_lo, v_lo, h_hi, s_hi, v_hi], OpenCV HSV).
+    and/or ``<name>.color_range`` ([h_lo, s_lo, v_lo, h_hi, s_hi, v_hi], OpenCV HSV), and
+    ``<name>.appearance`` (``auto``, ``histogram`` or ``hsv_box``; see ObjectSpec).
 
     Empty values count as not given. Raises ValueError naming the object and the problem.
     """
@@ -200,4 +226,8 @@ def object_spec(name: str, polygon: Any = None, color_range: Any = None) -> Obje
         raise ValueError(f'object {name!r}: {error}') from None
     if points is None and colour is None:
         raise ValueError(f'object {name!r} needs {name}.polygon and/or {name}.color_range')
-    return ObjectSpec(name, points, colour)
+    appearance = 'auto' if appearance is None or appearance == '' else appearance
+    if appearance not in APPEARANCE_CHOICES:
+        raise ValueError(f'object {name!r}: {name}.appearance must be one of '
+                         f'{", ".join(APPEARANCE_CHOICES)}, got {appearance!r}')
+    return ObjectSpec(name, points, colour, appearance)

@@ -84,11 +84,19 @@ class SnakeTrackerNode(Node):
             ):
                 self.declare_parameter(f'{name}.{suffix}', None,
                                        ParameterDescriptor(description=text, dynamic_typing=True))
+            self.declare_parameter(f'{name}.appearance', 'auto', ParameterDescriptor(
+                description='object model: histogram (colour histograms of the object and its '
+                'surroundings, for real scenes), hsv_box (the paper\'s colour box), or auto '
+                '(hsv_box when color_range is given, else histogram)',
+                additional_constraints='one of: auto, histogram, hsv_box'))
 
         self.pipeline: TrackingPipeline | None = None
         self.configuration_error = ''
         try:
             self.pipeline = self._build_pipeline()
+            for name in self.objects:
+                self.get_logger().info(
+                    f'{name}: {self.pipeline.tracker.appearance_of(name)} appearance')
         except ValueError as error:
             self.configuration_error = str(error)
             self.get_logger().error(f'not tracking: {error}')
@@ -129,7 +137,9 @@ class SnakeTrackerNode(Node):
         polygon = overrides.get(f'{name}.polygon', self.get_parameter(f'{name}.polygon').value)
         colour = overrides.get(f'{name}.color_range',
                                self.get_parameter(f'{name}.color_range').value)
-        return polygon, colour
+        appearance = overrides.get(f'{name}.appearance',
+                                   self.get_parameter(f'{name}.appearance').value)
+        return polygon, colour, appearance
 
     def _build_pipeline(self) -> TrackingPipeline:
         if not self.objects:
@@ -152,6 +162,8 @@ class SnakeTrackerNode(Node):
                 if self.pipeline is not None:
                     if f'{name}.color_range' in objects:
                         self.pipeline.tracker.set_colour(name, spec.colour)
+                    if f'{name}.appearance' in objects:
+                        self.pipeline.tracker.set_appearance(name, spec.appearance)
                     if f'{name}.polygon' in objects and spec.polygon is not None:
                         self.pipeline.tracker.set_polygon(name, spec.polygon)
         except (ValueError, KeyError) as error:

@@ -75,7 +75,8 @@ def load_tracker_yaml(path: Path) -> dict:
 
 
 def load_init_yaml(path: Path) -> dict[str, dict]:
-    """INIT.yaml: ``objects: {name: {polygon: [[x, y], ...], color_range: [...]}}``."""
+    """INIT.yaml: ``objects: {name: {polygon: [[x, y], ...], color_range: [...],
+    appearance: auto | histogram | hsv_box}}``."""
     try:
         document = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as error:
@@ -104,8 +105,10 @@ def build_pipeline(args: argparse.Namespace) -> tuple[TrackingPipeline, list[str
             or object_values.get(f'{name}.color_range')
         if polygon is None and not init:
             polygon = object_values.get(f'{name}.polygon')
+        appearance = (given.get('appearance') if isinstance(given, dict) else None) \
+            or values.get(f'{name}.appearance')
         try:
-            specs.append(object_spec(name, polygon, colour))
+            specs.append(object_spec(name, polygon, colour, appearance))
         except ValueError as error:
             raise UsageError(str(error)) from None
     tuning = {k: v for k, v in values.items() if k in SPEC_BY_NAME}

@@ -20,7 +20,13 @@ import numpy as np
 
 from grasp_vision_snakes.appearance import HistogramAppearance
 from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range, polygon_mask
-from grasp_vision_snakes.features import Appearance, FeatureMaps, Region, compute_feature_maps
+from grasp_vision_snakes.features import (
+    Appearance,
+    FeatureMaps,
+    Region,
+    compute_feature_maps,
+    object_mask,
+)
 from grasp_vision_snakes.geometry import (
     InvalidPolygonError,
     Points,
@@ -91,12 +97,22 @@ class ObjectSpec:
     name: str
     polygon: Points | None = None
     colour: HsvRange | None = None
-    appearance: str = 'histogram'  # or 'hsv_box', the paper's
+    appearance: str = 'auto'  # 'histogram', 'hsv_box' (the paper's), or 'auto'
 
     def __post_init__(self):
-        if self.appearance not in APPEARANCES:
+        if self.appearance not in (*APPEARANCES, 'auto'):
             raise ValueError(f'object {self.name!r}: appearance must be one of '
-                             f'{", ".join(APPEARANCES)}, got {self.appearance!r}')
+                             f'{", ".join(APPEARANCES)} or auto, got {self.appearance!r}')
+
+    @property
+    def model_kind(self) -> str:
+        """The appearance this object is tracked with. ``auto``: the HSV box when a colour
+        range is given (the user has said what colour the object is: the paper's uniformly
+        coloured objects, the simulator's), otherwise histograms learned on the first frame
+        (a real object given by its outline)."""
+        if self.appearance != 'auto':
+            return self.appearance
+        return 'hsv_box' if self.colour is not None else 'histogram'
 
 
 @dataclass(frozen=True)
@@ -132,7 +148,7 @@ class _ObjectState:
 
     @property
     def uses_histogram(self) -> bool:
-        return self.spec.appearance == 'histogram'
+        return self.spec.model_kind == 'histogram'
 
     def appearance(self) -> Appearance:
         """What the feature maps test pixels against."""
@@ -269,6 +285,32 @@ class SnakeTracker:
         if colour is not None:
             state.colour = colour
 
+    def set_appearance(self, name: str, appearance: str) -> None:
+        """Track ``name`` with another object model from the next frame on: it is learned
+        anew around the current snake (or the pending polygon)."""
+        if name not in self._states:
+            raise KeyError(f'unknown object {name!r}; tracking {self.names}')
+        state = self._states[name]
+        state.spec = replace(state.spec, appearance=appearance)  # validated by ObjectSpec
+        state.model = None
+        if state.pending_polygon is None and state.snake is not None:
+            state.pending_polygon = state.snake
+        elif state.pending_polygon is None and state.snake is None and state.colour is not None:
+            state.pending_colour_init = True
+
+    def posterior(self, name: str, rgb: np.ndarray) -> np.ndarray:
+        """(H, W) float32 P(object | colour) of ``name``'s histogram model on an RGB image
+        (for inspection and debugging). Raises ValueError when ``name`` has no such model."""
+        model = self._states[name].model
+        if model is None:
+            raise ValueError(f'{name!r} has no histogram model (appearance '
+                             f'{self.appearance_of(name)}, or not initialised yet)')
+        return model.posterior(_validated_frame(rgb) if rgb.shape[0] >= 8 else rgb) / 255.0
+
+    def appearance_of(self, name: str) -> str:
+        """The object model ``name`` is tracked with: 'histogram' or 'hsv_box'."""
+        return self._states[name].spec.model_kind
+
     def reinitialise(self, names: list[str] | None = None) -> list[str]:
         """Re-run automatic initialisation from colour; returns the objects that can't."""
         without_colour = []
@@ -291,7 +333,7 @@ class SnakeTracker:
                 if state.uses_histogram:
                     state.model = HistogramAppearance.learn(
                         rgb, polygon, self.params.search_margin_px,
-                        self._others_mask(state, rgb.shape, [polygon]))
+                        self._claimed_by_others(state, rgb))
             except ValueError as error:
                 state.snake, state.lost_reason = None, f'cannot learn colour: {error}'
                 return None
@@ -337,17 +379,30 @@ class SnakeTracker:
         state.reference_area = reference or state.reference_area
         return True
 
-    def _others_mask(self, state: _ObjectState, shape: tuple[int, ...],
-                     extra: list[Points] = ()) -> np.ndarray | None:
-        """uint8 mask of the pixels inside the other objects' snakes (None: no other)."""
-        others = [s.snake for s in self._states.values()
-                  if s is not state and s.snake is not None]
+    def _claimed_by_others(self, state: _ObjectState, rgb: np.ndarray) -> np.ndarray | None:
+        """uint8 mask (whole frame, 255 = claimed) of the pixels inside another object's snake
+        that the other object's model claims more strongly than this one's: a finger in front
+        of a bolt keeps its pixels although the bolt's outline surrounds them, and the bolt's
+        snake and model leave them alone. None when there is no other snake.
+
+        The other's claim is its posterior (histogram) or its colour mask (HSV box); this
+        object's is its posterior, or one half before it has a model.
+        """
+        others = [s for s in self._states.values() if s is not state and s.snake is not None]
         if not others:
             return None
-        mask = np.zeros(shape[:2], np.uint8)
-        for snake in others:
-            cv2.fillPoly(mask, [np.round(snake * 16).astype(np.int32)], 255, cv2.LINE_8, shift=4)
-        return mask
+        claimed = np.zeros(rgb.shape[:2], np.uint8)
+        for other in others:
+            region = Region.around(other.snake, 1, rgb.shape)
+            crop = np.ascontiguousarray(rgb[region.y0:region.y1, region.x0:region.x1])
+            inside = polygon_mask(crop.shape[:2], other.snake, (region.x0, region.y0))
+            other_claim = other.model.posterior(crop) if other.model is not None else \
+                object_mask(crop, other.colour) if other.colour is not None else inside
+            own_claim = state.model.posterior(crop) if state.model is not None else 127
+            stronger = cv2.compare(other_claim, own_claim, cv2.CMP_GT)
+            target = claimed[region.y0:region.y1, region.x0:region.x1]
+            cv2.bitwise_or(target, cv2.bitwise_and(inside, stronger), dst=target)
+        return claimed
 
     def _segment_range(self, state: _ObjectState, snake: Points) -> tuple[float, float]:
         """Shortest and longest segment of a resampled snake. A histogram snake keeps to at
@@ -426,7 +481,7 @@ class SnakeTracker:
         results: dict[str, ObjectResult] = {}
         histogram = [s for s in active if s.uses_histogram]
         gray = to_gray(rgb) if histogram and self.params.image_motion else None
-        others = {id(s): self._others_mask(s, rgb.shape) if s.uses_histogram else None
+        others = {id(s): self._claimed_by_others(s, rgb) if s.uses_histogram else None
                   for s in active}
         starts = [self._start_of(s, rgb, gray if s.uses_histogram else None, others[id(s)],
                                  notes[s.spec.name] is not None)[0] for s in active]
@@ -440,7 +495,10 @@ class SnakeTracker:
             caps = None
             if histogram and \
                     self.params.histogram_max_iterations != self.params.greedy.max_iterations:
-                caps = [self.params.histogram_max_iterations if s.uses_histogram
+                # While a snake settles onto its outline (a rough hand-drawn polygon) it
+                # gets the full fit.
+                caps = [self.params.histogram_max_iterations
+                        if s.uses_histogram and s.frames_since_start >= self.params.settling_frames
                         else self.params.greedy.max_iterations for s in active]
             fit = fit_snakes(starts, maps, self.params.greedy, (width, height), caps)
             for index, state in enumerate(active):
@@ -449,16 +507,15 @@ class SnakeTracker:
                     int(fit.iterations[index]), int(fit.points_moved[index]),
                     float(fit.energy[index]), notes[state.spec.name], starts[index],
                 )
-            refined = [s.spec.name for s in active if not s.uses_histogram]
-            if self.params.subpixel_outline and refined:
-                self._refine(results, rgb, [s.spec.name for s in active], maps, set(refined))
+            if self.params.subpixel_outline:
+                self._refine(results, rgb, [s.spec.name for s in active], maps)
             interval = max(1, self.params.appearance_update_interval)
             for state in histogram:
                 if results[state.spec.name].level == TrackLevel.OK and state.snake is not None \
                         and state.frames_since_start % interval == 0:
                     state.model = state.model.updated(
                         rgb, state.snake, min(1.0, self.params.appearance_update_rate * interval),
-                        self.params.search_margin_px, self._others_mask(state, rgb.shape))
+                        self.params.search_margin_px, self._claimed_by_others(state, rgb))
         self._previous_gray = gray
         return [
             results.get(name) or ObjectResult(name, None, TrackLevel.ERROR, state.lost_reason)
@@ -466,11 +523,10 @@ class SnakeTracker:
         ]
 
     def _refine(self, results: dict[str, ObjectResult], rgb: np.ndarray, names: list[str],
-                maps: FeatureMaps, refined: set[str]) -> None:
-        """Give the ``refined`` objects their sub-pixel outlines (all in one batch)."""
+                maps: FeatureMaps) -> None:
+        """Give every tracked object its sub-pixel outline (all in one batch)."""
         sagitta = self.params.outline_max_sagitta_px
-        chosen = [(i, n) for i, n in enumerate(names)
-                  if n in refined and results[n].polygon is not None]
+        chosen = [(i, n) for i, n in enumerate(names) if results[n].polygon is not None]
         outlines = [results[n].polygon for _, n in chosen]
         if sagitta > 0:
             outlines = [split_curved_segments(outline, sagitta) for outline in outlines]
@@ -486,7 +542,7 @@ class SnakeTracker:
         start: Points,
     ) -> ObjectResult:
         params = self.params
-        if state.uses_histogram:
+        if state.uses_histogram and state.frames_since_start >= params.settling_frames:
             snake = _bounded_deformation(snake, start, params.max_deformation)
         snake = remove_folds(snake, params.greedy.max_turn_degrees)
         if params.resample:
@@ -531,8 +587,9 @@ class SnakeTracker:
             _border_fraction(snake, width, height), params.loss, edge_fraction, band_fraction,
         )
         level, message = assessment.level, assessment.message
-        if pulled_back is not None and level == TrackLevel.OK:
-            level, message = TrackLevel.WARN, pulled_back
+        if pulled_back is not None and level != TrackLevel.ERROR:
+            message = pulled_back if level == TrackLevel.OK else f'{pulled_back}; {message}'
+            level = TrackLevel.WARN
         if level == TrackLevel.ERROR and state.uses_histogram:
             state.last_seen = state.snake
             if params.auto_reinitialize and state.model is not None and self._search(state, rgb):

@@ -65,7 +65,7 @@ def frames_of(shape: str, size=SMALL, angle=0.0):
 
 def fit(frames, start, count, colour=None, params=None):
     """The tracker's result after ``count`` frames (cycling through ``frames``)."""
-    tracker = SnakeTracker([ObjectSpec('object', polygon=start, colour=colour)], params)
+    tracker = SnakeTracker([ObjectSpec('object', appearance='hsv_box', polygon=start, colour=colour)], params)
     for index in range(count):
         result = tracker.process(frames[index % len(frames)])[0]
         assert result.polygon is not None, result.message

@@ -156,8 +156,8 @@ def test_the_tracker_publishes_the_refined_outline_and_tracks_on_whole_pixels():
     outline = box(60.0, 50.0, 130.4, 160.7)
     image = compose([(outline, BOLT)])
     start = box(55.0, 45.0, 135.0, 165.0)
-    refined_tracker = SnakeTracker([ObjectSpec('bolt', start)])
-    plain_tracker = SnakeTracker([ObjectSpec('bolt', start)],
+    refined_tracker = SnakeTracker([ObjectSpec('bolt', start, appearance='hsv_box')])
+    plain_tracker = SnakeTracker([ObjectSpec('bolt', start, appearance='hsv_box')],
                                  replace(TrackerParameters(), subpixel_outline=False))
     for _ in range(6):
         refined = refined_tracker.process(image)[0]
@@ -176,9 +176,9 @@ def test_a_fingertip_near_a_bolt_is_measured_through_the_tracker(gap):
     bolt = box(120.0, 20.0, 180.0, 220.0)
     tip = disc_outline((120.0 - gap - 16.0, 120.3), 16.0)
     image = compose([(bolt, BOLT), (tip, FINGER)], seed=3)
-    tracker = SnakeTracker([ObjectSpec('bolt', box(116.0, 16.0, 184.0, 224.0)),
+    tracker = SnakeTracker([ObjectSpec('bolt', box(116.0, 16.0, 184.0, 224.0), appearance='hsv_box'),
                             ObjectSpec('tip', disc_outline((120.0 - gap - 16.0, 120.3), 20.0,
-                                                           count=16))])
+                                                           count=16), appearance='hsv_box')])
     for _ in range(8):
         results = {r.name: r.polygon for r in tracker.process(image)}
     tip_segments = np.hypot(*np.diff(np.vstack([results['tip'], results['tip'][:1]]), axis=0).T)

@@ -157,16 +157,17 @@ START_L = np.array([[40, 30], [56, 30], [56, 86], [100, 86], [100, 90], [40, 90]
     TrackerParameters(min_segment_px=1.5, max_segment_px=4.0),  # dense: more clashes
     TrackerParameters(motion_prediction=False),
 ], ids=['default', 'dense', 'no-prediction'])
-def test_no_fit_produces_an_invalid_snake_on_a_noisy_moving_l(params, monkeypatch):
+@pytest.mark.parametrize('appearance', ['hsv_box', 'histogram'])
+def test_no_fit_produces_an_invalid_snake_on_a_noisy_moving_l(params, appearance, monkeypatch):
     fits = []
 
-    def recording_fit(snakes, maps, greedy, image_size):
-        result = fit_snakes(snakes, maps, greedy, image_size)
+    def recording_fit(snakes, maps, greedy, image_size, caps=None):
+        result = fit_snakes(snakes, maps, greedy, image_size, caps)
         fits.append((snakes, result.snakes))
         return result
 
     monkeypatch.setattr(tracker_module, 'fit_snakes', recording_fit)
-    tracker = SnakeTracker([ObjectSpec('L', polygon=START_L)], params)
+    tracker = SnakeTracker([ObjectSpec('L', appearance=appearance, polygon=START_L)], params)
     tracked = 0
     for frame, _ in moving_l_frames():
         result = tracker.process(frame)[0]
@@ -182,8 +183,9 @@ def test_no_fit_produces_an_invalid_snake_on_a_noisy_moving_l(params, monkeypatc
     assert checked >= 0.8 * len(fits)
 
 
-def test_tracker_output_is_valid_on_a_noisy_moving_l():
-    tracker = SnakeTracker([ObjectSpec('L', polygon=START_L)])
+@pytest.mark.parametrize('appearance', ['hsv_box', 'histogram'])
+def test_tracker_output_is_valid_on_a_noisy_moving_l(appearance):
+    tracker = SnakeTracker([ObjectSpec('L', appearance=appearance, polygon=START_L)])
     for frame, _ in moving_l_frames():
         result = tracker.process(frame)[0]
         assert result.polygon is not None, result.message

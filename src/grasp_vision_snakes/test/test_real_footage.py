@@ -4,7 +4,10 @@ scikit-image ships a photograph of a red motorcycle (``motorcycle_left.png``). I
 side cover are one red region with a metallic sheen, white lettering and dark shadows, next
 to an orange wooden background: nothing like the simulator's flat colours. The camera pans
 over it (the image is translated a few pixels a frame, with sensor noise and, in one case,
-motion blur); the snake, started by hand inside the tank, must stay on the region's outline.
+motion blur). With the paper's HSV box the snake, started by hand inside the tank, grows to
+the red region's outline and stays on it; with the histogram appearance it keeps to the
+outline it was given (the rest of the red region was its surroundings when it learned) and
+moves with it.
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ def photo() -> np.ndarray:
 @pytest.mark.parametrize('blur', [0, 7], ids=['sharp', 'motion-blur'])
 def test_snake_follows_a_real_red_tank_through_a_pan(photo, blur):
     rng = np.random.default_rng(1)
-    tracker = SnakeTracker([ObjectSpec('tank', polygon=TANK)])
+    tracker = SnakeTracker([ObjectSpec('tank', polygon=TANK, appearance='hsv_box')])
     results, frame = [], photo
     for index in range(20):
         frame = panned(photo, PAN * index, rng, blur)
@@ -72,7 +75,7 @@ def test_snake_follows_a_real_red_tank_through_a_pan(photo, blur):
 
 
 def test_learned_colour_keeps_the_background_out(photo):
-    tracker = SnakeTracker([ObjectSpec('tank', polygon=TANK)])
+    tracker = SnakeTracker([ObjectSpec('tank', polygon=TANK, appearance='hsv_box')])
     tracker.process(photo)
     colour = tracker.colour('tank')
     hsv = cv2.cvtColor(photo, cv2.COLOR_RGB2HSV)
@@ -83,3 +86,24 @@ def test_learned_colour_keeps_the_background_out(photo):
     # Most of the tank itself is, highlights and lettering included.
     inside = polygon_mask(photo.shape[:2], TANK) > 0
     assert mask[inside].mean() > 0.85
+
+
+@pytest.mark.parametrize('blur', [0, 7], ids=['sharp', 'motion-blur'])
+def test_histogram_snake_moves_with_the_tank_and_stays_on_red(photo, blur):
+    rng = np.random.default_rng(1)
+    tracker = SnakeTracker([ObjectSpec('tank', polygon=TANK, appearance='histogram')])
+    reference = SnakeTracker([ObjectSpec('tank', polygon=TANK, appearance='hsv_box')])
+    results, frame = [], photo
+    for index in range(20):
+        frame = panned(photo, PAN * index, rng, blur)
+        results.append(tracker.process(frame)[0])
+        reference.process(frame)
+    assert all(r.level != TrackLevel.ERROR for r in results), [r.message for r in results]
+    last = results[-1]
+    red = polygon_mask(photo.shape[:2], polygon_from_colour(frame, reference.colour('tank'),
+                                                            spacing_px=2.0)) > 0
+    inside = polygon_mask(photo.shape[:2], last.polygon) > 0
+    assert red[inside].mean() > 0.9  # on the tank's red, not the wood
+    front_moved = last.polygon[:, 0].max() - results[-9].polygon[:, 0].max()
+    assert front_moved == pytest.approx(8 * PAN, abs=2 * PAN)
+    assert iou(last.polygon, TANK + np.array([19 * PAN, 0.0]), photo.shape[:2]) > 0.5
