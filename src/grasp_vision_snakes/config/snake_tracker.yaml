@@ -62,7 +62,7 @@ snake_tracker:
     appearance_update_interval: 4   # ... updated every 4th frame, from confident pixels
     max_growth: 1.25                # area beyond 1.25 x the motion-scaled reference: pulled back
     max_deformation: 0.05           # a point moves at most 5 % of the object's size a frame
-    histogram_max_iterations: 8     # greedy iterations a frame once settled
+    histogram_max_iterations: 6     # greedy iterations a frame once settled
     max_snake_points: 64            # longer segments on large objects
     search_radius_factor: 2.0       # a lost object is searched for within 2 x its size
     loss:

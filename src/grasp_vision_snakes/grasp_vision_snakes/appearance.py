@@ -33,6 +33,8 @@ from grasp_vision_snakes.geometry import Points
 #: Bins per channel (H, S, V; OpenCV's full-range hue, 0–255).
 BINS = (16, 16, 16)
 _RANGES = [0, 256, 0, 256, 0, 256]
+#: Objects larger than this (px, √ of the bounding box) learn from a half-size image.
+SAMPLE_DETAIL_PX = 80.0
 #: Pseudo-count added to every bin of both histograms (as a share of the total): a colour
 #: seen in neither gets P = 0.5, unknown, instead of 0/0.
 _PRIOR = 1e-4
@@ -197,11 +199,20 @@ def _samples(rgb: np.ndarray, polygon: Points, margin_px: int,
                                                                 height)
     if x1 <= x0 or y1 <= y0:
         raise ValueError('the contour lies outside the image')
-    image = to_model_space(np.ascontiguousarray(rgb[y0:y1, x0:x1]))
-    inner = max(2, int(size / 12))
-    band = max(3, int(size / 6))
+    crop = np.ascontiguousarray(rgb[y0:y1, x0:x1])
     cut = None if exclude is None else exclude[y0:y1, x0:x1]
-    return image, sample_masks((y1 - y0, x1 - x0), polygon, (x0, y0), inner, band, cut)
+    # A large object's colours are as well known from every other pixel: a histogram of the
+    # region at half size costs a quarter (and its pixels are a little less noisy).
+    scale = 0.5 if size > SAMPLE_DETAIL_PX else 1.0
+    if scale != 1.0:
+        crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        if cut is not None:
+            cut = cv2.resize(cut, (crop.shape[1], crop.shape[0]),
+                             interpolation=cv2.INTER_NEAREST)
+    inner = max(2, int(scale * size / 12))
+    band = max(3, int(scale * size / 6))
+    return to_model_space(crop), sample_masks(
+        crop.shape[:2], polygon * scale, (x0 * scale, y0 * scale), inner, band, cut)
 
 
 def _background(image: np.ndarray, samples: AppearanceSamples,

@@ -80,7 +80,7 @@ class TrackerParameters:
     motion: MotionParameters = field(default_factory=MotionParameters)
     appearance_update_rate: float = 0.05  # how fast the histograms follow the light, a frame
     max_growth: float = 1.25  # area beyond this × the (motion-scaled) reference: a leak
-    histogram_max_iterations: int = 8  # the fit of a histogram snake (after its motion)
+    histogram_max_iterations: int = 6  # the fit of a histogram snake (after its motion)
     appearance_update_interval: int = 4  # frames between two updates of the histograms
     max_snake_points: int = 64  # a histogram snake has at most about this many points
     max_deformation: float = 0.05  # a point moves at most this × the object's size a frame
