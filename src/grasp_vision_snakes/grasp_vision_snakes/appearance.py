@@ -33,6 +33,9 @@ from grasp_vision_snakes.geometry import Points
 #: Bins per channel (H, S, V; OpenCV's full-range hue, 0–255).
 BINS = (16, 16, 16)
 _RANGES = [0, 256, 0, 256, 0, 256]
+#: Posterior (× 255) above which a pixel is object-like: strictly more likely the object's
+#: than the surroundings' (a colour seen in neither histogram has 128, one half: unknown).
+OBJECT_LIKE = 128
 #: Objects larger than this (px, √ of the bounding box) learn from a half-size image.
 SAMPLE_DETAIL_PX = 80.0
 #: Pseudo-count added to every bin of both histograms (as a share of the total): a colour

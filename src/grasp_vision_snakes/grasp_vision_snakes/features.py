@@ -27,7 +27,7 @@ from functools import cache
 import cv2
 import numpy as np
 
-from grasp_vision_snakes.appearance import HistogramAppearance
+from grasp_vision_snakes.appearance import OBJECT_LIKE, HistogramAppearance
 from grasp_vision_snakes.colour_model import HsvRange
 
 #: What a snake's object looks like: the paper's HSV box, or colour histograms.
@@ -127,7 +127,7 @@ def posterior_mask(
     if exclude is not None:
         posterior[exclude > 0] = 0
     posterior = cv2.GaussianBlur(posterior, (5, 5), 1.0)
-    _, mask = cv2.threshold(posterior, 127, 255, cv2.THRESH_BINARY)
+    _, mask = cv2.threshold(posterior, OBJECT_LIKE, 255, cv2.THRESH_BINARY)
     if closing_px > 0:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * closing_px + 1,) * 2)
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)

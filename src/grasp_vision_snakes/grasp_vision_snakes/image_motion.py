@@ -144,7 +144,7 @@ def mean_shift(posterior: np.ndarray, window: tuple[int, int, int, int],
     """
     weights = posterior.astype(np.float32) / 255.0 if posterior.dtype == np.uint8 \
         else posterior.astype(np.float32)
-    weights[weights < 0.5] = 0  # only object-like pixels pull
+    weights[weights <= 128 / 255] = 0  # only object-like pixels pull (1/2: unknown colour)
     height, width = weights.shape
     x, y, w, h = window
     if w < 2 or h < 2:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from grasp_vision_snakes.appearance import HistogramAppearance
+from grasp_vision_snakes.appearance import OBJECT_LIKE, HistogramAppearance
 from grasp_vision_snakes.colour_model import HsvRange
 from grasp_vision_snakes.features import object_mask
 from grasp_vision_snakes.geometry import Points, object_on_left, resample_evenly
@@ -74,7 +74,7 @@ def polygon_from_posterior(
         return None
     posterior = cv2.GaussianBlur(model.posterior(np.ascontiguousarray(rgb[y0:y1, x0:x1])),
                                  (5, 5), 1.0)
-    _, mask = cv2.threshold(posterior, 127, 255, cv2.THRESH_BINARY)
+    _, mask = cv2.threshold(posterior, OBJECT_LIKE, 255, cv2.THRESH_BINARY)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     mask = cv2.morphologyEx(cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE,
                             kernel)

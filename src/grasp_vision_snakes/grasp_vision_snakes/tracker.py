@@ -145,6 +145,7 @@ class _ObjectState:
     snake_centre: np.ndarray | None = None  # centroid(snake) once computed, else None
     model: HistogramAppearance | None = None  # the histogram appearance, once learned
     last_seen: Points | None = None  # the last snake before the object was lost
+    leaking: bool = False  # the last frame's snake was pulled back
 
     @property
     def uses_histogram(self) -> bool:
@@ -165,6 +166,7 @@ class _ObjectState:
         self.reference_area = abs(signed_area(polygon))
         self.velocity = np.zeros(2)
         self.frames_since_start = 0
+        self.leaking = False
 
     def snake_centroid(self) -> np.ndarray:
         """centroid(snake), computed once per snake (the previous frame's judge has it)."""
@@ -554,12 +556,15 @@ class SnakeTracker:
             # The object's own motion scales its reference area (an object coming closer
             # grows); more growth than that is a leak: the snake is pulled back to the
             # reference size around its centre, never left to grow.
+            # (Not while a leak is being pulled back: corners on what the snake leaked onto
+            # would make the leak look like growth.)
             start_area = abs(signed_area(start))
             previous_area = abs(signed_area(state.snake))
-            if previous_area > 0:
+            if previous_area > 0 and not state.leaking:
                 state.reference_area *= start_area / previous_area
             limit = params.max_growth * max(state.reference_area, params.loss.min_area_px)
-            if area > limit:
+            state.leaking = area > limit
+            if state.leaking:
                 pulled_back = (f'pulled back: the area grew to {area / state.reference_area:.2f}× '
                                'its reference')
                 middle = centroid(snake)

@@ -163,11 +163,14 @@ def test_an_object_in_front_of_another_keeps_the_snakes_apart_and_the_models_unm
     tracker = SnakeTracker([ObjectSpec('bolt', polygon=bolt, appearance='histogram'),
                             ObjectSpec('finger', polygon=frames[0][1], appearance='histogram')])
     visible_bolt = mask_of(bolt) & ~mask_of(frames[-1][1])
-    for image, finger in frames:
+    for index, (image, finger) in enumerate(frames):
         results = {r.name: r for r in tracker.process(image)}
         assert results['bolt'].polygon is not None and results['finger'].polygon is not None
         overlap = mask_of(results['bolt'].polygon) & mask_of(results['finger'].polygon)
-        assert overlap.sum() < 0.1 * mask_of(finger).sum()
+        # While the finger pushes in (4 px a frame) the bolt's snake gives way a frame late;
+        # once it rests, the two outlines share no more than their common edge.
+        share = overlap.sum() / mask_of(finger).sum()
+        assert share < (0.15 if index < len(frames) - 5 else 0.06), (index, share)
         assert iou(results['finger'].polygon, mask_of(finger)) > 0.7
     assert iou(results['bolt'].polygon, visible_bolt) > 0.85
     # Neither model learned the other's colour while they overlapped.
@@ -194,3 +197,49 @@ def test_an_object_that_vanishes_is_lost_and_found_again_near_where_it_was():
     for _ in range(4):
         result = tracker.process(render(ground, back, (200, 40, 40), rng))[0]
     assert result.polygon is not None and iou(result.polygon, mask_of(back)) > 0.8
+
+
+def textured(rng_seed: int, colours, blob: int = 4) -> np.ndarray:
+    return blobs(np.random.default_rng(rng_seed), colours, [1 / len(colours)] * len(colours), blob)
+
+
+def test_a_textured_object_standing_still_keeps_its_snake_still():
+    rng = np.random.default_rng(5)
+    ground = blobs(rng, [(120, 110, 100), (150, 140, 120), (90, 85, 80)], [0.4, 0.3, 0.3], 6)
+    texture = textured(9, [(170, 120, 90), (140, 100, 70)])
+    polygon = ellipse((160, 120), (50, 35))
+    inside = mask_of(polygon)
+    tracker = SnakeTracker([ObjectSpec('object', polygon=polygon, appearance='histogram')])
+    snakes = []
+    for _ in range(40):
+        image = ground.copy()
+        image[inside] = texture[inside]
+        image = np.clip(image + rng.normal(0, 3, image.shape), 0, 255).astype(np.uint8)
+        result = tracker.process(image)[0]
+        assert iou(result.polygon, inside) > 0.95
+        snakes.append(tracker.snake('object').copy())
+    assert np.array_equal(snakes[-1], snakes[-10])  # at rest, not creeping
+
+
+def test_rotation_and_growth_are_followed_by_the_measured_motion():
+    # A textured part turning 2° and growing 2 % a frame (1.8× in area), like a car turning
+    # towards the camera: the fit alone (bounded to a few px a frame) could not keep up.
+    rng = np.random.default_rng(6)
+    ground = blobs(rng, [(90, 100, 110), (110, 120, 130)], [0.5, 0.5], blob=10)
+    texture = textured(11, [(200, 60, 50), (150, 40, 40), (230, 120, 100)], blob=3)
+    base = ellipse((0, 0), (40, 20), count=48)
+    results = []
+    for k in range(30):
+        angle, scale = np.radians(2 * k), 1.02 ** k
+        rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        polygon = base @ rotation.T * scale + (160, 120)
+        # the texture turns with the part: warp it by the same similarity
+        matrix = cv2.getRotationMatrix2D((160, 120), -2 * k, scale)
+        moved = cv2.warpAffine(texture, matrix, (W, H), flags=cv2.INTER_NEAREST)
+        image = ground.copy()
+        image[mask_of(polygon)] = moved[mask_of(polygon)]
+        image = np.clip(image + rng.normal(0, 3, image.shape), 0, 255).astype(np.uint8)
+        if k == 0:
+            tracker = SnakeTracker([ObjectSpec('part', polygon=polygon, appearance='histogram')])
+        results.append(iou(tracker.process(image)[0].polygon, mask_of(polygon)))
+    assert min(results) > 0.85, [round(j, 2) for j in results]
