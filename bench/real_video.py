@@ -21,6 +21,13 @@ For the tracker it also counts how often its status said OK, WARN or ERROR and t
 of those frames, and times ``SnakeTracker.process`` per frame (per object-frame: one object).
 ``--pictures N`` draws every N-th frame with the truth and each method's outline into
 bench/out/real_video/ (the frames' licence does not let them be committed anywhere else).
+
+``--track-bag`` also writes each sequence as a rosbag2 MCAP bag (``sensor_msgs/Image`` rgb8
+on ``/camera/image_raw``, 30 Hz, in a temporary folder) and runs the installed ``track_bag``
+on it with the first polygon as its ``--init``, as a user replaying a recording would:
+track_bag's own time (its summary: from the first frame read to the last written, decoding
+and writing included) against the budget of 20 ms a frame, and the wall-clock time of the
+whole command (Python's start-up and imports, about 0.6 s, included).
 """
 
 from __future__ import annotations
@@ -31,6 +38,9 @@ for _variable in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_variable, '1')  # before numpy is imported: one thread
 
 import argparse  # noqa: E402
+import re  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
 from dataclasses import dataclass, field, replace  # noqa: E402
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -232,6 +242,54 @@ def draw_pictures(sequence: Sequence, runs: dict[str, MethodRun], every: int) ->
         cv2.imwrite(str(folder / f'{index:05d}.jpg'), bgr)
 
 
+TRACK_BAG_BUDGET_MS = 20.0  # a frame
+TRACK_BAG_SUMMARY = re.compile(r'track_bag: (\d+) frames of \S+ in ([\d.]+) s')
+
+
+def write_sequence_bag(sequence: Sequence, path: Path, rate: float = 30.0) -> None:
+    """The sequence as a rosbag2 MCAP directory of rgb8 images on /camera/image_raw."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Image
+
+    from grasp_vision_snakes.bag_io import BagWriter
+
+    with BagWriter(path, compression='lz4') as bag:
+        for index in range(len(sequence.frames)):
+            rgb = np.ascontiguousarray(sequence.frame(index))
+            stamp_ns = 1_700_000_000 * 10**9 + round(index * 1e9 / rate)
+            message = Image(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8',
+                            step=rgb.shape[1] * 3, data=rgb.tobytes())
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+            message.header.frame_id = 'camera_optical_frame'
+            bag.write('/camera/image_raw', 'sensor_msgs/msg/Image', stamp_ns,
+                      serialize_message(message))
+
+
+def time_track_bag(sequence: Sequence) -> dict:
+    """Wall-clock seconds of the installed track_bag on the sequence's bag (and its own)."""
+    from grasp_testing.processes import installed_executable
+
+    polygon = polygon_from_mask(sequence.mask(0))
+    with tempfile.TemporaryDirectory(prefix='real_video_') as folder:
+        bag, output, init = Path(folder) / 'bag', Path(folder) / 'out', Path(folder) / 'init.yaml'
+        write_sequence_bag(sequence, bag)
+        points = ', '.join(f'[{x:.1f}, {y:.1f}]' for x, y in polygon)
+        init.write_text(f'objects:\n  object: {{polygon: [{points}]}}\n')
+        command = [str(installed_executable('grasp_vision_snakes', 'track_bag')), str(bag),
+                   '--init', str(init), '--output', str(output), '--quiet']
+        started = time.perf_counter()
+        result = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        wall = time.perf_counter() - started
+    match = TRACK_BAG_SUMMARY.search(result.stdout)
+    if result.returncode != 0 or match is None:
+        raise DataError(f'{sequence.name}: track_bag failed (exit {result.returncode}): '
+                        f'{result.stderr.strip()[-500:] or result.stdout.strip()[-500:]}')
+    frames, tracking = int(match.group(1)), float(match.group(2))
+    budget = frames * TRACK_BAG_BUDGET_MS / 1000
+    return {'frames': frames, 'wall_s': round(wall, 2), 'tracking_s': tracking,
+            'budget_s': round(budget, 2), 'within_budget': tracking <= budget}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--data', type=Path, required=True, help='a folder in the DAVIS layout')
@@ -240,6 +298,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--pictures', type=int, default=0, metavar='N',
                         help='draw every N-th frame into bench/out/real_video/ (0: none)')
     parser.add_argument('--json', type=Path, default=OUT / 'real_video.json')
+    parser.add_argument('--track-bag', action='store_true',
+                        help='also time the installed track_bag on a bag of each sequence')
     parser.add_argument('--set', nargs='*', default=[], metavar='NAME=VALUE',
                         help='tracker parameters to change, e.g. search_margin_px=32')
     args = parser.parse_args(argv)
@@ -299,6 +359,20 @@ def main(argv: list[str] | None = None) -> int:
             print(f'{name} status: ' + ', '.join(
                 f'{level} {v["frames"]} frames (IoU {v["mean_iou"]:.2f})'
                 for level, v in report[f'{name}_status'].items()))
+    if args.track_bag:
+        print(f'{"track_bag on a bag of":22s} {"frames":>6s} {"track_bag s":>12s} '
+              f'{"budget s":>9s} {"wall s":>8s}')
+        report['track_bag'] = {}
+        for sequence in sequences:
+            try:
+                timing = time_track_bag(sequence)
+            except (DataError, subprocess.TimeoutExpired) as error:
+                print(f'real_video: {error}', file=sys.stderr)
+                return 1
+            report['track_bag'][sequence.name] = timing
+            print(f'{sequence.name:22s} {timing["frames"]:6d} {timing["tracking_s"]:12.2f} '
+                  f'{timing["budget_s"]:9.2f} {timing["wall_s"]:8.2f}'
+                  f'{"" if timing["within_budget"] else "  over budget"}', flush=True)
     if 'still' in methods and 'tracker' in methods:
         below = [s for s in summary if summary[s]['tracker']['J'] < summary[s]['still']['J']]
         report['tracker_below_still'] = below

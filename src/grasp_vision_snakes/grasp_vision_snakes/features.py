@@ -182,13 +182,18 @@ def compute_feature_maps(
         px1, py1 = min(region.x1 + pad, w), min(region.y1 + pad, h)
         patch = np.ascontiguousarray(rgb[py0:py1, px0:px1])
         inner = (slice(region.y0 - py0, region.y1 - py0), slice(region.x0 - px0, region.x1 - px0))
-        edge = _edge_strength_in(patch, inner, blur_sigma)
         if isinstance(colour, HistogramAppearance):
             cut = None if exclude is None or exclude[len(masks)] is None else \
                 exclude[len(masks)][py0:py1, px0:px1]
             mask, posterior_edge = posterior_mask(patch, colour, closing_px, cut, inner)
-            edge = np.sqrt(edge.astype(np.float32) * posterior_edge).astype(np.int16)
+            # The posterior carries the colour: the image's own edge on its brightness is
+            # enough (a third of the colour Sobel's cost).
+            gray = cv2.cvtColor(patch, cv2.COLOR_RGB2GRAY)
+            edge = cv2.multiply(_edge_strength_in(gray, inner, blur_sigma), posterior_edge,
+                                dtype=cv2.CV_32F)
+            edge = cv2.sqrt(edge).astype(np.int16)
         else:
+            edge = _edge_strength_in(patch, inner, blur_sigma)
             mask = object_mask(patch, colour, closing_px)
         edges.append(edge.ravel())
         masks.append(mask[inner])

@@ -152,7 +152,7 @@ def mean_shift(posterior: np.ndarray, window: tuple[int, int, int, int],
     start = np.array([x, y], float)
     position = start.copy()
     for _ in range(max_iterations):
-        x0, y0 = int(round(position[0])), int(round(position[1]))
+        x0, y0 = (int(v) for v in np.rint(position))
         cx0, cy0 = max(x0, 0), max(y0, 0)
         cx1, cy1 = min(x0 + w, width), min(y0 + h, height)
         if cx1 - cx0 < 2 or cy1 - cy0 < 2:
@@ -163,7 +163,7 @@ def mean_shift(posterior: np.ndarray, window: tuple[int, int, int, int],
             return None
         centre = np.array([cx0 + moments['m10'] / moments['m00'],
                            cy0 + moments['m01'] / moments['m00']])
-        step = centre - (position + (w / 2, h / 2))
+        step = centre - position - np.array([w / 2, h / 2])
         position += step
         if np.abs(step).max() < 0.5:
             break

@@ -98,4 +98,4 @@ def polygon_from_posterior(
         return None
     perimeter = cv2.arcLength(outline.astype(np.float32), closed=True)
     count = int(np.clip(round(perimeter / spacing_px), 8, max_points))
-    return object_on_left(resample_evenly(outline + (x0, y0), count))
+    return object_on_left(resample_evenly(outline + np.array([x0, y0], float), count))

@@ -80,5 +80,5 @@ def polygon_from_mask(mask: np.ndarray, spacing_px: float = 8.0) -> np.ndarray |
     largest = max(contours, key=cv2.contourArea)[:, 0, :].astype(float)
     if len(largest) < 3:
         return None
-    step = max(1, int(round(spacing_px)))
+    step = max(1, round(spacing_px))
     return largest[::step] if len(largest) >= 3 * step else largest

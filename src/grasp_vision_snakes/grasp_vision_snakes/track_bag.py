@@ -223,7 +223,7 @@ def _progress(total: int, quiet: bool):
 def _summary(args, topic, frames, decode_errors, elapsed, levels, closest, counts,
              truncated) -> None:
     rate = frames / elapsed if elapsed > 0 else 0.0
-    print(f'track_bag: {frames} frames of {topic} in {elapsed:.1f} s ({rate:.1f} frames/s), '
+    print(f'track_bag: {frames} frames of {topic} in {elapsed:.2f} s ({rate:.1f} frames/s), '
           f'{decode_errors} skipped')
     for name, counter in levels.items():
         print(f'  {name}: tracking {counter[TrackLevel.OK]}, degraded {counter[TrackLevel.WARN]},'

@@ -7,7 +7,7 @@ few noisy frames of a static object, cycled: each frame is at most 20 greedy ite
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, partial
 import itertools
 
 import numpy as np
@@ -30,6 +30,10 @@ from grasp_vision_snakes.tracker import (
     TrackerParameters,
     with_greedy,
 )
+
+#: The paper's object model, which these tests are about (the default would pick the
+#: histogram appearance for an object given by a polygon alone).
+PaperObject = partial(ObjectSpec, appearance='hsv_box')
 
 RED = (200, 40, 40)
 SMALL = (160, 120)  # (width, height)
@@ -65,7 +69,7 @@ def frames_of(shape: str, size=SMALL, angle=0.0):
 
 def fit(frames, start, count, colour=None, params=None):
     """The tracker's result after ``count`` frames (cycling through ``frames``)."""
-    tracker = SnakeTracker([ObjectSpec('object', appearance='hsv_box', polygon=start, colour=colour)], params)
+    tracker = SnakeTracker([PaperObject('object', polygon=start, colour=colour)], params)
     for index in range(count):
         result = tracker.process(frames[index % len(frames)])[0]
         assert result.polygon is not None, result.message

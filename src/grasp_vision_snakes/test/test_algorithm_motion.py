@@ -8,7 +8,7 @@ per iteration.
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, partial
 import itertools
 
 import numpy as np
@@ -21,6 +21,10 @@ from grasp_vision_snakes.tracker import (
     TrackLevel,
     with_greedy,
 )
+
+#: The paper's object model, which these tests are about (the default would pick the
+#: histogram appearance for an object given by a polygon alone).
+PaperObject = partial(ObjectSpec, appearance='hsv_box')
 
 SIZE = (240, 180)
 RADIUS = 28.0
@@ -44,7 +48,7 @@ def sequence(speed: float, frames: int = FRAMES):
 def track(params, speed, start, stop_below=None):
     """IoU and level of every frame; stops early once IoU < ``stop_below`` (a failure)."""
     frames, outlines = sequence(speed)
-    tracker = SnakeTracker([ObjectSpec('disc', appearance='hsv_box', polygon=start)], params)
+    tracker = SnakeTracker([PaperObject('disc', polygon=start)], params)
     ious, levels = [], []
     for frame, outline in zip(frames, outlines, strict=True):
         result = tracker.process(frame)[0]
@@ -89,7 +93,7 @@ def test_without_the_balloon_a_static_disc_is_still_tracked():
     """The control of the test above: it is the motion, not delta = 0 alone, that loses it."""
     params = with_greedy(NO_PREDICTION, delta=0.0)
     frames, outlines = sequence(0.0, 10)
-    tracker = SnakeTracker([ObjectSpec('disc', appearance='hsv_box', polygon=ON_OUTLINE)], params)
+    tracker = SnakeTracker([PaperObject('disc', polygon=ON_OUTLINE)], params)
     for frame, outline in zip(frames, outlines, strict=True):
         result = tracker.process(frame)[0]
         assert result.level != TrackLevel.ERROR
@@ -112,7 +116,7 @@ def test_motion_prediction_tracks_what_the_balloon_alone_cannot():
 def settled(params) -> bool:
     """Whether a snake on one static frame, repeated, stops changing after convergence."""
     frame, _ = draw_disc((80, 60), 30, RED, size=(160, 120), noise_sigma=4.0, seed=0)
-    tracker = SnakeTracker([ObjectSpec('disc', appearance='hsv_box', polygon=ellipse_outline((80, 60), (16, 16),
+    tracker = SnakeTracker([PaperObject('disc', polygon=ellipse_outline((80, 60), (16, 16),
                                                                         0, 16))], params)
     polygons = [tracker.process(frame)[0].polygon for _ in range(30)]
     last = polygons[10:]

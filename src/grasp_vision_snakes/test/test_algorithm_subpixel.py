@@ -9,6 +9,7 @@ paper's contact threshold.
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import pytest
@@ -24,6 +25,10 @@ from grasp_vision_snakes.synthetic import (
     mean_boundary_distance,
 )
 from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters
+
+#: The paper's object model, which these tests are about (the default would pick the
+#: histogram appearance for an object given by a polygon alone).
+PaperObject = partial(ObjectSpec, appearance='hsv_box')
 
 BACKGROUND = np.array([45.0, 47.0, 53.0])
 BOLT = np.array([230.0, 190.0, 40.0])
@@ -156,8 +161,8 @@ def test_the_tracker_publishes_the_refined_outline_and_tracks_on_whole_pixels():
     outline = box(60.0, 50.0, 130.4, 160.7)
     image = compose([(outline, BOLT)])
     start = box(55.0, 45.0, 135.0, 165.0)
-    refined_tracker = SnakeTracker([ObjectSpec('bolt', start, appearance='hsv_box')])
-    plain_tracker = SnakeTracker([ObjectSpec('bolt', start, appearance='hsv_box')],
+    refined_tracker = SnakeTracker([PaperObject('bolt', start)])
+    plain_tracker = SnakeTracker([PaperObject('bolt', start)],
                                  replace(TrackerParameters(), subpixel_outline=False))
     for _ in range(6):
         refined = refined_tracker.process(image)[0]
@@ -176,9 +181,9 @@ def test_a_fingertip_near_a_bolt_is_measured_through_the_tracker(gap):
     bolt = box(120.0, 20.0, 180.0, 220.0)
     tip = disc_outline((120.0 - gap - 16.0, 120.3), 16.0)
     image = compose([(bolt, BOLT), (tip, FINGER)], seed=3)
-    tracker = SnakeTracker([ObjectSpec('bolt', box(116.0, 16.0, 184.0, 224.0), appearance='hsv_box'),
-                            ObjectSpec('tip', disc_outline((120.0 - gap - 16.0, 120.3), 20.0,
-                                                           count=16), appearance='hsv_box')])
+    tracker = SnakeTracker([PaperObject('bolt', box(116.0, 16.0, 184.0, 224.0)),
+                            PaperObject('tip', disc_outline((120.0 - gap - 16.0, 120.3), 20.0,
+                                                           count=16))])
     for _ in range(8):
         results = {r.name: r.polygon for r in tracker.process(image)}
     tip_segments = np.hypot(*np.diff(np.vstack([results['tip'], results['tip'][:1]]), axis=0).T)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import cv2
 import numpy as np
 import pytest
@@ -26,6 +28,10 @@ from grasp_vision_snakes.tracker import (
     TrackerParameters,
     TrackLevel,
 )
+
+#: The paper's object model, which these tests are about (the default would pick the
+#: histogram appearance for an object given by a polygon alone).
+PaperObject = partial(ObjectSpec, appearance='hsv_box')
 
 W, H = 160, 120
 RED, GREEN, BLUE = (200, 40, 40), (40, 200, 40), (40, 40, 200)
@@ -63,7 +69,7 @@ def test_at_least_one_object_with_unique_names():
 
 def test_an_invalid_initial_polygon_is_refused():
     with pytest.raises(InvalidPolygonError, match='collinear'):
-        SnakeTracker([ObjectSpec('a', appearance='hsv_box', polygon=[[0, 0], [1, 1], [2, 2]])])
+        SnakeTracker([PaperObject('a', polygon=[[0, 0], [1, 1], [2, 2]])])
 
 
 def test_set_polygon_of_an_unknown_object_is_a_key_error():
@@ -99,7 +105,7 @@ def test_process_refuses_something_that_is_not_an_array():
 # --- loss detection and re-acquisition ------------------------------------------------------
 
 def test_an_object_that_disappears_is_reported_lost_and_reacquired_when_it_reappears():
-    tracker = SnakeTracker([ObjectSpec('bolt', appearance='hsv_box', polygon=disc_outline((50, 60), 12, 12))])
+    tracker = SnakeTracker([PaperObject('bolt', polygon=disc_outline((50, 60), 12, 12))])
     for seed in range(3):
         result = tracker.process(scene([((50, 60), 20, RED)], seed=seed))[0]
         assert result.level == TrackLevel.OK and result.polygon is not None
@@ -123,7 +129,7 @@ def test_an_object_that_disappears_is_reported_lost_and_reacquired_when_it_reapp
 def test_a_lost_snake_is_reinitialised_in_the_same_frame_when_its_colour_is_elsewhere():
     """The object jumps far beyond the search region: the snake collapses onto nothing,
     and auto_reinitialize finds the object again from its colour at once."""
-    tracker = SnakeTracker([ObjectSpec('bolt', appearance='hsv_box', polygon=disc_outline((35, 35), 12, 12))])
+    tracker = SnakeTracker([PaperObject('bolt', polygon=disc_outline((35, 35), 12, 12))])
     for seed in range(3):
         tracker.process(scene([((35, 35), 18, RED)], seed=seed))
     result = tracker.process(scene([((125, 85), 18, RED)], seed=5))[0]
@@ -134,7 +140,7 @@ def test_a_lost_snake_is_reinitialised_in_the_same_frame_when_its_colour_is_else
 
 def test_without_auto_reinitialize_a_lost_object_stays_lost_until_asked():
     params = TrackerParameters(auto_reinitialize=False)
-    tracker = SnakeTracker([ObjectSpec('bolt', appearance='hsv_box', polygon=disc_outline((50, 60), 12, 12))], params)
+    tracker = SnakeTracker([PaperObject('bolt', polygon=disc_outline((50, 60), 12, 12))], params)
     tracker.process(scene([((50, 60), 20, RED)]))
     assert tracker.process(empty())[0].level == TrackLevel.ERROR
     back = scene([((105, 50), 20, RED)], seed=3)
@@ -148,13 +154,13 @@ def test_without_auto_reinitialize_a_lost_object_stays_lost_until_asked():
 
 
 def test_reinitialise_names_the_objects_without_a_colour():
-    tracker = SnakeTracker([ObjectSpec('a', appearance='hsv_box', polygon=square_outline((40, 40), 20)),
+    tracker = SnakeTracker([PaperObject('a', polygon=square_outline((40, 40), 20)),
                             ObjectSpec('b', colour=RED_RANGE)])
     assert tracker.reinitialise() == ['a']  # no frame seen yet: nothing learned
 
 
 def test_an_object_leaving_through_the_image_border_is_lost_not_dragged_along():
-    tracker = SnakeTracker([ObjectSpec('bolt', appearance='hsv_box', polygon=disc_outline((100, 60), 16, 16))])
+    tracker = SnakeTracker([PaperObject('bolt', polygon=disc_outline((100, 60), 16, 16))])
     levels = []
     for k in range(22):
         frame, _ = draw_disc((100 + 5 * k, 60), 20, RED, size=(W, H), noise_sigma=4.0, seed=k)
@@ -174,21 +180,21 @@ def test_a_generous_initial_polygon_is_tracked_ok_once_settled():
     for radius, auto in ((32, True), (45, False), (6, True)):
         params = TrackerParameters(auto_reinitialize=auto)
         start = disc_outline((80, 60), radius, 24)
-        tracker = SnakeTracker([ObjectSpec('bolt', appearance='hsv_box', polygon=start, colour=RED_RANGE)], params)
+        tracker = SnakeTracker([PaperObject('bolt', polygon=start, colour=RED_RANGE)], params)
         results = [tracker.process(frame)[0] for _ in range(10)]
         assert results[-1].level == TrackLevel.OK, (radius, results[-1].message)
         assert mean_boundary_distance(results[-1].polygon, disc_outline((80, 60), 18)) < 1.0
 
 
 def test_an_initial_polygon_outside_the_image_is_reported_lost():
-    tracker = SnakeTracker([ObjectSpec('bolt', appearance='hsv_box', polygon=square_outline((300, 200), 20),
+    tracker = SnakeTracker([PaperObject('bolt', polygon=square_outline((300, 200), 20),
                                        colour=RED_RANGE)])
     result = tracker.process(empty())[0]
     assert result.level == TrackLevel.ERROR and result.polygon is None
 
 
 def test_an_initial_polygon_outside_the_image_without_colour_is_reported_lost():
-    tracker = SnakeTracker([ObjectSpec('bolt', appearance='hsv_box', polygon=square_outline((300, 200), 20))])
+    tracker = SnakeTracker([PaperObject('bolt', polygon=square_outline((300, 200), 20))])
     result = tracker.process(empty())[0]
     assert result.level == TrackLevel.ERROR and result.polygon is None
     assert 'outside the image' in result.message
@@ -197,7 +203,7 @@ def test_an_initial_polygon_outside_the_image_without_colour_is_reported_lost():
 # --- several objects ------------------------------------------------------------------------
 
 def test_two_objects_are_tracked_independently_in_order():
-    tracker = SnakeTracker([ObjectSpec('red', appearance='hsv_box', polygon=disc_outline((45, 60), 12, 12)),
+    tracker = SnakeTracker([PaperObject('red', polygon=disc_outline((45, 60), 12, 12)),
                             ObjectSpec('green', colour=GREEN_RANGE)])
     assert tracker.names == ['red', 'green']
     for seed in range(4):
@@ -210,7 +216,7 @@ def test_two_objects_are_tracked_independently_in_order():
 
 
 def test_set_polygon_moves_a_snake_and_learns_the_colour_anew():
-    tracker = SnakeTracker([ObjectSpec('thing', appearance='hsv_box', polygon=disc_outline((45, 60), 12, 12))])
+    tracker = SnakeTracker([PaperObject('thing', polygon=disc_outline((45, 60), 12, 12))])
     frame = scene([((45, 60), 20, RED), ((115, 60), 20, GREEN)])
     tracker.process(frame)
     assert tracker.colour('thing').lower[0] > tracker.colour('thing').upper[0]  # red wraps

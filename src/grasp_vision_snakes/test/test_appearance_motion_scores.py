@@ -71,7 +71,7 @@ def test_updates_follow_the_light_but_refuse_an_inside_that_is_not_the_object():
         followed = followed.updated(darker, SQUARE, rate=0.2, margin_px=10)
     assert followed.posterior(darker)[60, 60] > 200
     # A snake that slid onto the background teaches nothing.
-    off = SQUARE + (50, 0)
+    off = SQUARE + np.array([50.0, 0.0])
     assert model.updated(image, off, rate=0.5, margin_px=10) is model
     assert model.updated(image, SQUARE, rate=0.0) is model
 
@@ -127,7 +127,7 @@ def test_a_lost_object_is_found_again_on_its_posterior_nearby_not_far_away():
     model = HistogramAppearance.learn(image, SQUARE, margin_px=10)
     moved = np.zeros_like(image)
     moved[:] = (30, 30, 200)
-    near, far = SQUARE + (30, 20), SQUARE + (200, 100)
+    near, far = SQUARE + np.array([30.0, 20.0]), SQUARE + np.array([200.0, 100.0])
     for where in (near, far):
         moved[polygon_mask(moved.shape[:2], where) > 0] = (200, 30, 30)
     found = polygon_from_posterior(moved, model, SQUARE, radius_factor=2.0,

@@ -192,7 +192,7 @@ def test_an_object_that_vanishes_is_lost_and_found_again_near_where_it_was():
         image = np.clip(ground + rng.normal(0, 3, ground.shape), 0, 255).astype(np.uint8)
         levels.append(tracker.process(image)[0].level)
     assert TrackLevel.ERROR in levels
-    back = polygon + (25.0, 10.0)  # back, a little to the side
+    back = polygon + np.array([25.0, 10.0])  # back, a little to the side
     result = None
     for _ in range(4):
         result = tracker.process(render(ground, back, (200, 40, 40), rng))[0]

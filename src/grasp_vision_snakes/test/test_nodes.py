@@ -51,7 +51,8 @@ def image_message(frame: np.ndarray, stamp_sec: int, encoding: str = 'rgb8') -> 
 
 
 def tracker_parameters(**extra) -> list[Parameter]:
-    values = {'objects': ['disc'], 'disc.polygon': circle(100, 90, 20), 'disc.appearance': 'hsv_box',
+    values = {'objects': ['disc'], 'disc.polygon': circle(100, 90, 20),
+              'disc.appearance': 'hsv_box',
               **extra}
     return [Parameter(name, value=value) for name, value in values.items()]
 
