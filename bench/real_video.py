@@ -38,13 +38,13 @@ for _variable in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_variable, '1')  # before numpy is imported: one thread
 
 import argparse  # noqa: E402
-import re  # noqa: E402
-import subprocess  # noqa: E402
-import tempfile  # noqa: E402
 from dataclasses import dataclass, field, replace  # noqa: E402
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
+import re  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 
 import cv2  # noqa: E402
