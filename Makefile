@@ -61,8 +61,9 @@ demo: build
 	@$(ENV) && install/grasp_bringup/lib/grasp_bringup/demo $(DEMO_ARGS)
 
 # BENCH_ARGS=--quick: a short run (about 1.5 minutes); results in bench/results.json.
+# REAL_VIDEO=DIR: also the tracker on real video (a folder in the DAVIS layout).
 bench: build
-	@$(ENV) && python bench/run_all.py $(BENCH_ARGS)
+	@$(ENV) && python bench/run_all.py $(BENCH_ARGS) $(if $(REAL_VIDEO),--real-video $(REAL_VIDEO))
 
 clean:
 	rm -rf build install log

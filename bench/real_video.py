@@ -20,7 +20,7 @@ F-measure, over every frame but the first and the last; a frame without a polygo
 For the tracker it also counts how often its status said OK, WARN or ERROR and the mean IoU
 of those frames, and times ``SnakeTracker.process`` per frame (per object-frame: one object).
 ``--pictures N`` draws every N-th frame with the truth and each method's outline into
-bench/out/real_video/ (the frames' licence does not let them be committed anywhere else).
+bench/out/real_video/ (beside ``--json``; the frames' licence does not let them be committed).
 
 ``--track-bag`` also writes each sequence as a rosbag2 MCAP bag (``sensor_msgs/Image`` rgb8
 on ``/camera/image_raw``, 30 Hz, in a temporary folder) and runs the installed ``track_bag``
@@ -219,10 +219,11 @@ def level_table(runs: list[MethodRun]) -> dict[str, dict[str, float]]:
     return table
 
 
-def draw_pictures(sequence: Sequence, runs: dict[str, MethodRun], every: int) -> None:
+def draw_pictures(sequence: Sequence, runs: dict[str, MethodRun], every: int,
+                  out: Path) -> None:
     colours = {'tracker': (0, 255, 0), 'hsv_box': (255, 0, 255), 'still': (255, 255, 0),
                'skimage': (0, 128, 255)}
-    folder = OUT / 'real_video' / sequence.name
+    folder = out / sequence.name
     folder.mkdir(parents=True, exist_ok=True)
     for index in range(0, len(sequence.frames), every):
         bgr = cv2.cvtColor(sequence.frame(index), cv2.COLOR_RGB2BGR)
@@ -296,7 +297,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--sequences', nargs='*', help='default: every sequence in DATA')
     parser.add_argument('--methods', nargs='*', default=list(METHODS), choices=METHODS)
     parser.add_argument('--pictures', type=int, default=0, metavar='N',
-                        help='draw every N-th frame into bench/out/real_video/ (0: none)')
+                        help='draw every N-th frame into real_video/ beside the --json file '
+                        '(default bench/out/real_video/; 0: none)')
     parser.add_argument('--json', type=Path, default=OUT / 'real_video.json')
     parser.add_argument('--track-bag', action='store_true',
                         help='also time the installed track_bag on a bag of each sequence')
@@ -341,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
             f'{row[m]["J"]:11.3f} {row[m]["F"]:11.3f}' for m in methods) + '   ' + ', '.join(
             f'{row[m]["ms_median"]:.1f}' for m in methods), flush=True)
         if args.pictures > 0:
-            draw_pictures(sequence, runs, args.pictures)
+            draw_pictures(sequence, runs, args.pictures, args.json.parent / 'real_video')
     means = {m: {'J': float(np.mean([summary[s][m]['J'] for s in summary])),
                  'F': float(np.mean([summary[s][m]['F'] for s in summary]))} for m in methods}
     print(f'{"mean":22s} {"":6s} ' + ' '.join(
@@ -377,6 +379,19 @@ def main(argv: list[str] | None = None) -> int:
         below = [s for s in summary if summary[s]['tracker']['J'] < summary[s]['still']['J']]
         report['tracker_below_still'] = below
         print(f'tracker below the still polygon on: {", ".join(below) or "none"}')
+    report['summary'] = {  # what bench/run_all.py puts in bench/results.json
+        **{f'{m}_mean_J': round(means[m]['J'], 3) for m in methods},
+        **{f'{m}_mean_F': round(means[m]['F'], 3) for m in methods},
+        **({'tracker_ms_median': round(report['tracker_ms']['median'], 2),
+            'tracker_ms_p95': round(report['tracker_ms']['p95'], 2)}
+           if 'tracker' in methods else {}),
+        **({'tracker_below_still': report['tracker_below_still']}
+           if 'tracker_below_still' in report else {}),
+        **({'track_bag_within_budget': all(t['within_budget']
+                                           for t in report['track_bag'].values())}
+           if 'track_bag' in report else {}),
+        'sequences': len(summary),
+    }
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(report, indent=2))
     print(f'figures in {args.json}')

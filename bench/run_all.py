@@ -9,7 +9,10 @@
 4. ``dds_frames.py``: 640×480 frames between two processes, with and without the workspace's
    Fast DDS profile;
 5. ``live_loop.py``: the running graph at 30 and 60 Hz, frames sustained and latency from
-   image stamp to valve command.
+   image stamp to valve command;
+6. ``real_video.py``, with ``--real-video DIR`` (a folder in the DAVIS layout: not shipped,
+   its licence is not ours): J and F per real sequence against the baselines, and
+   ``track_bag`` on a bag of each.
 
 Each runs in its own interpreter with one thread for OpenCV, BLAS and OpenMP; its output is
 shown and kept in bench/out/<name>.log, its figures in bench/out/<name>.json. Then
@@ -17,6 +20,7 @@ bench/results.json gets the headline figures of this run (and every step's summa
 bench/out/scaling.png the tracker's time against points and image area.
 
     source tools/env.sh && python bench/run_all.py [--quick] [--skip live_loop ...]
+        [--real-video DIR]        (make bench REAL_VIDEO=DIR)
 
 --quick: fewer frames and rows everywhere (about 1.5 minutes); the full run
 takes about four on the 2-core build machine.
@@ -48,15 +52,18 @@ TARGETS = {
 }
 
 
-def steps(quick: bool) -> list[tuple[str, list[str]]]:
+def steps(quick: bool, real_video: Path | None = None) -> list[tuple[str, list[str]]]:
     """(name, arguments) of each benchmark script, in the order they run."""
     domain = str(random.randint(150, 200))
+    videos = [('real_video', ['--data', str(real_video), '--track-bag',
+                              '--json', str(OUT / 'real_video.json')])] if real_video else []
     return [
         ('tracker_speed', ['--quick'] if quick else []),
         ('compare_peers', ['--quick'] if quick else []),
         ('track_bag_throughput', ['--quick'] if quick else []),
         ('dds_frames', ['--frames', '60' if quick else '150']),
         ('live_loop', ['--duration', '4' if quick else '10', '--domain-id', domain]),
+        *videos,
     ]
 
 
@@ -126,6 +133,12 @@ def headline(summaries: dict) -> dict:
         'points_160_over_20': tracker.get('points_160_over_20'),
         'area_1280x960_over_320x240': tracker.get('area_1280x960_over_320x240'),
     }
+    video = summaries.get('real_video') or {}
+    for key in ('tracker_mean_J', 'tracker_mean_F', 'still_mean_J', 'hsv_box_mean_J',
+                'skimage_mean_J', 'tracker_ms_median', 'tracker_ms_p95', 'tracker_below_still',
+                'track_bag_within_budget', 'sequences'):
+        if key in video:
+            figures[f'real_video_{key}'] = video[key]
     notes = {}
     for key, step in (('tracker_ms_median', 'tracker_speed'),
                       ('speedup_vs_skimage', 'compare_peers'),
@@ -149,14 +162,18 @@ def main() -> int:
     parser.add_argument('--quick', action='store_true', help='fewer frames and rows')
     parser.add_argument('--skip', nargs='*', default=[], metavar='STEP',
                         help='steps to leave out (tracker_speed, compare_peers, '
-                        'track_bag_throughput, dds_frames, live_loop)')
+                        'track_bag_throughput, dds_frames, live_loop, real_video)')
+    parser.add_argument('--real-video', type=Path, metavar='DIR',
+                        help='also run real_video.py on this folder (DAVIS layout)')
     args = parser.parse_args()
+    if args.real_video is not None and not args.real_video.is_dir():
+        parser.error(f'--real-video {args.real_video}: not a folder')
     env = {**os.environ, 'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
            'MKL_NUM_THREADS': '1', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     load_before = os.getloadavg()
     started = time.monotonic()
     summaries, timings, failed = {}, {}, []
-    for name, arguments in steps(args.quick):
+    for name, arguments in steps(args.quick, args.real_video):
         if name in args.skip:
             continue
         ok, timings[name] = run_step(name, arguments, env)
@@ -193,7 +210,8 @@ def main() -> int:
                 'speedup_vs_plain_loop', 'speedup_vs_plain_loop_no_prediction',
                 'speedup_vs_skimage_three_objects', 'speedup_vs_plain_loop_three_objects',
                 'iou_ours', 'iou_skimage', 'iou_plain_loop', 'loop_hz_sustained',
-                'latency_ms_median', 'vision_hz_sustained_replay'):
+                'latency_ms_median', 'vision_hz_sustained_replay',
+                *(k for k in results if k.startswith('real_video_'))):
         print(f'  {key}: {results[key]}')
     for key, note in results['notes'].items():
         print(f'  note on {key}: {note}')
