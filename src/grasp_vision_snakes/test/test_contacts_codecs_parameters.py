@@ -148,6 +148,19 @@ def test_object_specs_from_parameters():
         object_spec('a|b', None, [0, 0, 0, 10, 255, 255])
 
 
+def test_the_object_model_follows_what_is_given_unless_chosen():
+    square = [10, 10, 10, 40, 40, 40, 40, 10]
+    red = [170, 90, 60, 10, 255, 255]
+    assert object_spec('bolt', square).model_kind == 'histogram'  # a real object, by outline
+    assert object_spec('bolt', None, red).model_kind == 'hsv_box'  # the paper's: a colour
+    assert object_spec('bolt', square, red).model_kind == 'hsv_box'
+    assert object_spec('bolt', square, red, 'histogram').model_kind == 'histogram'
+    assert object_spec('bolt', square, None, 'hsv_box').model_kind == 'hsv_box'
+    assert object_spec('bolt', square, None, '').model_kind == 'histogram'  # empty: not given
+    with pytest.raises(ValueError, match='bolt.appearance must be one of auto, hsv_box'):
+        object_spec('bolt', square, None, 'histogramm')
+
+
 def test_every_parameter_is_documented_in_the_readme_and_the_config():
     from pathlib import Path
 

@@ -247,3 +247,19 @@ def test_rotation_and_growth_are_followed_by_the_measured_motion():
             tracker = SnakeTracker([ObjectSpec('part', polygon=polygon, appearance='histogram')])
         results.append(iou(tracker.process(image)[0].polygon, mask_of(polygon)))
     assert min(results) > 0.85, [round(j, 2) for j in results]
+
+
+def test_a_histogram_object_given_by_its_colour_starts_on_it_and_learns_its_surroundings():
+    from grasp_vision_snakes.colour_model import HsvRange
+
+    rng = np.random.default_rng(7)
+    ground = blobs(rng, [(60, 90, 160), (70, 100, 170)], [0.5, 0.5], blob=8)
+    polygon = ellipse((140, 110), (30, 24))
+    red = HsvRange((170, 90, 60), (10, 255, 255))
+    tracker = SnakeTracker([ObjectSpec('object', colour=red, appearance='histogram')])
+    for _ in range(5):
+        result = tracker.process(render(ground, polygon, (200, 40, 40), rng))[0]
+    assert tracker.appearance_of('object') == 'histogram'
+    assert iou(result.polygon, mask_of(polygon)) > 0.9
+    blue = np.full((4, 4, 3), (60, 90, 160), np.uint8)
+    assert tracker.posterior('object', blue).max() < 0.1

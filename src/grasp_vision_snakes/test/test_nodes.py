@@ -190,6 +190,19 @@ def test_weights_change_at_run_time_and_bad_values_are_refused(ros_graph, tracke
     assert node.pipeline.tracker.params.greedy.window == 5
 
 
+def test_the_object_model_changes_at_run_time_and_a_bad_one_is_refused(ros_graph, tracker):
+    node, _ = tracker
+    assert node.pipeline.tracker.appearance_of('disc') == 'hsv_box'
+    request = SetParameters.Request(parameters=[
+        Parameter('disc.appearance', value='histogram').to_parameter_msg(),
+        Parameter('disc.appearance', value='magic').to_parameter_msg(),
+    ])
+    results = ros_graph.call(SetParameters, 'snake_tracker/set_parameters', request).results
+    assert results[0].successful
+    assert not results[1].successful and 'appearance must be one of' in results[1].reason
+    assert node.pipeline.tracker.appearance_of('disc') == 'histogram'
+
+
 def test_misconfigured_tracker_stays_up_and_says_why(ros_graph):
     ros_graph.add_node(SnakeTrackerNode, parameter_overrides=[
         Parameter('objects', value=['ghost'])])
