@@ -157,7 +157,7 @@ def test_the_object_model_follows_what_is_given_unless_chosen():
     assert object_spec('bolt', square, red, 'histogram').model_kind == 'histogram'
     assert object_spec('bolt', square, None, 'hsv_box').model_kind == 'hsv_box'
     assert object_spec('bolt', square, None, '').model_kind == 'histogram'  # empty: not given
-    with pytest.raises(ValueError, match='bolt.appearance must be one of auto, hsv_box'):
+    with pytest.raises(ValueError, match=r'bolt\.appearance must be one of auto, hsv_box'):
         object_spec('bolt', square, None, 'histogramm')
 
 
