@@ -111,9 +111,13 @@ def measure(snakes: int, points: int, width: int, height: int, n: int
     discs = centres(snakes, radius, width, height)
     t = np.linspace(0, 2 * np.pi, points, endpoint=False)
     start = 0.75 * radius
+    # The paper's colour model, which the simulator's objects (given by a colour range) are
+    # tracked with: a polygon alone would choose the histogram appearance (real scenes,
+    # measured by real_video.py), whose surroundings here would be the rest of the disc.
     specs = [
         ObjectSpec(f'disc{k}', polygon=np.column_stack([cx + start * np.cos(t),
-                                                        cy + start * np.sin(t)]))
+                                                        cy + start * np.sin(t)]),
+                   appearance='hsv_box')
         for k, (cx, cy) in enumerate(discs)
     ]
     params = replace(TrackerParameters(), resample=False)

@@ -43,6 +43,8 @@ def status_message(results: list[ObjectResult], header: Header) -> DiagnosticArr
             'energy': f'{result.energy:.4f}',
             'colour_fraction': f'{result.colour_fraction:.3f}',
             'edge_fraction': f'{result.edge_fraction:.3f}',
+            'band_fraction': f'{result.band_fraction:.3f}',
+            'appearance': result.appearance,
         }
         array.status.append(DiagnosticStatus(
             level=bytes([int(result.level)]),

@@ -129,6 +129,8 @@ class ObjectResult:
     energy: float = 0.0
     colour_fraction: float = 0.0
     edge_fraction: float = 0.0  # share of points whose neighbourhood straddles the outline
+    band_fraction: float = 0.0  # histogram: share of object-like pixels just outside it
+    appearance: str = ''  # the object model it was tracked with: 'histogram' or 'hsv_box'
 
 
 @dataclass
@@ -604,7 +606,8 @@ class SnakeTracker:
             else:
                 state.snake, state.lost_reason = None, message
                 return ObjectResult(state.spec.name, None, level, message, iterations, moved,
-                                    area, energy, colour_fraction, edge_fraction)
+                                    area, energy, colour_fraction, edge_fraction, band_fraction,
+                                    state.spec.model_kind)
         elif level == TrackLevel.ERROR:
             if params.auto_reinitialize and self._from_colour(state, rgb):
                 snake, level = state.snake, TrackLevel.WARN
@@ -613,7 +616,8 @@ class SnakeTracker:
             else:
                 state.snake, state.lost_reason = None, message
                 return ObjectResult(state.spec.name, None, level, message, iterations, moved,
-                                    area, energy, colour_fraction, edge_fraction)
+                                    area, energy, colour_fraction, edge_fraction, band_fraction,
+                                    state.spec.model_kind)
         else:
             rate = params.velocity_smoothing
             previous, state.snake_centre = state.snake_centroid(), centroid(snake)
@@ -625,7 +629,8 @@ class SnakeTracker:
         if note:
             message = f'{note}; {message}'
         return ObjectResult(state.spec.name, snake.copy(), level, message, iterations, moved,
-                            area, energy, colour_fraction, edge_fraction)
+                            area, energy, colour_fraction, edge_fraction, band_fraction,
+                            state.spec.model_kind)
 
 
 def with_greedy(params: TrackerParameters, **changes) -> TrackerParameters:
