@@ -15,14 +15,14 @@ HSV, 16 bins a channel (measured on the development videos against RGB, YCrCb an
 8–32 bins: see docs/snake_algorithm.md).
 
 The histograms follow slow changes of light (:meth:`HistogramAppearance.updated`): a
-running average, learned only from confident pixels (well inside the contour, and well
-outside it), at a rate that is a parameter, and never from pixels that another tracked
-object covers (``exclude``).
+running average, learned only from confident pixels (none near the contour), at a rate that
+is a parameter, and never from pixels that another tracked object claims (``exclude``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -120,23 +120,24 @@ class HistogramAppearance:
         """(H, W) uint8 P(object | colour) × 255 of every pixel of an RGB image, equation (1)."""
         return posterior_map(to_model_space(rgb), self._posterior_table)
 
-    @property
+    @cached_property
     def _posterior_table(self) -> np.ndarray:
-        table = self.__dict__.get('_table')
-        if table is None:
-            o = self.object_histogram + _PRIOR
-            b = self.background_histogram + _PRIOR
-            table = (o / (o + b)).astype(np.float32)
-            object.__setattr__(self, '_table', table)
-        return table
+        """(BINS) float32 equation (1) for every bin (computed once: the model is frozen)."""
+        o = self.object_histogram + _PRIOR
+        b = self.background_histogram + _PRIOR
+        return (o / (o + b)).astype(np.float32)
 
     def updated(self, rgb: np.ndarray, polygon: Points, rate: float, margin_px: int = 24,
                 exclude: np.ndarray | None = None) -> HistogramAppearance:
         """The model after one frame of slow adaptation: H ← (1 − rate)·H + rate·H_frame.
 
-        Only confident pixels teach it: the inside shrunk by a sixth of the object's size and
-        the surroundings past the band. A frame whose inside looks less like the object than
-        like the background (a leaked or occluded snake) teaches nothing.
+        Only confident pixels teach it, as when learning: none within a twelfth of the
+        object's size of the contour on either side (the inside shrunk by it, the band starting
+        that far out), where a snake a little off its outline would mix the two. The tracker
+        updates only on frames it judged OK, and a frame whose inside looks less like the
+        object than like the background (a leaked or occluded snake) teaches nothing.
+        (On the development set, shrinking the inside twice as deep lowered the mean J from
+        0.722 to 0.693; that and leaving the band out of the surroundings, to 0.706.)
         """
         if rate <= 0:
             return self
@@ -193,6 +194,7 @@ def _scaled(table: np.ndarray) -> np.ndarray:
 
 def _samples(rgb: np.ndarray, polygon: Points, margin_px: int,
              exclude: np.ndarray | None) -> tuple[np.ndarray, AppearanceSamples]:
+    """The region to learn from (in model space) and its sample masks."""
     height, width = rgb.shape[:2]
     low, high = polygon.min(axis=0), polygon.max(axis=0)
     size = float(np.sqrt(max((high - low).prod(), 1.0)))
@@ -214,8 +216,9 @@ def _samples(rgb: np.ndarray, polygon: Points, margin_px: int,
                              interpolation=cv2.INTER_NEAREST)
     inner = max(2, int(scale * size / 12))
     band = max(3, int(scale * size / 6))
-    return to_model_space(crop), sample_masks(
-        crop.shape[:2], polygon * scale, (x0 * scale, y0 * scale), inner, band, cut)
+    samples = sample_masks(crop.shape[:2], polygon * scale, (x0 * scale, y0 * scale), inner,
+                           band, cut)
+    return to_model_space(crop), samples
 
 
 def _background(image: np.ndarray, samples: AppearanceSamples,

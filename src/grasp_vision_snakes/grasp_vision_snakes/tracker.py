@@ -8,6 +8,14 @@ tracked on to the next frame stays on whole pixels, as the greedy iteration want
 snake is re-initialised from its colour when ``auto_reinitialize`` is on; otherwise, and when
 its colour is nowhere to be seen, it is reported lost and no polygon is given for it.
 
+Each object has an object model (``ObjectSpec.appearance``): the paper's HSV box, or, for real
+scenes, colour histograms of the object and its surroundings
+(:mod:`~grasp_vision_snakes.appearance`). A histogram object is first moved by the motion
+measured in the image (:mod:`~grasp_vision_snakes.image_motion`), then fitted with a few,
+bounded iterations; a leak is pulled back to the motion-scaled reference area, a lost object
+is searched for near where it was, and its histograms follow the light on good frames
+(docs/snake_algorithm.md, "Real scenes").
+
 Both the ``snake_tracker`` node and ``track_bag`` drive this class: one code path.
 """
 
@@ -309,7 +317,11 @@ class SnakeTracker:
         if model is None:
             raise ValueError(f'{name!r} has no histogram model (appearance '
                              f'{self.appearance_of(name)}, or not initialised yet)')
-        return model.posterior(_validated_frame(rgb) if rgb.shape[0] >= 8 else rgb) / 255.0
+        if not isinstance(rgb, np.ndarray) or rgb.dtype != np.uint8 or rgb.ndim != 3 \
+                or rgb.shape[2] != 3:
+            raise ValueError(f'posterior takes (H, W, 3) uint8 RGB, got '
+                             f'{getattr(rgb, "dtype", type(rgb))} {getattr(rgb, "shape", "")}')
+        return model.posterior(np.ascontiguousarray(rgb)) / 255.0
 
     def appearance_of(self, name: str) -> str:
         """The object model ``name`` is tracked with: 'histogram' or 'hsv_box'."""
@@ -424,9 +436,10 @@ class SnakeTracker:
         return low, high
 
     def _start_of(self, state: _ObjectState, rgb: np.ndarray, gray: np.ndarray | None,
-                  others: np.ndarray | None, just_started: bool) -> tuple[Points, bool]:
-        """Where this frame's fit starts: the snake moved by its measured motion, or by its
-        velocity (a prediction), or where it was; and whether the image gave the motion."""
+                  others: np.ndarray | None, just_started: bool) -> Points:
+        """Where this frame's fit starts: the snake moved by the motion measured in the image
+        (``gray`` given: Lucas–Kanade, else mean shift on the posterior), or by its velocity
+        (a prediction), or where it was."""
         params = self.params
         if gray is not None and self._previous_gray is not None and not just_started:
             estimate = estimate_motion(self._previous_gray, gray, state.snake, params.motion,
@@ -435,8 +448,7 @@ class SnakeTracker:
                 moved = np.round(estimate.apply(state.snake))
                 try:
                     moved = remove_folds(moved, params.greedy.max_turn_degrees)
-                    moved = resample(moved, *self._segment_range(state, moved))
-                    return moved, True
+                    return resample(moved, *self._segment_range(state, moved))
                 except InvalidPolygonError:
                     pass
         predicted = state.snake
@@ -450,8 +462,8 @@ class SnakeTracker:
         if gray is not None and state.model is not None and not just_started:
             shift = self._posterior_shift(state, rgb, predicted, others)
             if shift is not None:
-                return predicted + np.round(shift), True
-        return predicted, False
+                return predicted + np.round(shift)
+        return predicted
 
     def _posterior_shift(self, state: _ObjectState, rgb: np.ndarray, predicted: Points,
                          others: np.ndarray | None) -> np.ndarray | None:
@@ -488,7 +500,7 @@ class SnakeTracker:
         others = {id(s): self._claimed_by_others(s, rgb) if s.uses_histogram else None
                   for s in active}
         starts = [self._start_of(s, rgb, gray if s.uses_histogram else None, others[id(s)],
-                                 notes[s.spec.name] is not None)[0] for s in active]
+                                 notes[s.spec.name] is not None) for s in active]
         if active:
             regions = [Region.around(s, self.params.search_margin_px, rgb.shape) for s in starts]
             maps = compute_feature_maps(
@@ -519,7 +531,7 @@ class SnakeTracker:
                         and state.frames_since_start % interval == 0:
                     state.model = state.model.updated(
                         rgb, state.snake, min(1.0, self.params.appearance_update_rate * interval),
-                        self.params.search_margin_px, self._claimed_by_others(state, rgb))
+                        self.params.search_margin_px, others[id(state)])
         self._previous_gray = gray
         return [
             results.get(name) or ObjectResult(name, None, TrackLevel.ERROR, state.lost_reason)
