@@ -15,6 +15,9 @@ and then runs on its own, frame after frame:
 - ``skimage``: ``skimage.segmentation.active_contour`` frame to frame on a crop around the
   snake, with the weights bench/compare_peers.py tuned.
 
+``--outline-offset PX`` starts every method from the first mask grown (or, negative, shrunk)
+by PX instead: how the tracker copes with an outline drawn a few pixels off.
+
 Scores as DAVIS scores them (``segmentation_scores``): J the mean IoU, F the boundary
 F-measure, over every frame but the first and the last; a frame without a polygon counts 0.
 For the tracker it also counts how often its status said OK, WARN or ERROR and the mean IoU
@@ -184,10 +187,20 @@ def make_method(name: str, polygon: np.ndarray, params: TrackerParameters):
     raise ValueError(f'unknown method {name!r}; choose from {", ".join(METHODS)}')
 
 
-def run_sequence(sequence: Sequence, methods: list[str],
-                 params: TrackerParameters) -> dict[str, MethodRun]:
+def first_outline(mask: np.ndarray, offset_px: int = 0) -> np.ndarray | None:
+    """The polygon every method starts from: the first mask's outline, grown (> 0) or shrunk
+    (< 0) by ``offset_px`` first, as a hand-drawn outline a few pixels off would be."""
+    if offset_px:
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * abs(offset_px) + 1,) * 2)
+        change = cv2.dilate if offset_px > 0 else cv2.erode
+        mask = change(mask.astype(np.uint8), disc) > 0
+    return polygon_from_mask(mask)
+
+
+def run_sequence(sequence: Sequence, methods: list[str], params: TrackerParameters,
+                 offset_px: int = 0) -> dict[str, MethodRun]:
     first_mask = sequence.mask(0)
-    polygon = polygon_from_mask(first_mask)
+    polygon = first_outline(first_mask, offset_px)
     if polygon is None:
         raise DataError(f'{sequence.name}: the first mask is empty')
     trackers = {name: make_method(name, polygon, params) for name in methods}
@@ -300,6 +313,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='draw every N-th frame into real_video/ beside the --json file '
                         '(default bench/out/real_video/; 0: none)')
     parser.add_argument('--json', type=Path, default=OUT / 'real_video.json')
+    parser.add_argument('--outline-offset', type=int, default=0, metavar='PX',
+                        help='start from the first mask grown (> 0) or shrunk (< 0) by PX: '
+                        'an outline drawn by hand a few pixels off')
     parser.add_argument('--track-bag', action='store_true',
                         help='also time the installed track_bag on a bag of each sequence')
     parser.add_argument('--set', nargs='*', default=[], metavar='NAME=VALUE',
@@ -325,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
     print(header)
     for sequence in sequences:
         try:
-            runs = run_sequence(sequence, methods, params)
+            runs = run_sequence(sequence, methods, params, args.outline_offset)
         except DataError as error:
             print(f'real_video: {error}', file=sys.stderr)
             return 2
