@@ -609,22 +609,20 @@ class SnakeTracker:
         if pulled_back is not None and level != TrackLevel.ERROR:
             message = pulled_back if level == TrackLevel.OK else f'{pulled_back}; {message}'
             level = TrackLevel.WARN
-        if level == TrackLevel.ERROR and state.uses_histogram:
-            state.last_seen = state.snake
-            if params.auto_reinitialize and state.model is not None and self._search(state, rgb):
-                snake, level = state.snake, TrackLevel.WARN
-                area = state.reference_area
-                message = f'searched again after {message}'
+        if level == TrackLevel.ERROR:
+            # Lost: a histogram object is searched for near where it was, an HSV one
+            # wherever its colour is.
+            if state.uses_histogram:
+                state.last_seen, how = state.snake, 'searched again'
+                found = params.auto_reinitialize and state.model is not None and \
+                    self._search(state, rgb)
             else:
-                state.snake, state.lost_reason = None, message
-                return ObjectResult(state.spec.name, None, level, message, iterations, moved,
-                                    area, energy, colour_fraction, edge_fraction, band_fraction,
-                                    state.spec.model_kind)
-        elif level == TrackLevel.ERROR:
-            if params.auto_reinitialize and self._from_colour(state, rgb):
+                how = 're-initialised from colour'
+                found = params.auto_reinitialize and self._from_colour(state, rgb)
+            if found:
                 snake, level = state.snake, TrackLevel.WARN
                 area = state.reference_area
-                message = f're-initialised from colour after {message}'
+                message = f'{how} after {message}'
             else:
                 state.snake, state.lost_reason = None, message
                 return ObjectResult(state.spec.name, None, level, message, iterations, moved,
