@@ -330,8 +330,18 @@ def main(argv: list[str] | None = None) -> int:
     params = TrackerParameters()
     for assignment in args.set:
         key, _, value = assignment.partition('=')
-        params = replace(params, **{key: type(getattr(params, key))(
-            value if not isinstance(getattr(params, key), bool) else value == 'true')})
+        current = getattr(params, key, None)
+        if not isinstance(current, (bool, int, float)) or not value:
+            print(f'real_video: --set {assignment}: not NAME=VALUE of a number or true/false '
+                  'field of TrackerParameters', file=sys.stderr)
+            return 2
+        try:
+            parsed = value == 'true' if isinstance(current, bool) else type(current)(value)
+        except ValueError:
+            print(f'real_video: --set {assignment}: {value!r} is not a {type(current).__name__}',
+                  file=sys.stderr)
+            return 2
+        params = replace(params, **{key: parsed})
     methods = list(dict.fromkeys(args.methods))
     summary: dict[str, dict] = {}
     all_runs: dict[str, list[MethodRun]] = {m: [] for m in methods}

@@ -11,8 +11,8 @@ its surroundings, and every pixel near the snake gets its posterior
 with H_o and H_b normalised to sum 1 (equal priors: a contour's pixels are as likely to be
 either). The surroundings are the band just outside the contour, where the snake may leak,
 and the rest of the region of interest, each with half the weight. Colours are binned in
-HSV, 16 bins a channel (measured on the development videos against RGB, YCrCb and Lab and
-8–32 bins: see docs/snake_algorithm.md).
+HSV, 16 bins a channel (compared on the development videos with RGB, YCrCb, Lab and 8–32
+bins by bench/colour_spaces.py: see docs/snake_algorithm.md).
 
 The histograms follow slow changes of light (:meth:`HistogramAppearance.updated`): a
 running average, learned only from confident pixels (none near the contour), at a rate that
@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from grasp_vision_snakes.colour_model import polygon_mask
-from grasp_vision_snakes.geometry import Points
+from grasp_vision_snakes.geometry import Points, object_size
 
 #: Bins per channel (H, S, V; OpenCV's full-range hue, 0–255).
 BINS = (16, 16, 16)
@@ -160,6 +160,16 @@ class HistogramAppearance:
         return float(1.0 - np.sqrt(self.object_histogram * self.background_histogram).sum())
 
 
+def smoothed(posterior: np.ndarray) -> np.ndarray:
+    """A posterior map under a 5 × 5 Gaussian (σ 1): single noisy pixels stop counting."""
+    return cv2.GaussianBlur(posterior, (5, 5), 1.0)
+
+
+def object_like(posterior: np.ndarray) -> np.ndarray:
+    """uint8 mask (255 = object-like, P > ½) of a (smoothed) posterior map."""
+    return cv2.threshold(posterior, OBJECT_LIKE, 255, cv2.THRESH_BINARY)[1]
+
+
 def posterior_map(model_image: np.ndarray, table: np.ndarray) -> np.ndarray:
     """(H, W) uint8: ``table`` (BINS, values in [0, 1]) × 255 looked up at every pixel's bin.
 
@@ -197,7 +207,7 @@ def _samples(rgb: np.ndarray, polygon: Points, margin_px: int,
     """The region to learn from (in model space) and its sample masks."""
     height, width = rgb.shape[:2]
     low, high = polygon.min(axis=0), polygon.max(axis=0)
-    size = float(np.sqrt(max((high - low).prod(), 1.0)))
+    size = object_size(polygon)
     grow = int(margin_px + size / 4)
     x0, y0 = (max(int(np.floor(v)) - grow, 0) for v in low)
     x1, y1 = min(int(np.ceil(high[0])) + grow + 1, width), min(int(np.ceil(high[1])) + grow + 1,

@@ -14,9 +14,9 @@ With a :class:`~grasp_vision_snakes.appearance.HistogramAppearance` instead of a
 object mask is where the object's posterior P(object | colour), lightly smoothed, exceeds one
 half (a positive log-ratio), and pixels that another tracked object covers (``exclude``) are
 never this object's. The edge term then favours edges *between object-like and
-background-like regions*: the image's edge strength where the posterior changes across it,
-√(edge · posterior edge), so that texture inside the object or inside the background, where
-the posterior is flat, no longer holds the snake.
+background-like regions*: the image's brightness edge where the posterior changes across
+it, √(edge · posterior edge), so that texture inside the object or inside the background,
+where the posterior is flat, no longer holds the snake.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from functools import cache
 import cv2
 import numpy as np
 
-from grasp_vision_snakes.appearance import OBJECT_LIKE, HistogramAppearance
+from grasp_vision_snakes.appearance import HistogramAppearance, object_like, smoothed
 from grasp_vision_snakes.colour_model import HsvRange
 
 #: What a snake's object looks like: the paper's HSV box, or colour histograms.
@@ -126,8 +126,8 @@ def posterior_mask(
     posterior = model.posterior(patch)
     if exclude is not None:
         posterior[exclude > 0] = 0
-    posterior = cv2.GaussianBlur(posterior, (5, 5), 1.0)
-    _, mask = cv2.threshold(posterior, OBJECT_LIKE, 255, cv2.THRESH_BINARY)
+    posterior = smoothed(posterior)
+    mask = object_like(posterior)
     if closing_px > 0:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * closing_px + 1,) * 2)
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)

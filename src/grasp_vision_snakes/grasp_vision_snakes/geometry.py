@@ -77,6 +77,13 @@ def centroid(points: Points) -> np.ndarray:
     return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
 
 
+def object_size(points: Points) -> float:
+    """An object's size in px: √ of its bounding box's area (at least 1): what the histogram
+    appearance scales its bands, search regions and deformation limits by."""
+    low, high = points.min(axis=0), points.max(axis=0)
+    return float(np.sqrt(max(float((high - low).prod()), 1.0)))
+
+
 def object_on_left(points: Points) -> Points:
     """The same polygon in the tracker's winding (reversed when it was the other way)."""
     return points[::-1].copy() if signed_area(points) > 0 else points

@@ -6,10 +6,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from grasp_vision_snakes.appearance import OBJECT_LIKE, HistogramAppearance
+from grasp_vision_snakes.appearance import HistogramAppearance, object_like, smoothed
 from grasp_vision_snakes.colour_model import HsvRange
 from grasp_vision_snakes.features import object_mask
-from grasp_vision_snakes.geometry import Points, object_on_left, resample_evenly
+from grasp_vision_snakes.geometry import Points, object_on_left, object_size, resample_evenly
 
 
 def polygon_from_colour(
@@ -36,14 +36,22 @@ def polygon_from_colour(
     largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     if stats[largest, cv2.CC_STAT_AREA] < min_area_px:
         return None
-    region = np.where(labels == largest, 255, 0).astype(np.uint8)
-    contours, _ = cv2.findContours(region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    return _outline_of(labels == largest, spacing_px, max_points)
+
+
+def _outline_of(region: np.ndarray, spacing_px: float, max_points: int,
+                offset: tuple[int, int] = (0, 0)) -> Points | None:
+    """The outer contour of a bool region, one point every ``spacing_px`` (8 to
+    ``max_points`` points), in image coordinates (``offset``: the region's origin), in the
+    tracker's winding; None when it has fewer than 3 pixels of contour."""
+    contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_NONE)
     outline = max(contours, key=cv2.contourArea)[:, 0, :].astype(np.float64)
-    perimeter = cv2.arcLength(outline.astype(np.float32), closed=True)
-    count = int(np.clip(round(perimeter / spacing_px), 8, max_points))
     if len(outline) < 3:
         return None
-    return object_on_left(resample_evenly(outline, count))
+    perimeter = cv2.arcLength(outline.astype(np.float32), closed=True)
+    count = int(np.clip(round(perimeter / spacing_px), 8, max_points))
+    return object_on_left(resample_evenly(outline + np.array(offset, float), count))
 
 
 def polygon_from_posterior(
@@ -66,15 +74,13 @@ def polygon_from_posterior(
     """
     height, width = rgb.shape[:2]
     low, high = last_seen.min(axis=0), last_seen.max(axis=0)
-    size = float(np.sqrt(max((high - low).prod(), 1.0)))
+    size = object_size(last_seen)
     grow = int(radius_factor * size) + 1
     x0, y0 = max(int(low[0]) - grow, 0), max(int(low[1]) - grow, 0)
     x1, y1 = min(int(high[0]) + grow + 1, width), min(int(high[1]) + grow + 1, height)
     if x1 - x0 < 3 or y1 - y0 < 3:
         return None
-    posterior = cv2.GaussianBlur(model.posterior(np.ascontiguousarray(rgb[y0:y1, x0:x1])),
-                                 (5, 5), 1.0)
-    _, mask = cv2.threshold(posterior, OBJECT_LIKE, 255, cv2.THRESH_BINARY)
+    mask = object_like(smoothed(model.posterior(np.ascontiguousarray(rgb[y0:y1, x0:x1]))))
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     mask = cv2.morphologyEx(cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE,
                             kernel)
@@ -91,11 +97,4 @@ def polygon_from_posterior(
     area_ratio = np.maximum(areas / expected, expected / areas)
     score = np.where(qualifies, area_ratio * (1 + distance), np.inf)
     chosen = 1 + int(np.argmin(score))
-    region = np.where(labels == chosen, 255, 0).astype(np.uint8)
-    contours, _ = cv2.findContours(region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    outline = max(contours, key=cv2.contourArea)[:, 0, :].astype(np.float64)
-    if len(outline) < 3:
-        return None
-    perimeter = cv2.arcLength(outline.astype(np.float32), closed=True)
-    count = int(np.clip(round(perimeter / spacing_px), 8, max_points))
-    return object_on_left(resample_evenly(outline + np.array([x0, y0], float), count))
+    return _outline_of(labels == chosen, spacing_px, max_points, (x0, y0))

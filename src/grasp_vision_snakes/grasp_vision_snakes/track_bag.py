@@ -106,7 +106,7 @@ def build_pipeline(args: argparse.Namespace) -> tuple[TrackingPipeline, list[str
         if polygon is None and not init:
             polygon = object_values.get(f'{name}.polygon')
         appearance = (given.get('appearance') if isinstance(given, dict) else None) \
-            or values.get(f'{name}.appearance')
+            or object_values.get(f'{name}.appearance')
         try:
             specs.append(object_spec(name, polygon, colour, appearance))
         except ValueError as error:

@@ -33,7 +33,7 @@ class LossThresholds:
     lost_border_fraction: float = 0.5  # share of points on the image border, above: lost
     warn_edge_fraction: float = 0.5  # share of points on the object's edge, below: degraded
     # Share of object-like pixels just outside the snake (histogram appearance), above:
-    # degraded (on the development videos such frames had a mean IoU of 0.5, the others 0.75)
+    # degraded (on the development videos such frames had a mean IoU of 0.45, the others 0.75)
     warn_band_fraction: float = 0.25
 
 

@@ -41,6 +41,7 @@ from grasp_vision_snakes.geometry import (
     as_polygon,
     centroid,
     object_on_left,
+    object_size,
     remove_folds,
     resample,
     signed_area,
@@ -208,8 +209,7 @@ def _bounded_deformation(snake: Points, start: Points, share: float) -> Points:
     """``snake`` with no point further than ``share`` × the object's size (√ of its bounding
     box's area, at least 2 px) from where it started the fit: the image motion moves the
     whole object, the fit only adjusts its outline."""
-    low, high = start.min(axis=0), start.max(axis=0)
-    limit = max(2.0, share * float(np.sqrt(max((high - low).prod(), 1.0))))
+    limit = max(2.0, share * object_size(start))
     moves = snake - start
     length = np.sqrt((moves * moves).sum(axis=1))
     if not (length > limit).any():
@@ -497,16 +497,16 @@ class SnakeTracker:
         results: dict[str, ObjectResult] = {}
         histogram = [s for s in active if s.uses_histogram]
         gray = to_gray(rgb) if histogram and self.params.image_motion else None
-        others = {id(s): self._claimed_by_others(s, rgb) if s.uses_histogram else None
-                  for s in active}
-        starts = [self._start_of(s, rgb, gray if s.uses_histogram else None, others[id(s)],
-                                 notes[s.spec.name] is not None) for s in active]
+        others = [self._claimed_by_others(s, rgb) if s.uses_histogram else None for s in active]
+        starts = [self._start_of(s, rgb, gray if s.uses_histogram else None, claimed,
+                                 notes[s.spec.name] is not None)
+                  for s, claimed in zip(active, others, strict=True)]
         if active:
             regions = [Region.around(s, self.params.search_margin_px, rgb.shape) for s in starts]
             maps = compute_feature_maps(
                 rgb, regions, [s.appearance() for s in active], self.params.greedy.window,
                 self.params.edge_blur_sigma, self.params.mask_closing_px,
-                [others[id(s)] for s in active],
+                others,
             )
             caps = None
             if histogram and \
@@ -526,12 +526,13 @@ class SnakeTracker:
             if self.params.subpixel_outline:
                 self._refine(results, rgb, [s.spec.name for s in active], maps)
             interval = max(1, self.params.appearance_update_interval)
-            for state in histogram:
-                if results[state.spec.name].level == TrackLevel.OK and state.snake is not None \
+            for state, claimed in zip(active, others, strict=True):
+                if state.uses_histogram and state.snake is not None \
+                        and results[state.spec.name].level == TrackLevel.OK \
                         and state.frames_since_start % interval == 0:
                     state.model = state.model.updated(
                         rgb, state.snake, min(1.0, self.params.appearance_update_rate * interval),
-                        self.params.search_margin_px, others[id(state)])
+                        self.params.search_margin_px, claimed)
         self._previous_gray = gray
         return [
             results.get(name) or ObjectResult(name, None, TrackLevel.ERROR, state.lost_reason)
@@ -597,8 +598,7 @@ class SnakeTracker:
         edge_fraction = int(np.count_nonzero(edge)) / len(edge)  # np.mean, without its wrapper
         band_fraction = 0.0
         if state.uses_histogram:
-            low, high = snake.min(axis=0), snake.max(axis=0)
-            band_width = max(3, int(np.sqrt(max((high - low).prod(), 1.0)) / 8))
+            band_width = max(3, int(object_size(snake) / 8))
             band_fraction = band_fraction_outside(snake, maps.masks[index], maps.regions[index],
                                                   min(band_width, params.search_margin_px))
         assessment = assess_track(
