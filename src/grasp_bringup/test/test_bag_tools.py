@@ -326,8 +326,12 @@ def test_a_killed_recording_keeps_its_messages_and_plays(node_processes, ros_gra
     reader = BagReader(recording)
     kept = [deserialize_message(m.data, Image) for m in reader.messages()]
     assert len(kept) >= sent - 5
-    assert [m.header.stamp.nanosec for m in kept] == \
-        [(T0 + i * STEP) % 10**9 for i in range(len(kept))]
+    # In order and each one of those sent. A reliable KEEP_LAST(5) publisher may overwrite a
+    # few unacknowledged frames on a loaded machine (CI saw frames 1-4 go), which the count
+    # above allows: asking for them to be the first len(kept) sent contradicted it.
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in kept]
+    assert stamps == sorted(set(stamps))
+    assert set(stamps) <= {T0 + i * STEP for i in range(sent)}
 
     replay = ros_graph.record(Image, '/camera/image_raw', RELIABLE_10)
     player = node_processes.start('grasp_bringup', 'bag_play', recording, '--rate', 4,
