@@ -21,7 +21,7 @@ from std_msgs.msg import Float64, Header
 
 from fma_sim_camera.camera_node import camera_info_message, image_message, polygon_message
 from fma_sim_camera.world import World
-from grasp_vision_snakes.bag_io import BagWriter
+from grasp_bags.writer import BagWriter
 
 START_NS = 1_700_000_000 * 10**9  # the recordings' clock at their first frame
 FRAME_ID = 'camera_optical_frame'

@@ -51,11 +51,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from plain_greedy_snake import PlainGreedySnake  # noqa: E402
 
-from grasp_vision_snakes import synthetic  # noqa: E402
+from grasp_common.polygons import object_on_left  # noqa: E402
+from grasp_testing import synthetic_images as synthetic  # noqa: E402
+from grasp_vision_snakes import segmentation_scores  # noqa: E402
 from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range  # noqa: E402
 from grasp_vision_snakes.energies import window_offsets  # noqa: E402
 from grasp_vision_snakes.features import Region, compute_feature_maps  # noqa: E402
-from grasp_vision_snakes.geometry import object_on_left, resample_evenly  # noqa: E402
+from grasp_vision_snakes.geometry import resample_evenly  # noqa: E402
 from grasp_vision_snakes.greedy import SnakeBatch, greedy_step  # noqa: E402
 from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters  # noqa: E402
 
@@ -240,12 +242,13 @@ def make_methods(sequence: Sequence, colours: list[HsvRange], skimage_settings: 
 # --- accuracy ---------------------------------------------------------------------------
 
 def iou_near(polygon: np.ndarray, outline: np.ndarray) -> float:
-    """synthetic.iou on a crop around both polygons (the full 640×480 grid is slow)."""
+    """segmentation_scores.iou on a crop around both polygons (the full 640×480 grid is slow)."""
     both = np.vstack([polygon, outline])
     x0, y0 = np.floor(both.min(axis=0)).astype(int) - 3
     x1, y1 = np.ceil(both.max(axis=0)).astype(int) + 4
     shift = np.array([x0, y0], float)
-    return synthetic.iou(polygon - shift, outline - shift, (y1 - y0, x1 - x0), supersample=4)
+    return segmentation_scores.iou(polygon - shift, outline - shift, (y1 - y0, x1 - x0),
+                                   supersample=4)
 
 
 @dataclass
@@ -268,7 +271,7 @@ class Record:
                 self.iou.append(0.0)
                 continue
             self.iou.append(iou_near(polygon, outline))
-            self.boundary_px.append(synthetic.mean_boundary_distance(polygon, outline))
+            self.boundary_px.append(segmentation_scores.mean_boundary_distance(polygon, outline))
 
     def summary(self) -> dict:
         ms = np.array(self.times_ms)

@@ -10,6 +10,7 @@ profile, and prints received/sent and the median and p95 latency (stamp to recei
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -18,6 +19,8 @@ import sys
 import time
 
 import numpy as np
+
+from grasp_common.dds import reserve_domain_id
 
 WORKSPACE = Path(__file__).resolve().parents[1]
 PROFILE = WORKSPACE / 'src' / 'grasp_bringup' / 'config' / 'fastdds_shm.xml'
@@ -111,7 +114,9 @@ def main() -> None:
 
     base = dict(os.environ)
     base.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    base.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+    reservation = contextlib.ExitStack()  # held until the process exits
+    if not base.get('ROS_DOMAIN_ID'):
+        base['ROS_DOMAIN_ID'] = str(reservation.enter_context(reserve_domain_id()))
     results = {}
     for mode in ('without', 'with'):
         env = {k: v for k, v in base.items() if 'DEFAULT_PROFILES_FILE' not in k}

@@ -32,7 +32,7 @@ of the grasp_extract scenario, rendered beforehand, at RATE, and ``snake_tracker
 ``/contacts`` (no supervisor: the replayed world would not answer its commands).
 
 DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own
-(``--domain-id``, default from 150-200); the workspace's Fast DDS profile is used when
+(``--domain-id``, default one reserved for the run); the workspace's Fast DDS profile is used when
 tools/env.sh set it. Node logs go to bench/out/live_loop/.
 
     source tools/env.sh && python bench/live_loop.py [--rates 30 60] [--duration 10] \
@@ -45,10 +45,10 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
+import contextlib
 import json
 import os
 from pathlib import Path
-import random
 import signal
 import subprocess
 import sys
@@ -56,6 +56,8 @@ import threading
 import time
 
 import numpy as np
+
+from grasp_common.dds import reserve_domain_id
 
 OUT = Path(__file__).resolve().parent / 'out'
 OBJECTS = ['finger1', 'finger2', 'bolt']
@@ -370,7 +372,8 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=10.0, help='seconds per rate')
     parser.add_argument('--sources', nargs='+', choices=['sim', 'replay'],
                         default=['sim', 'replay'])
-    parser.add_argument('--domain-id', type=int, default=random.randint(150, 200))
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='default: one reserved for this run (grasp_common.dds)')
     parser.add_argument('--startup-timeout', type=float, default=60.0)
     parser.add_argument('--no-images', action='store_true',
                         help='do not subscribe to /camera/image_raw here (frames are still '
@@ -383,6 +386,9 @@ def main() -> None:
     if args.publish_replay:
         publish_replay(*args.publish_replay)
         return
+    reservation = contextlib.ExitStack()  # held until the process exits
+    if args.domain_id is None:
+        args.domain_id = reservation.enter_context(reserve_domain_id())
     env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
            'ROS_DOMAIN_ID': str(args.domain_id)}
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})

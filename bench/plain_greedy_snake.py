@@ -45,10 +45,11 @@ import math
 
 import numpy as np
 
+from grasp_common.polygons import object_on_left
 from grasp_vision_snakes.colour_model import HsvRange
 from grasp_vision_snakes.energies import window_offsets
 from grasp_vision_snakes.features import Region, compute_feature_maps
-from grasp_vision_snakes.geometry import object_on_left, remove_folds, resample
+from grasp_vision_snakes.geometry import remove_folds, resample
 from grasp_vision_snakes.greedy import GreedyParameters
 
 

@@ -265,7 +265,7 @@ def write_sequence_bag(sequence: Sequence, path: Path, rate: float = 30.0) -> No
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Image
 
-    from grasp_vision_snakes.bag_io import BagWriter
+    from grasp_bags.writer import BagWriter
 
     with BagWriter(path, compression='lz4') as bag:
         for index in range(len(sequence.frames)):

@@ -4,7 +4,7 @@
 Runs ``track_bag BAG --params FILE --quiet`` as a user would (a subprocess of the installed
 executable, no DDS) on the sample bags in ``bags/`` and on a synthetic 640×480 ``rgb8`` bag of
 three coloured objects (disc, square, L-shape) moving 4 px a frame, written here with
-``grasp_vision_snakes.bag_io.BagWriter``. Reports track_bag's own rate (its summary line:
+``grasp_bags.writer.BagWriter``. Reports track_bag's own rate (its summary line:
 frames from the first read to the last write, start-up excluded) and the wall-clock rate of
 the whole command (Python start-up and imports included), the median of ``--runs`` runs of
 each bag (3; the bags take turns), with the spread. OpenCV, BLAS and OpenMP threads 1.
@@ -59,8 +59,8 @@ def write_synthetic_bag(path: Path, frames: int, width: int = 640, height: int =
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Image
 
-    from grasp_vision_snakes import synthetic
-    from grasp_vision_snakes.bag_io import BagWriter
+    from grasp_bags.writer import BagWriter
+    from grasp_testing import synthetic_images as synthetic
 
     rng = np.random.default_rng(0)
     noise = [rng.normal(0.0, 4.0, (height, width, 3)) for _ in range(5)]

@@ -7,6 +7,7 @@
   <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>grasp_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -3,13 +3,15 @@
 <package format="3">
   <name>grasp_bringup</name>
   <version>0.1.0</version>
-  <description>Bring-up of the visual grasping graph: demo, bag play and record, run reports, the shared Fast DDS profile.</description>
+  <description>Bring-up of the visual grasping graph: the launch file, the demo, the configs and the shared Fast DDS profile, and the run reports (report, figures, plots).</description>
   <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>grasp_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>grasp_vision_snakes</exec_depend>
+  <exec_depend>grasp_bags</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -25,8 +25,6 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'bag_play = grasp_bringup.bag_play:main',
-            'bag_record = grasp_bringup.bag_record:main',
             'demo = grasp_bringup.demo:main',
             'report = grasp_bringup.report:main',
         ],

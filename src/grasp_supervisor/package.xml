@@ -7,9 +7,9 @@
   <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>grasp_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_runtime</exec_depend>
-  <exec_depend>grasp_vision_snakes</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -7,11 +7,16 @@
   <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>grasp_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>domain_coordinator</exec_depend>
   <exec_depend>python3-pytest</exec_depend>
+  <!-- synthetic_images and sample_run: test images and a recorded run of known answers -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
 
   <test_depend>python3-pytest-timeout</test_depend>
 

@@ -7,6 +7,7 @@
   <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>grasp_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
@@ -20,14 +21,13 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-rosbags</exec_depend>
-  <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-mcap-ros2-support</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
+  <!-- track_bag reads and writes bags with grasp_bags -->
+  <exec_depend>grasp_bags</exec_depend>
 
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>grasp_testing</test_depend>
   <test_depend>python3-skimage</test_depend>
+  <test_depend>python3-mcap</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -13,7 +13,8 @@ import struct
 
 import numpy as np
 
-from fma_gripper_driver.chambers import CHAMBER_COUNT, CHAMBERS_PER_FINGER, FINGERS
+from grasp_common.chambers import CHAMBER_COUNT, CHAMBERS_PER_FINGER
+from grasp_common.chambers import FINGER_COUNT as FINGERS
 
 PA_PER_UNIT = 10
 MAX_UNITS = 0xFFFF

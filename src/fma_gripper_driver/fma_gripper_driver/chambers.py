@@ -1,7 +1,7 @@
-"""The nine chambers of the FMA gripper and the validation of a pressure command.
+"""The validation of a pressure command against the nine chambers of the FMA gripper.
 
-Every protocol puts the chambers in this order (ARCHITECTURE.md); a ROS command names them,
-so a command is validated here once and turned into a vector in wire order.
+Every protocol puts the chambers in the order of :mod:`grasp_common.chambers`; a ROS command
+names them, so a command is validated here once and turned into a vector in wire order.
 """
 
 from __future__ import annotations
@@ -11,15 +11,7 @@ import math
 
 import numpy as np
 
-FINGERS = 3
-CHAMBERS_PER_FINGER = 3
-CHAMBER_NAMES: tuple[str, ...] = tuple(
-    f'finger{finger}_{chamber}'
-    for finger in range(1, FINGERS + 1)
-    for chamber in ('a', 'b', 'c')
-)
-CHAMBER_COUNT = len(CHAMBER_NAMES)
-_INDEX = {name: i for i, name in enumerate(CHAMBER_NAMES)}
+from grasp_common.chambers import CHAMBER_INDEX, CHAMBER_NAMES
 
 
 class CommandError(ValueError):
@@ -29,7 +21,7 @@ class CommandError(ValueError):
 def chamber_index(name: str) -> int:
     """Wire position of a chamber; raises :class:`CommandError` for an unknown name."""
     try:
-        return _INDEX[name]
+        return CHAMBER_INDEX[name]
     except KeyError:
         raise CommandError(
             f'unknown chamber name {name!r} (expected some of {", ".join(CHAMBER_NAMES)})'

@@ -43,8 +43,9 @@ from std_srvs.srv import Trigger
 from fma_sim_camera.device_source import DeviceSource, RateMeter
 from fma_sim_camera.file_source import FileSource, SourceError
 from fma_sim_camera.projection import default_intrinsics
-from fma_sim_camera.scenario import CHAMBER_NAMES, ScenarioError
+from fma_sim_camera.scenario import ScenarioError
 from fma_sim_camera.world import World
+from grasp_common.chambers import CHAMBER_NAMES
 from grasp_runtime import run_node
 
 SOURCES = ('sim', 'device', 'file')

@@ -25,10 +25,10 @@ import math
 
 import numpy as np
 
-from fma_sim_camera.geometry import closest_points, polygons_overlap
 from fma_sim_camera.kinematics import FingerPose, forward
 from fma_sim_camera.scenario import GRAVITY, ArmSpec, FingerSpec, ObjectSpec
 from fma_sim_camera.scene import SceneGeometry
+from grasp_common.collision import closest_points, polygons_overlap
 
 COARSE_STEPS = 8
 #: The search stops when the share t at contact is known to this: about 0.02 px at the tip.
@@ -180,7 +180,7 @@ def _contact_force(
     z: float,
 ) -> tuple[float, tuple[float, float]]:
     """Spring force at the contact point, and the contact normal (finger → obstacle)."""
-    on_finger, _ = closest_points(polygon, obstacle)
+    _, on_finger, _ = closest_points(polygon, obstacle)
     line = scene.finger_centre_line(finger, pose)
     line_free = scene.finger_centre_line(finger, free_pose, len(line))  # same arc points
     centre_px = scene.centre_line_pixels(finger, line, z)

@@ -26,10 +26,8 @@ import numpy as np
 import yaml
 
 from fma_sim_camera.kinematics import FingerGeometry, StrainModel
+from grasp_common.chambers import CHAMBER_SUFFIXES, FINGER_NAMES
 
-FINGER_NAMES = ('finger1', 'finger2', 'finger3')
-CHAMBER_SUFFIXES = ('a', 'b', 'c')
-CHAMBER_NAMES = tuple(f'{f}_{c}' for f in FINGER_NAMES for c in CHAMBER_SUFFIXES)
 OBJECT_KINDS = ('fixed', 'free')
 GRAVITY = 9.81
 

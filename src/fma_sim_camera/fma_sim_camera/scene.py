@@ -12,13 +12,30 @@ import math
 import numpy as np
 
 from fma_sim_camera.finger_outline import centre_line_world, silhouette
-from fma_sim_camera.geometry import polygons_overlap, rectangle
 from fma_sim_camera.kinematics import FingerPose, arc
 from fma_sim_camera.projection import Projection
 from fma_sim_camera.scenario import FingerSpec, ObjectSpec, Scenario
+from grasp_common.collision import polygons_overlap
 
 #: Centre-line samples per pixel of finger length (the silhouette's scallops stay < 0.05 px).
 _SAMPLES_PER_PX = 0.5
+
+
+def rectangle(center: tuple[float, float], size: tuple[float, float],
+              chamfer: float = 0.0) -> np.ndarray:
+    """An axis-aligned rectangle in pixels, top corners optionally chamfered, our winding."""
+    cx, cy = center
+    hw, hh = 0.5 * size[0], 0.5 * size[1]
+    c = min(max(chamfer, 0.0), hw, hh)
+    top, bottom, left, right = cy - hh, cy + hh, cx - hw, cx + hw
+    if c > 0.0:
+        # Screen counter-clockwise: down the left side, along the bottom, up the right side.
+        points = [(left, top + c), (left, bottom), (right, bottom), (right, top + c),
+                  (right - c, top), (left + c, top)]
+    else:
+        points = [(left, top), (left, bottom), (right, bottom), (right, top)]
+    return np.array(points, dtype=float)
+
 
 
 @functools.lru_cache(maxsize=64)

@@ -27,12 +27,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fma_sim_camera.geometry import (
-    bounding_box,
-    boxes_apart,
-    outline_distance,
-    polygons_overlap,
-)
 from fma_sim_camera.kinematics import FingerPose
 from fma_sim_camera.physics import (
     FingerState,
@@ -45,7 +39,6 @@ from fma_sim_camera.physics import (
 from fma_sim_camera.projection import Projection
 from fma_sim_camera.render import Layer, Renderer
 from fma_sim_camera.scenario import (
-    CHAMBER_NAMES,
     FingerSpec,
     Scenario,
     ScenarioError,
@@ -53,6 +46,9 @@ from fma_sim_camera.scenario import (
     randomized,
 )
 from fma_sim_camera.scene import SceneGeometry
+from grasp_common.chambers import CHAMBER_NAMES
+from grasp_common.collision import outline_distance, polygons_overlap
+from grasp_common.polygons import bounding_box, boxes_apart
 
 #: Name of the table in :attr:`physics.Contact.obstacle` (not a valid object name).
 TABLE = '<table>'

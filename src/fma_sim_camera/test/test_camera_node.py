@@ -18,8 +18,8 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from fma_sim_camera.camera_node import CameraNode
-from fma_sim_camera.geometry import signed_area
 from fma_sim_camera.scenario import load_scenario
+from grasp_common.polygons import signed_area
 
 TIMEOUT = 20.0
 

@@ -12,18 +12,13 @@ import pytest
 import yaml
 
 from fma_sim_camera.finger_outline import silhouette
-from fma_sim_camera.geometry import (
-    object_on_left,
-    outline_distance,
-    points_inside,
-    polygons_overlap,
-    rectangle,
-    signed_area,
-)
 from fma_sim_camera.kinematics import forward
 from fma_sim_camera.physics import T_TOLERANCE, solve_finger
 from fma_sim_camera.scenario import GRAVITY, load_scenario, parse_scenario, scenario_path
+from fma_sim_camera.scene import rectangle
 from fma_sim_camera.world import TABLE, World
+from grasp_common.collision import outline_distance, polygons_overlap
+from grasp_common.polygons import object_on_left, points_in_polygon, signed_area
 
 DT = 1.0 / 30.0
 
@@ -69,7 +64,8 @@ def test_polygon_helpers():
     assert not polygons_overlap(square, rectangle((14.5, 10.0), (4.0, 4.0)))
     assert polygons_overlap(square, rectangle((10.0, 10.0), (1.0, 1.0)))  # nested
     assert outline_distance(square, rectangle((14.5, 10.0), (4.0, 4.0))) == pytest.approx(0.5)
-    assert points_inside(np.array([[10.0, 10.0], [20.0, 10.0]]), square).tolist() == [True, False]
+    inside = points_in_polygon(np.array([[10.0, 10.0], [20.0, 10.0]]), square)
+    assert inside.tolist() == [True, False]
 
 
 @pytest.mark.parametrize('name', ['touch', 'grasp_extract'])

@@ -9,10 +9,10 @@ import cv2
 import numpy as np
 import pytest
 
-from fma_sim_camera.geometry import signed_area
 from fma_sim_camera.render import Layer, Renderer, area_coverage, area_coverages
 from fma_sim_camera.scenario import load_scenario
 from fma_sim_camera.world import World
+from grasp_common.polygons import signed_area
 
 DT = 1.0 / 30.0
 #: Sub-pixel positions the coverage tests put shapes at.

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fma_sim_camera.geometry import signed_area
-from fma_sim_camera.scenario import CHAMBER_NAMES
 from fma_sim_camera.world import World
+from grasp_common.chambers import CHAMBER_NAMES
+from grasp_common.polygons import signed_area
 
 DT = 1.0 / 30.0
 

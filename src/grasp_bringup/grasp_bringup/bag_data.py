@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from grasp_vision_snakes.bag_io import IMAGE_TYPES, BagReader
+from grasp_bags.reader import BagReader
+from grasp_common.qos import IMAGE_TYPES
+from grasp_common.stamps import stamp_to_ns
 from grasp_vision_snakes.image_codec import ImageDecodeError, image_to_rgb
 
 SNAKE_PREFIX = '/snakes/'
@@ -36,7 +38,7 @@ def _typestore():
 
 
 def stamp_ns(header) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+    return stamp_to_ns(header.stamp)
 
 
 @dataclass

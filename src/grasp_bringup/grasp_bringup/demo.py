@@ -24,8 +24,6 @@ import sys
 import time
 
 from grasp_bringup.bag_data import PROBE_FILE
-from grasp_bringup.cli_args import positive_number
-from grasp_bringup.environment import apply_dds_defaults, domain_id
 from grasp_bringup.plan import (
     STOP_STAGES,
     TERMINAL_PHASES,
@@ -36,7 +34,9 @@ from grasp_bringup.plan import (
 )
 from grasp_bringup.processes import ExecutableNotFoundError, ProcessGroup, installed_executable
 from grasp_bringup.run_layout import new_run_directory, point_latest
+from grasp_common.dds import apply_dds_defaults, graph_domain
 from grasp_runtime import StopRequest, StopRequestedError
+from grasp_runtime.cli_args import positive_number
 
 
 class Console:
@@ -237,7 +237,7 @@ def _run_scenarios(args: argparse.Namespace, scenarios: list[str], share_of: dic
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
 
-    with domain_id() as domain:
+    with graph_domain() as domain:
         say(f'demo: run {run_dir} (scenarios {", ".join(scenarios)}, seed {args.seed}, '
             f'ROS_DOMAIN_ID {domain}, ROS_AUTOMATIC_DISCOVERY_RANGE '
             f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
@@ -263,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
         share_of = {p: _share_of(p) for p in ('grasp_bringup', 'fma_sim_camera',
                                               'fma_gripper_driver', 'grasp_vision_snakes',
                                               'grasp_supervisor')}
-        for package, exe in (('grasp_bringup', 'bag_record'), ('fma_sim_camera', 'camera'),
+        for package, exe in (('grasp_bags', 'bag_record'), ('fma_sim_camera', 'camera'),
                              ('fma_gripper_driver', 'driver'),
                              ('grasp_vision_snakes', 'snake_tracker'),
                              ('grasp_vision_snakes', 'contact_monitor'),

@@ -30,9 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from grasp_bringup.bag_data import RunData
-from grasp_vision_snakes.collision import snake_distance
-from grasp_vision_snakes.geometry import points_in_polygon
-from grasp_vision_snakes.synthetic import boundary_distances, iou
+from grasp_common.collision import outline_distance
+from grasp_common.polygons import points_in_polygon
+from grasp_vision_snakes.segmentation_scores import boundary_distances, iou
 
 TERMINAL = ('done', 'failed', 'aborted')
 NOT_TASKS = ('idle', *TERMINAL)
@@ -195,7 +195,7 @@ def true_distances(data: RunData, a: str, b: str) -> dict[int, float]:
     ta, tb = data.truth.get(a), data.truth.get(b)
     if ta is None or tb is None:
         return {}
-    return {s: snake_distance(ta.by_stamp[s][1], tb.by_stamp[s][1])
+    return {s: outline_distance(ta.by_stamp[s][1], tb.by_stamp[s][1])
             for s in sorted(set(ta.by_stamp) & set(tb.by_stamp))}
 
 

@@ -150,7 +150,7 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
     if record_debug_image:
         topics.append(DEBUG_IMAGE_TOPIC)
     nodes = (
-        NodeSpec('bag_record', 'grasp_bringup', 'bag_record',
+        NodeSpec('bag_record', 'grasp_bags', 'bag_record',
                  arguments=(*topics, '--output', str(bag_dir),
                             *(('--compression', compression) if compression else ())),
                  niceness=recorder_niceness),

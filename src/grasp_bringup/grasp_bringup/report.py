@@ -27,11 +27,11 @@ import sys
 
 import numpy as np
 
+from grasp_bags.records import BagError
 from grasp_bringup import plots
 from grasp_bringup.bag_data import RunData, iter_images, load_run
 from grasp_bringup.figures import CONTACT_THRESHOLD_PX, combine, compute
 from grasp_bringup.report_text import scenario_markdown, summary_markdown
-from grasp_vision_snakes.bag_io import BagError
 
 DEBUG_IMAGE_TOPIC = '/snakes/debug_image'
 CAMERA_TOPIC = '/camera/image_raw'

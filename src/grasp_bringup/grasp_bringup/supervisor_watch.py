@@ -19,6 +19,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from grasp_common.stamps import stamp_to_ns
+
 PHASE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -77,7 +79,7 @@ class SupervisorWatch(Node):
                     last.confirmed = True
 
     def _on_probe(self, topic: str, message: JointState, info) -> None:
-        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        stamp = stamp_to_ns(message.header.stamp)
         received = int(info.get('received_timestamp') or 0) or time.time_ns()
         self.received[topic].setdefault(stamp, received)
 

@@ -1,4 +1,4 @@
-"""The figures of a run, on a recorded run whose answers are known (grasp_bringup.sample_run)
+"""The figures of a run, on a recorded run whose answers are known (grasp_testing.sample_run)
 and on hand-made phase sequences. No ROS graph: the bag is decoded with rosbags."""
 
 from __future__ import annotations
@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from grasp_bringup import sample_run
 from grasp_bringup.bag_data import RunData, load_run
 from grasp_bringup.figures import (
     combine,
@@ -18,6 +17,7 @@ from grasp_bringup.figures import (
     segments,
     signed_boundary,
 )
+from grasp_testing import sample_run
 
 # 36 edge points exactly 0.5 px out, 4 corners 0.5·√2 px out
 BOUNDARY = (36 * 0.5 + 4 * math.sqrt(0.5)) / 40

@@ -12,9 +12,9 @@ import time
 
 import pytest
 
-from grasp_bringup.environment import apply_dds_defaults, domain_id
 from grasp_bringup.processes import ChildProcess, ProcessGroup, stop_together
 from grasp_bringup.run_layout import new_run_directory, point_latest
+from grasp_common.dds import apply_dds_defaults, graph_domain
 
 # A child that notes the signals it gets in a file, and ignores SIGINT if told to.
 CHILD = r'''
@@ -144,12 +144,12 @@ def test_dds_defaults_keep_what_the_user_set(tmp_path):
 
 
 def test_a_set_domain_is_used_and_a_free_one_reserved_otherwise():
-    with domain_id({'ROS_DOMAIN_ID': '42'}) as chosen:
+    with graph_domain({'ROS_DOMAIN_ID': '42'}) as chosen:
         assert chosen == 42
     env: dict[str, str] = {}
-    with domain_id(env) as first, domain_id(dict(env, ROS_DOMAIN_ID='')) as second:
+    with graph_domain(env) as first, graph_domain(dict(env, ROS_DOMAIN_ID='')) as second:
         assert env['ROS_DOMAIN_ID'] == str(first)
         assert 1 <= first <= 100 and 1 <= second <= 100 and first != second
     assert 'ROS_DOMAIN_ID' not in env
-    with pytest.raises(ValueError, match='not a number'), domain_id({'ROS_DOMAIN_ID': 'x'}):
+    with pytest.raises(ValueError, match='not a number'), graph_domain({'ROS_DOMAIN_ID': 'x'}):
         pass

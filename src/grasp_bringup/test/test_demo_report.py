@@ -10,8 +10,8 @@ import subprocess
 import cv2
 import pytest
 
-from grasp_bringup import sample_run
 from grasp_bringup.report import default_output, main
+from grasp_testing import sample_run
 
 SCHEMA = {'success', 'phases', 'tracking', 'contact_delay_frames', 'fps', 'dropped_frames',
           'latency_ms'}

@@ -16,8 +16,8 @@ import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
+from grasp_bags.reader import BagReader
 from grasp_testing.processes import installed_executable
-from grasp_vision_snakes.bag_io import BagReader
 
 pytestmark = pytest.mark.integration
 
@@ -59,7 +59,7 @@ def test_bag_play_of_a_sample_drives_the_live_tracker(node_processes, ros_graph)
     node_processes.start('grasp_vision_snakes', 'snake_tracker',
                          params_files=[BAGS / 'touch_tracker.yaml'])
     ros_graph.wait_for_publishers('/snakes/finger1', timeout=20.0)
-    player = node_processes.start('grasp_bringup', 'bag_play', BAGS / 'touch', '--topics',
+    player = node_processes.start('grasp_bags', 'bag_play', BAGS / 'touch', '--topics',
                                   '/camera/image_raw', '--wait-for-subscribers', 1)
     assert player.process.wait(timeout=30.0) == 0, player.output()
     # The tracker takes the freshest frame (sensor-data QoS, depth 1): on a loaded machine

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grasp_common.contact_pairs import pair_key, split_pair
+
 # diagnostic_msgs/DiagnosticStatus levels
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
@@ -33,17 +35,10 @@ class Contact:
     rate_px_s: float = 0.0
 
 
-def pair_key(a: str, b: str) -> frozenset[str]:
-    """Order-free key of an object pair: ``a|b`` and ``b|a`` are the same contact."""
-    return frozenset((a, b))
-
-
 def parse_pair(name: str) -> frozenset[str] | None:
     """``"finger1|bolt"`` -> key, or ``None`` if the name is not a pair."""
-    parts = name.split('|')
-    if len(parts) != 2 or not parts[0] or not parts[1] or parts[0] == parts[1]:
-        return None
-    return pair_key(parts[0], parts[1])
+    parts = split_pair(name)
+    return None if parts is None else pair_key(*parts)
 
 
 @dataclass(frozen=True)

@@ -17,10 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grasp_common.collision import outline_distance as polygon_distance
+from grasp_common.polygons import centroid
 from grasp_supervisor.calibration import ChamberChoice, chamber_gain, choose_chambers
 from grasp_supervisor.chambers import CHAMBER_INDEX, CHAMBER_SUFFIXES, CHAMBERS, finger_of
 from grasp_supervisor.config import RampConfig, SupervisorConfig
-from grasp_supervisor.geometry import centroid, direction_towards, polygon_distance
+from grasp_supervisor.geometry import direction_towards
 from grasp_supervisor.observation import ERROR, OK, WARN, Health, Observation, pair_key
 from grasp_supervisor.phases import (
     ACTIVE_PHASES,

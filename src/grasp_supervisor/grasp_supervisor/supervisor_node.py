@@ -34,10 +34,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
+from grasp_common.polygons import as_polygon
+from grasp_common.stamps import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
 from grasp_runtime import run_node
 from grasp_supervisor.chambers import CHAMBERS
 from grasp_supervisor.frames import Frame, FrameAssembler
-from grasp_supervisor.geometry import as_polygon
 from grasp_supervisor.observation import ERROR, Contact, Health, Observation, parse_pair
 from grasp_supervisor.parameters import PARAMETERS, SPECS, build_config, config_errors
 from grasp_supervisor.phases import Command, Phase
@@ -46,15 +47,11 @@ from grasp_supervisor.supervisor import Supervisor
 PHASE_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-_NS = 1_000_000_000
-
-
-def stamp_to_ns(stamp: Time) -> int:
-    return int(stamp.sec) * _NS + int(stamp.nanosec)
 
 
 def ns_to_stamp(ns: int) -> Time:
-    return Time(sec=int(ns // _NS), nanosec=int(ns % _NS))
+    sec, nanosec = ns_to_sec_nanosec(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def status_level(level: Any) -> int:
@@ -199,7 +196,7 @@ class SupervisorNode(Node):
     # ----------------------------------------------------------------- inputs
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds / _NS
+        return self.get_clock().now().nanoseconds / NS_PER_S
 
     def _warn_once(self, key: str, text: str) -> None:
         """Bad input is reported once per kind (then throttled), never raised."""

@@ -5,13 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grasp_supervisor.geometry import (
-    as_polygon,
-    centroid,
-    closest_points,
-    direction_towards,
-    polygon_distance,
-)
+from grasp_common.collision import closest_points
+from grasp_common.collision import outline_distance as polygon_distance
+from grasp_common.polygons import as_polygon, centroid
+from grasp_supervisor.geometry import direction_towards
 
 
 def square(x0, y0, size=10.0):

@@ -16,7 +16,7 @@ import os
 
 import pytest
 
-from grasp_testing.environment import apply_dds_defaults, reserved_domain_id
+from grasp_common.dds import apply_dds_defaults, reserve_domain_id
 from grasp_testing.processes import NodeProcesses
 
 _session_stack = contextlib.ExitStack()
@@ -32,7 +32,7 @@ def pytest_configure(config: pytest.Config) -> None:
         domain = int(forced)
     else:
         try:
-            domain = _session_stack.enter_context(reserved_domain_id())
+            domain = _session_stack.enter_context(reserve_domain_id())
         except ImportError:  # domain_coordinator missing: fall back to the pid
             domain = os.getpid() % 100 + 1
     os.environ['ROS_DOMAIN_ID'] = str(domain)

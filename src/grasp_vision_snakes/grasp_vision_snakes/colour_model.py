@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from grasp_vision_snakes.geometry import Points
+from grasp_common.polygons import Points
 
 
 @dataclass(frozen=True)

@@ -17,9 +17,10 @@ from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from grasp_common.polygons import InvalidPolygonError
+from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import run_node
 from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
-from grasp_vision_snakes.geometry import InvalidPolygonError
 from grasp_vision_snakes.messages import contacts_message, polygon_points
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -57,7 +58,7 @@ class ContactMonitorNode(Node):
             self.get_logger().error(f'ignoring snakes/{name}: {error}',
                                     throttle_duration_sec=5.0)
             return
-        stamp = Time.from_msg(message.header.stamp).nanoseconds
+        stamp = stamp_to_ns(message.header.stamp)
         for frame in self.monitor.add(name, stamp, polygon):
             header = Header(stamp=Time(nanoseconds=frame.stamp_ns).to_msg(),
                             frame_id=message.header.frame_id)

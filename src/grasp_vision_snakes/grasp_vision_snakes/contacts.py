@@ -13,14 +13,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from itertools import combinations
 
-from grasp_vision_snakes.collision import snake_distance
-from grasp_vision_snakes.geometry import Points
-
-PAIR_SEPARATOR = '|'
-
-
-def pair_name(a: str, b: str) -> str:
-    return f'{a}{PAIR_SEPARATOR}{b}'
+from grasp_common.collision import outline_distance
+from grasp_common.contact_pairs import pair_name, split_pair
+from grasp_common.polygons import Points
 
 
 def parse_pairs(names: Iterable[str], objects: list[str]) -> list[tuple[str, str]]:
@@ -30,8 +25,8 @@ def parse_pairs(names: Iterable[str], objects: list[str]) -> list[tuple[str, str
         return list(combinations(objects, 2))
     pairs = []
     for name in names:
-        parts = name.split(PAIR_SEPARATOR)
-        if len(parts) != 2 or not all(parts) or parts[0] == parts[1]:
+        parts = split_pair(name)
+        if parts is None:
             raise ValueError(f'a pair is "a|b" with two different objects, got {name!r}')
         unknown = [p for p in parts if p not in objects]
         if unknown:
@@ -106,7 +101,7 @@ class ContactMonitor:
             if a not in polygons or b not in polygons:
                 continue
             name = pair_name(a, b)
-            distance = snake_distance(polygons[a], polygons[b])
+            distance = outline_distance(polygons[a], polygons[b])
             rate = 0.0
             if name in self._previous:
                 previous_stamp, previous_distance = self._previous[name]

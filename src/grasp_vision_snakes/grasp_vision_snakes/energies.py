@@ -20,7 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from grasp_vision_snakes.geometry import vector_length
+from grasp_common.polygons import vector_length
 
 INSIDE, EDGE, OUTSIDE = 1, 0, -1
 

@@ -1,9 +1,8 @@
-"""Closed polygons in pixel coordinates: validation, winding, resampling, intersections.
+"""Snake contours: turning, resampling, folds and self-intersections (paper, section IV-A).
 
-Coordinates are (x, y) floats, x to the right and y down, the first point not repeated.
-The tracker's convention is the paper's: traversing the points in order, the object lies on
-the left of the direction of travel *as seen on the screen*. With y pointing down that is a
-visually counter-clockwise order, whose shoelace area (:func:`signed_area`) is negative.
+The basic polygon geometry (validation, winding, area, inside tests, segment intersection)
+is :mod:`grasp_common.polygons`, shared with the simulator and the supervisor; this module
+holds what only a snake needs: keeping its points spaced, refusing folds, finding crossings.
 """
 
 from __future__ import annotations
@@ -12,86 +11,13 @@ import functools
 
 import numpy as np
 
-Points = np.ndarray  # (N, 2) float64, (x, y)
-
-
-def following(values: np.ndarray) -> np.ndarray:
-    """values[i + 1] for every i, the first after the last: ``np.roll(values, -1, axis=0)``.
-
-    The same array, several times cheaper than np.roll on a snake's few points (these run
-    every frame on every snake).
-    """
-    return np.concatenate((values[1:], values[:1]))
-
-
-def preceding(values: np.ndarray) -> np.ndarray:
-    """values[i − 1] for every i, the last before the first: ``np.roll(values, 1, axis=0)``."""
-    return np.concatenate((values[-1:], values[:-1]))
-
-
-class InvalidPolygonError(ValueError):
-    """A polygon that cannot be a snake: too few points, NaN, or no area."""
-
-
-def as_polygon(points, min_points: int = 3) -> Points:
-    """Validate and copy ``points`` (any (N, 2) or flat [x0, y0, x1, y1, ...] sequence).
-
-    Repeated consecutive points (and a repeated first point at the end) are dropped.
-    Raises :class:`InvalidPolygonError` with the reason.
-    """
-    array = np.asarray(points, dtype=np.float64)
-    if array.ndim == 1:
-        if array.size % 2:
-            raise InvalidPolygonError(f'a flat polygon needs an even count, got {array.size}')
-        array = array.reshape(-1, 2)
-    if array.ndim != 2 or array.shape[1] != 2:
-        raise InvalidPolygonError(f'polygon must be (N, 2) points, got shape {array.shape}')
-    if not np.all(np.isfinite(array)):
-        raise InvalidPolygonError('polygon has NaN or infinite coordinates')
-    if len(array):
-        array = array[np.any(array != preceding(array), axis=1)]
-    if len(array) < min_points:
-        raise InvalidPolygonError(
-            f'polygon needs at least {min_points} distinct points, got {len(array)}'
-        )
-    if abs(signed_area(array)) < 1e-6:
-        raise InvalidPolygonError('polygon has no area (its points are collinear)')
-    return array.copy()
-
-
-def signed_area(points: Points) -> float:
-    """Shoelace area; negative for the tracker's winding (object on the left, y down)."""
-    x, y = points[:, 0], points[:, 1]
-    return 0.5 * float(np.dot(x, following(y)) - np.dot(following(x), y))
-
-
-def centroid(points: Points) -> np.ndarray:
-    """Area centroid of the polygon (the mean of its points where it has no area)."""
-    x, y = points[:, 0], points[:, 1]
-    nxt = following(points)
-    xn, yn = nxt[:, 0], nxt[:, 1]
-    cross = x * yn - xn * y
-    area = cross.sum() / 2.0
-    if abs(area) < 1e-9:
-        return points.mean(axis=0)
-    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
-
-
-def object_size(points: Points) -> float:
-    """An object's size in px: √ of its bounding box's area (at least 1): what the histogram
-    appearance scales its bands, search regions and deformation limits by."""
-    low, high = points.min(axis=0), points.max(axis=0)
-    return float(np.sqrt(max(float((high - low).prod()), 1.0)))
-
-
-def object_on_left(points: Points) -> Points:
-    """The same polygon in the tracker's winding (reversed when it was the other way)."""
-    return points[::-1].copy() if signed_area(points) > 0 else points
-
-
-def vector_length(vectors: np.ndarray) -> np.ndarray:
-    """|v| of (..., 2) vectors (np.hypot: much cheaper than np.linalg.norm on small arrays)."""
-    return np.hypot(vectors[..., 0], vectors[..., 1])
+from grasp_common.polygons import (
+    Points,
+    following,
+    preceding,
+    segments_intersect,
+    vector_length,
+)
 
 
 def turn_cosine(incoming: np.ndarray, outgoing: np.ndarray) -> np.ndarray:
@@ -277,36 +203,6 @@ def resample_evenly(points: Points, count: int) -> Points:
     return np.column_stack([x, y])
 
 
-def _cross(ax, ay, bx, by):
-    return ax * by - ay * bx
-
-
-def segments_intersect(
-    a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray
-) -> np.ndarray:
-    """Whether segments a0→a1 and b0→b1 intersect (touching and collinear overlap count).
-
-    Broadcasts over leading dimensions, so (N, 1, 2) against (1, M, 2) tests all pairs.
-    Each segment's endpoints lie on both sides of (or on) the other's line; for collinear
-    segments, where that always holds, their bounding boxes must overlap too.
-    """
-    ax0, ay0, ax1, ay1 = a0[..., 0], a0[..., 1], a1[..., 0], a1[..., 1]
-    bx0, by0, bx1, by1 = b0[..., 0], b0[..., 1], b1[..., 0], b1[..., 1]
-    dax, day, dbx, dby = ax1 - ax0, ay1 - ay0, bx1 - bx0, by1 - by0
-    d1 = _cross(dbx, dby, ax0 - bx0, ay0 - by0)
-    d2 = _cross(dbx, dby, ax1 - bx0, ay1 - by0)
-    d3 = _cross(dax, day, bx0 - ax0, by0 - ay0)
-    d4 = _cross(dax, day, bx1 - ax0, by1 - ay0)
-    straddle = (d1 * d2 <= 0) & (d3 * d4 <= 0)
-    boxes = (
-        (np.minimum(ax0, ax1) <= np.maximum(bx0, bx1))
-        & (np.minimum(bx0, bx1) <= np.maximum(ax0, ax1))
-        & (np.minimum(ay0, ay1) <= np.maximum(by0, by1))
-        & (np.minimum(by0, by1) <= np.maximum(ay0, ay1))
-    )
-    return straddle & boxes
-
-
 def self_intersecting_segments(points: Points) -> np.ndarray:
     """Boolean (N,) mask of segments that cross a non-adjacent segment of the polygon."""
     n = len(points)
@@ -319,12 +215,3 @@ def self_intersecting_segments(points: Points) -> np.ndarray:
     return hits.any(axis=1)
 
 
-def points_in_polygon(points: np.ndarray, polygon: Points) -> np.ndarray:
-    """Even-odd rule, vectorised: which of ``points`` (M, 2) lie inside ``polygon``."""
-    x, y = points[:, 0:1], points[:, 1:2]
-    x0, y0 = polygon[:, 0], polygon[:, 1]
-    x1, y1 = following(x0), following(y0)
-    straddles = (y0 > y) != (y1 > y)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        crossing_x = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
-    return np.count_nonzero(straddles & (x < crossing_x), axis=1) % 2 == 1

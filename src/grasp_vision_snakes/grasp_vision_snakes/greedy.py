@@ -28,6 +28,7 @@ from functools import cached_property
 
 import numpy as np
 
+from grasp_common.polygons import segments_intersect, vector_length
 from grasp_vision_snakes.energies import (
     WindowVectors,
     balloon_energy,
@@ -39,7 +40,7 @@ from grasp_vision_snakes.energies import (
     window_offsets,
 )
 from grasp_vision_snakes.features import FeatureMaps
-from grasp_vision_snakes.geometry import segments_intersect, turn_cosine, vector_length
+from grasp_vision_snakes.geometry import turn_cosine
 
 
 @dataclass(frozen=True)

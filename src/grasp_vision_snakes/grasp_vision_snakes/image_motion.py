@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from grasp_common.polygons import Points
 from grasp_vision_snakes.colour_model import polygon_mask
-from grasp_vision_snakes.geometry import Points
 
 
 @dataclass(frozen=True)

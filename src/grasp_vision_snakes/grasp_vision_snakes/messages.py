@@ -11,8 +11,8 @@ import numpy as np
 from sensor_msgs.msg import CompressedImage, Image, JointState
 from std_msgs.msg import Header
 
+from grasp_common.polygons import Points, as_polygon
 from grasp_vision_snakes.contacts import ContactFrame
-from grasp_vision_snakes.geometry import Points, as_polygon
 from grasp_vision_snakes.image_codec import ImageDecodeError, compressed_to_rgb, image_to_rgb
 from grasp_vision_snakes.tracker import ObjectResult
 

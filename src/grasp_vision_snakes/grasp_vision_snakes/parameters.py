@@ -12,9 +12,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from grasp_common.contact_pairs import valid_object_name
+from grasp_common.polygons import as_polygon
 from grasp_vision_snakes.colour_model import HsvRange
-from grasp_vision_snakes.contacts import PAIR_SEPARATOR
-from grasp_vision_snakes.geometry import as_polygon
 from grasp_vision_snakes.greedy import GreedyParameters
 from grasp_vision_snakes.track_status import LossThresholds
 from grasp_vision_snakes.tracker import APPEARANCES, ObjectSpec, TrackerParameters
@@ -215,7 +215,7 @@ def object_spec(name: str, polygon: Any = None, color_range: Any = None,
 
     Empty values count as not given. Raises ValueError naming the object and the problem.
     """
-    if not name or '/' in name or PAIR_SEPARATOR in name:
+    if not valid_object_name(name):
         raise ValueError(f'object name {name!r} must be non-empty, without "/" or "|"')
     polygon = None if polygon is None or len(polygon) == 0 else polygon
     color_range = None if color_range is None or len(color_range) == 0 else color_range

@@ -1,4 +1,5 @@
-"""How well a tracked outline matches a true object mask: the DAVIS measures J and F.
+"""How well a tracked outline matches the truth: the DAVIS measures J and F against a mask,
+and against a true outline the intersection over union and the boundary distance.
 
 Region similarity J is the intersection over union of the two masks; contour accuracy F is
 the F-measure of the two boundaries, each boundary pixel matched when the other boundary lies
@@ -14,6 +15,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from grasp_common.collision import point_to_segment_distances
+from grasp_common.polygons import supersampled_mask
 from grasp_vision_snakes.colour_model import polygon_mask
 
 #: DAVIS's boundary tolerance, as a share of the image diagonal.
@@ -82,3 +85,37 @@ def polygon_from_mask(mask: np.ndarray, spacing_px: float = 8.0) -> np.ndarray |
         return None
     step = max(1, round(spacing_px))
     return largest[::step] if len(largest) >= 3 * step else largest
+
+
+def iou(polygon_a: np.ndarray, b: np.ndarray, shape: tuple[int, int],
+        supersample: int = 4) -> float:
+    """Intersection over union of polygon ``polygon_a`` and ``b`` on an image of ``shape`` (h, w).
+
+    ``b`` is either a second polygon ((N, 2) float points; both are then rasterised on a
+    ``supersample``-times finer grid) or a bool or uint8 mask of ``shape`` (nonzero = inside;
+    ``polygon_a`` is then rasterised at pixel resolution, a pixel inside when its centre is).
+    """
+    b = np.asarray(b)
+    if b.shape == tuple(shape) and b.dtype in (np.bool_, np.uint8):
+        first = supersampled_mask(polygon_a, tuple(shape), 1)
+        second = b > 0
+    else:
+        fine = (shape[0] * supersample, shape[1] * supersample)
+        first = supersampled_mask(polygon_a, fine, supersample)
+        second = supersampled_mask(b, fine, supersample)
+    union = np.count_nonzero(first | second)
+    return np.count_nonzero(first & second) / union if union else 0.0
+
+
+def boundary_distances(points: np.ndarray, true_outline: np.ndarray) -> np.ndarray:
+    """(M,) distance from each of ``points`` to the closed polygon ``true_outline``.
+
+    The distance to the nearest point of any of its segments (not just of its vertices).
+    """
+    outline = np.asarray(true_outline, float)
+    return point_to_segment_distances(np.asarray(points, float), outline).min(axis=1)
+
+
+def mean_boundary_distance(polygon: np.ndarray, true_outline: np.ndarray) -> float:
+    """Mean over the points of ``polygon`` (a snake) of their distance to ``true_outline``."""
+    return float(boundary_distances(polygon, true_outline).mean())

@@ -25,8 +25,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CompressedImage, Image
 from std_srvs.srv import Trigger
 
+from grasp_common.polygons import InvalidPolygonError
+from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import run_node
-from grasp_vision_snakes.geometry import InvalidPolygonError
 from grasp_vision_snakes.image_codec import ImageDecodeError
 from grasp_vision_snakes.messages import polygon_points
 from grasp_vision_snakes.parameters import (
@@ -198,8 +199,7 @@ class SnakeTrackerNode(Node):
 
     def _on_image(self, message: Image | CompressedImage) -> None:
         arrived_ns = self.get_clock().now().nanoseconds
-        stamp = message.header.stamp
-        age = (arrived_ns - (stamp.sec * 1_000_000_000 + stamp.nanosec)) * 1e-9
+        age = (arrived_ns - stamp_to_ns(message.header.stamp)) * 1e-9
         self._image_ages = [*self._image_ages[-99:], age]
         if self.pipeline is None:
             self._publish_unconfigured(message)

@@ -20,11 +20,13 @@ import sys
 import time
 
 from rclpy.serialization import deserialize_message, serialize_message
-from rclpy.time import Time
 from sensor_msgs.msg import CompressedImage, Image
 import yaml
 
-from grasp_vision_snakes.bag_io import BagError, BagReader, BagWriter
+from grasp_bags.reader import BagReader
+from grasp_bags.records import BagError
+from grasp_bags.writer import BagWriter
+from grasp_common.stamps import stamp_to_ns
 from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.image_codec import ImageDecodeError
 from grasp_vision_snakes.messages import contacts_message
@@ -179,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
                 for result in frame.results:
                     levels[result.name][result.level] += 1
                 if monitor is not None:
-                    stamp = Time.from_msg(image.header.stamp).nanoseconds
+                    stamp = stamp_to_ns(image.header.stamp)
                     polygons = {r.name: r.polygon for r in frame.results if r.polygon is not None}
                     for contacts in monitor.add_frame(stamp, polygons):
                         out.write('/contacts', 'sensor_msgs/msg/JointState', t,

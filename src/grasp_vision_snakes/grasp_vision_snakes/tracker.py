@@ -26,6 +26,15 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
+from grasp_common.polygons import (
+    InvalidPolygonError,
+    Points,
+    as_polygon,
+    centroid,
+    object_on_left,
+    object_size,
+    signed_area,
+)
 from grasp_vision_snakes.appearance import HistogramAppearance
 from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range, polygon_mask
 from grasp_vision_snakes.features import (
@@ -35,18 +44,7 @@ from grasp_vision_snakes.features import (
     compute_feature_maps,
     object_mask,
 )
-from grasp_vision_snakes.geometry import (
-    InvalidPolygonError,
-    Points,
-    as_polygon,
-    centroid,
-    object_on_left,
-    object_size,
-    remove_folds,
-    resample,
-    signed_area,
-    split_curved_segments,
-)
+from grasp_vision_snakes.geometry import remove_folds, resample, split_curved_segments
 from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
 from grasp_vision_snakes.image_motion import (
     MotionParameters,

@@ -13,17 +13,15 @@ import itertools
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range
-from grasp_vision_snakes.synthetic import (
-    boundary_distances,
+from grasp_testing.synthetic_images import (
     draw_disc,
     draw_l_shape,
     draw_square,
     ellipse_outline,
-    iou,
-    mean_boundary_distance,
     square_outline,
 )
+from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range
+from grasp_vision_snakes.segmentation_scores import boundary_distances, iou, mean_boundary_distance
 from grasp_vision_snakes.tracker import (
     ObjectSpec,
     SnakeTracker,

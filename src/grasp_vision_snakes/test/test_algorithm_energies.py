@@ -10,6 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
+from grasp_common.polygons import points_in_polygon, signed_area
+from grasp_testing.synthetic_images import disc_outline, l_shape_outline
 from grasp_vision_snakes.energies import (
     EDGE,
     INSIDE,
@@ -25,8 +27,6 @@ from grasp_vision_snakes.energies import (
     window_offsets,
 )
 from grasp_vision_snakes.features import edge_strength
-from grasp_vision_snakes.geometry import points_in_polygon, signed_area
-from grasp_vision_snakes.synthetic import disc_outline, l_shape_outline
 
 
 def vectors_for(candidates, prev, nxt):

@@ -5,22 +5,25 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.geometry import (
+from grasp_common.polygons import (
     InvalidPolygonError,
     as_polygon,
     centroid,
     object_on_left,
     points_in_polygon,
+    segments_intersect,
+    signed_area,
+)
+from grasp_testing.synthetic_images import disc_outline
+from grasp_vision_snakes.geometry import (
     remove_folds,
     resample,
     resample_evenly,
     segment_lengths,
-    segments_intersect,
     self_intersecting_segments,
-    signed_area,
     split_curved_segments,
 )
-from grasp_vision_snakes.synthetic import boundary_distances, disc_outline
+from grasp_vision_snakes.segmentation_scores import boundary_distances
 
 SQUARE = np.array([[0, 0], [0, 10], [10, 10], [10, 0]], float)  # the tracker's winding
 

@@ -13,7 +13,8 @@ import itertools
 
 import numpy as np
 
-from grasp_vision_snakes.synthetic import disc_outline, draw_disc, ellipse_outline, iou
+from grasp_testing.synthetic_images import disc_outline, draw_disc, ellipse_outline
+from grasp_vision_snakes.segmentation_scores import iou
 from grasp_vision_snakes.tracker import (
     ObjectSpec,
     SnakeTracker,

@@ -14,16 +14,11 @@ from functools import partial
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.collision import snake_distance
-from grasp_vision_snakes.geometry import object_on_left
+from grasp_common.collision import outline_distance
+from grasp_common.polygons import object_on_left
+from grasp_testing.synthetic_images import coverage, disc_outline, draw_disc
+from grasp_vision_snakes.segmentation_scores import boundary_distances, mean_boundary_distance
 from grasp_vision_snakes.subpixel import refine_outline
-from grasp_vision_snakes.synthetic import (
-    boundary_distances,
-    coverage,
-    disc_outline,
-    draw_disc,
-    mean_boundary_distance,
-)
 from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters
 
 #: The paper's object model, which these tests are about (the default would pick the
@@ -122,7 +117,7 @@ def test_the_gap_between_two_objects_is_measured(gap, phase):
     image = compose([(bolt, BOLT), (finger, FINGER)])
     bolt_snake = refine_outline(image, pixel_snake(bolt), true_mask(bolt), (0, 0))
     finger_snake = refine_outline(image, pixel_snake(finger), true_mask(finger), (0, 0))
-    assert snake_distance(finger_snake, bolt_snake) == pytest.approx(gap, abs=0.15)
+    assert outline_distance(finger_snake, bolt_snake) == pytest.approx(gap, abs=0.15)
 
 
 def test_touching_objects_are_under_a_third_of_a_pixel_apart():
@@ -133,7 +128,7 @@ def test_touching_objects_are_under_a_third_of_a_pixel_apart():
     image = compose([(bolt, BOLT), (finger, FINGER)])
     bolt_snake = refine_outline(image, pixel_snake(bolt), true_mask(bolt), (0, 0))
     finger_snake = refine_outline(image, pixel_snake(finger), true_mask(finger), (0, 0))
-    assert snake_distance(finger_snake, bolt_snake) < 0.3
+    assert outline_distance(finger_snake, bolt_snake) < 0.3
 
 
 def test_where_there_is_no_edge_the_points_stay():
@@ -189,4 +184,4 @@ def test_a_fingertip_near_a_bolt_is_measured_through_the_tracker(gap):
     tip_segments = np.hypot(*np.diff(np.vstack([results['tip'], results['tip'][:1]]), axis=0).T)
     assert tip_segments.max() <= 5.5  # the tip got points; the bolt's straight sides did not
     assert len(results['bolt']) <= len(tracker.snake('bolt')) + 4 * 10  # its corners may
-    assert snake_distance(results['tip'], results['bolt']) == pytest.approx(gap, abs=0.2)
+    assert outline_distance(results['tip'], results['bolt']) == pytest.approx(gap, abs=0.2)

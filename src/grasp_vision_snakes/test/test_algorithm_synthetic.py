@@ -5,22 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.geometry import signed_area
-from grasp_vision_snakes.synthetic import (
+from grasp_common.polygons import signed_area
+from grasp_testing.synthetic_images import (
     BACKGROUND,
-    boundary_distances,
     coverage,
     disc_outline,
     draw_disc,
     draw_l_shape,
     draw_square,
     ellipse_outline,
-    iou,
     l_shape_outline,
-    mean_boundary_distance,
     render,
     square_outline,
 )
+from grasp_vision_snakes.segmentation_scores import boundary_distances, iou, mean_boundary_distance
 
 
 def box(x0, y0, x1, y1):

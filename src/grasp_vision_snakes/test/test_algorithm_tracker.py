@@ -8,20 +8,20 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range
-from grasp_vision_snakes.geometry import InvalidPolygonError, segment_lengths, signed_area
-from grasp_vision_snakes.initialisation import polygon_from_colour
-from grasp_vision_snakes.synthetic import (
+from grasp_common.polygons import InvalidPolygonError, signed_area
+from grasp_testing.synthetic_images import (
     BACKGROUND,
     coverage,
     disc_outline,
     draw_disc,
     ellipse_outline,
-    iou,
-    mean_boundary_distance,
     render,
     square_outline,
 )
+from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range
+from grasp_vision_snakes.geometry import segment_lengths
+from grasp_vision_snakes.initialisation import polygon_from_colour
+from grasp_vision_snakes.segmentation_scores import iou, mean_boundary_distance
 from grasp_vision_snakes.tracker import (
     ObjectSpec,
     SnakeTracker,

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from grasp_common.polygons import signed_area
+from grasp_testing.synthetic_images import disc_outline, draw_l_shape, ellipse_outline
 from grasp_vision_snakes import tracker as tracker_module
 from grasp_vision_snakes.colour_model import learn_hsv_range
 from grasp_vision_snakes.features import Region, compute_feature_maps
@@ -16,7 +18,6 @@ from grasp_vision_snakes.geometry import (
     resample,
     segment_lengths,
     self_intersecting_segments,
-    signed_area,
     turn_cosine,
 )
 from grasp_vision_snakes.greedy import (
@@ -26,7 +27,6 @@ from grasp_vision_snakes.greedy import (
     fit_snakes,
     keep_valid_moves,
 )
-from grasp_vision_snakes.synthetic import disc_outline, draw_l_shape, ellipse_outline
 from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters
 
 MIN_SPACING = 0.5

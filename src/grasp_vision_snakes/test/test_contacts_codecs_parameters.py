@@ -173,8 +173,8 @@ def test_every_parameter_is_documented_in_the_readme_and_the_config():
 
 
 def test_a_snake_shrunk_inside_its_object_is_reported_degraded():
+    from grasp_testing.synthetic_images import disc_outline, draw_disc
     from grasp_vision_snakes.colour_model import HsvRange
-    from grasp_vision_snakes.synthetic import disc_outline, draw_disc
     from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackLevel, with_greedy
 
     # A darker ring inside the disc (same hue: same object) is an interior edge that a snake

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from grasp_common.polygons import following, preceding, segments_intersect, vector_length
+from grasp_testing.synthetic_images import draw_l_shape, ellipse_outline
 from grasp_vision_snakes.colour_model import learn_hsv_range
 from grasp_vision_snakes.energies import (
     WindowVectors,
@@ -27,13 +29,7 @@ from grasp_vision_snakes.energies import (
     window_offsets,
 )
 from grasp_vision_snakes.features import Region, compute_feature_maps
-from grasp_vision_snakes.geometry import (
-    following,
-    preceding,
-    segments_intersect,
-    turn_cosine,
-    vector_length,
-)
+from grasp_vision_snakes.geometry import turn_cosine
 from grasp_vision_snakes.greedy import (
     GreedyParameters,
     SnakeBatch,
@@ -44,7 +40,6 @@ from grasp_vision_snakes.greedy import (
     keep_valid_moves,
     winding_of,
 )
-from grasp_vision_snakes.synthetic import draw_l_shape, ellipse_outline
 
 SIZE = (160, 120)
 

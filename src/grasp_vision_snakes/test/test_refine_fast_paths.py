@@ -15,20 +15,23 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.energies import inward_normals
-from grasp_vision_snakes.geometry import (
-    _split_segments,
+from grasp_common.polygons import (
     centroid,
     following,
     object_on_left,
     preceding,
+    segments_intersect,
+    vector_length,
+)
+from grasp_testing.synthetic_images import coverage, disc_outline, ellipse_outline
+from grasp_vision_snakes.energies import inward_normals
+from grasp_vision_snakes.geometry import (
+    _split_segments,
     remove_folds,
     resample,
     segment_lengths,
-    segments_intersect,
     split_curved_segments,
     turn_cosine,
-    vector_length,
 )
 from grasp_vision_snakes.subpixel import (
     _LAST_OBJECT,
@@ -37,7 +40,6 @@ from grasp_vision_snakes.subpixel import (
     _outward_steps,
     refine_outlines,
 )
-from grasp_vision_snakes.synthetic import coverage, disc_outline, ellipse_outline
 from grasp_vision_snakes.tracker import (
     ObjectSpec,
     SnakeTracker,

@@ -13,8 +13,10 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Image, JointState
 
+from grasp_bags.reader import BagReader
+from grasp_bags.records import BagError
+from grasp_bags.writer import BagWriter
 from grasp_testing.processes import installed_executable
-from grasp_vision_snakes.bag_io import BagError, BagReader, BagWriter
 
 WIDTH, HEIGHT = 200, 150
 FRAMES = 12

@@ -55,9 +55,10 @@ def true_distance(i: int) -> float:
 def write_sample_run(path: Path, probe_ms: float | None = None) -> Path:
     """Write the run as a rosbag2 directory ``path`` (and, with ``probe_ms``, a latency
     probe beside it saying each command arrived that many ms after its frame)."""
+    # rosbags' own writer, not grasp_bags': the run is test data for the readers and the
+    # report, and grasp_bags' tests depend on this package.
+    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
-
-    from grasp_vision_snakes.bag_io import BagWriter
 
     store = get_typestore(Stores.ROS2_JAZZY)
     types = store.types
@@ -155,9 +156,13 @@ def write_sample_run(path: Path, probe_ms: float | None = None) -> Path:
     add('/arm/z_command', 'std_msgs/msg/Float64', stamp(55),
         types['std_msgs/msg/Float64'](data=0.0))
     messages.sort(key=lambda m: m[2])
-    with BagWriter(path) as writer:
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {}
         for topic, msgtype, log_ns, message in messages:
-            writer.write(topic, msgtype, log_ns, bytes(store.serialize_cdr(message, msgtype)))
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(connections[topic], log_ns,
+                         bytes(store.serialize_cdr(message, msgtype)))
     if probe_ms is not None:
         rows = [[stamp(i), stamp(i) + int(probe_ms * 1e6)] for i in range(5, FRAMES)
                 if i != DROPPED]

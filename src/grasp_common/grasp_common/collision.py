@@ -1,4 +1,4 @@
-"""Collision distance between two snakes (paper, section IV-B), vectorised.
+"""Collision distance between two outlines (paper, section IV-B), and the closest points.
 
 The paper's brute-force algorithm takes the minimum of three sets of distances: every point
 of S1 to every point of S2, every point of S1 to every segment of S2, and every segment of S1
@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from grasp_vision_snakes.geometry import (
+from grasp_common.polygons import (
     Points,
+    bounding_box,
+    boxes_apart,
     following,
     points_in_polygon,
     segments_intersect,
@@ -42,6 +44,9 @@ def point_to_segment_distances(points: np.ndarray, polygon: Points) -> np.ndarra
 
 def polygons_overlap(a: Points, b: Points) -> bool:
     """True when the outlines cross or touch, or one polygon lies inside the other."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if boxes_apart(bounding_box(a), bounding_box(b)):
+        return False
     a_next, b_next = np.roll(a, -1, axis=0), np.roll(b, -1, axis=0)
     if segments_intersect(a[:, None], a_next[:, None], b[None], b_next[None]).any():
         return True
@@ -59,8 +64,8 @@ def _paired_point_to_segment(points: np.ndarray, start: np.ndarray,
     return vector_length(offset - t[:, None] * direction)
 
 
-def snake_distance(a: Points, b: Points) -> float:
-    """Minimum distance in pixels between snakes ``a`` and ``b``; 0 when they overlap."""
+def outline_distance(a: Points, b: Points) -> float:
+    """Minimum distance in pixels between outlines ``a`` and ``b``; 0 when they overlap."""
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     a_next, b_next = following(a), following(b)
     a_length, b_length = vector_length(a_next - a), vector_length(b_next - b)
@@ -82,4 +87,29 @@ def snake_distance(a: Points, b: Points) -> float:
     i, j = np.nonzero(near)
     if len(i):
         best = min(best, float(_paired_point_to_segment(b[j], a[i], a_next[i]).min()))
+    return best
+
+
+def closest_points(a: Points, b: Points) -> tuple[float, np.ndarray, np.ndarray]:
+    """(distance, point on a, point on b) of the nearest pair of outline points.
+
+    The distance is that of the outlines alone: it is not 0 for nested polygons, whose
+    outlines do not meet (:func:`outline_distance` is); callers that need the direction in
+    which a gap closes (the supervisor, the simulator's contact search) want the points.
+    """
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    best: tuple[float, np.ndarray, np.ndarray] | None = None
+    for points, polygon, flip in ((a, b, False), (b, a, True)):
+        start = polygon
+        direction = following(polygon) - start
+        length2 = np.maximum(np.einsum('nk,nk->n', direction, direction), 1e-300)
+        offset = points[:, None, :] - start[None, :, :]
+        t = np.clip(np.einsum('mnk,nk->mn', offset, direction) / length2, 0.0, 1.0)
+        foot = start[None] + t[..., None] * direction[None]
+        distance = vector_length(points[:, None, :] - foot)
+        i, j = np.unravel_index(int(np.argmin(distance)), distance.shape)
+        if best is None or distance[i, j] < best[0]:
+            pair = (foot[i, j], points[i]) if flip else (points[i], foot[i, j])
+            best = (float(distance[i, j]), pair[0].copy(), pair[1].copy())
+    assert best is not None
     return best

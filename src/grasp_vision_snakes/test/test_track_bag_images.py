@@ -1,4 +1,4 @@
-"""Images of every encoding users record go through bag_io and track_bag; bad ones are
+"""Images of every encoding users record go through grasp_bags and track_bag; bad ones are
 skipped with a count.
 
 sensor_msgs/Image rgb8, bgr8, mono8, mono16, bayer_* and CompressedImage jpeg, png, written
@@ -19,8 +19,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import CompressedImage, Image
 
+from grasp_bags.reader import BagReader
+from grasp_bags.writer import BagWriter
 from grasp_vision_snakes import track_bag
-from grasp_vision_snakes.bag_io import BagReader, BagWriter
 from grasp_vision_snakes.image_codec import compressed_to_rgb, image_to_rgb
 
 WIDTH, HEIGHT, FRAMES = 200, 150, 8

@@ -23,13 +23,11 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 import yaml
 
-from grasp_vision_snakes.bag_io import (
-    BagError,
-    BagReader,
-    BagWriter,
-    default_qos,
-    message_definition,
-)
+from grasp_bags.definitions import message_definition
+from grasp_bags.qos import default_qos
+from grasp_bags.reader import BagReader
+from grasp_bags.records import BagError
+from grasp_bags.writer import BagWriter
 
 JOINTS = 'sensor_msgs/msg/JointState'
 COUNT = 30

@@ -22,7 +22,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from grasp_vision_snakes.bag_io import INFINITE
+from grasp_bags.qos import INFINITE
 
 _INFINITE_NS = INFINITE.sec * 10**9 + INFINITE.nsec
 

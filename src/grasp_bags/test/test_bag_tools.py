@@ -25,8 +25,11 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64, String
 import yaml
 
+from grasp_bags.definitions import message_definition
+from grasp_bags.qos import default_qos
+from grasp_bags.reader import BagReader
+from grasp_bags.writer import BagWriter
 from grasp_testing.processes import installed_executable
-from grasp_vision_snakes.bag_io import BagReader, BagWriter, default_qos, message_definition
 
 pytestmark = pytest.mark.integration
 
@@ -101,9 +104,9 @@ def test_round_trip_record_play_track(node_processes, tmp_path):
     source = write_camera_bag(tmp_path / 'source')
     recording = tmp_path / 'recording'
     topics = ['/camera/image_raw', '/camera/camera_info', '/fma/state']
-    recorder = node_processes.start('grasp_bringup', 'bag_record', *topics, '-o', recording,
+    recorder = node_processes.start('grasp_bags', 'bag_record', *topics, '-o', recording,
                                     '--max-messages', 3 * FRAMES)
-    player = node_processes.start('grasp_bringup', 'bag_play', source, '--topics', *topics,
+    player = node_processes.start('grasp_bags', 'bag_play', source, '--topics', *topics,
                                   '--wait-for-subscribers', 1)
     assert wait_exit(player) == 0, player.output()
     assert f'published {3 * FRAMES} messages' in player.output()
@@ -148,7 +151,7 @@ def test_play_topics_remap_rate_offset_and_restamp(node_processes, ros_graph, tm
     commands = ros_graph.record(Float64, '/arm/z_command', RELIABLE_10)
     started = time.time_ns()
     player = node_processes.start(
-        'grasp_bringup', 'bag_play', bag, '--topics', '/camera/image_raw', 'fma/state',
+        'grasp_bags', 'bag_play', bag, '--topics', '/camera/image_raw', 'fma/state',
         '--remap', 'camera/image_raw:=/replay/image', '--rate', 2, '--start-offset', 0.3,
         '--restamp', '--wait-for-subscribers', 1)
     assert wait_exit(player) == 0, player.output()
@@ -172,7 +175,7 @@ def test_play_loops_with_the_recorded_qos_until_stopped(node_processes, ros_grap
     bag = write_camera_bag(tmp_path / 'bag', frames=3, qos={'/fma/state': [best_effort],
                                                             '/supervisor/phase': [latched]})
     states = ros_graph.record(JointState, '/fma/state', qos_profile_sensor_data)
-    player = node_processes.start('grasp_bringup', 'bag_play', bag, '--loop', '--rate', 3,
+    player = node_processes.start('grasp_bags', 'bag_play', bag, '--loop', '--rate', 3,
                                   '--delay', 0.5)
     states.wait_for(8, timeout=15.0)  # 3 a pass: it went round at least twice
     helper = ros_graph.helper
@@ -216,7 +219,7 @@ def write_mixed_mcap(path: Path, cut: bool = False) -> Path:
 def test_play_skips_what_does_not_decode_and_says_why(node_processes, ros_graph, tmp_path):
     states = ros_graph.record(JointState, '/fma/state', RELIABLE_10)
     mixed = write_mixed_mcap(tmp_path / 'mixed.mcap')
-    player = node_processes.start('grasp_bringup', 'bag_play', mixed,
+    player = node_processes.start('grasp_bags', 'bag_play', mixed,
                                   '--wait-for-subscribers', 1)
     assert wait_exit(player) == 0, player.output()
     output = player.output()
@@ -226,25 +229,25 @@ def test_play_skips_what_does_not_decode_and_says_why(node_processes, ros_graph,
     received = states.wait_for(FRAMES - 1)
     assert [m.effort[0] for m in received] == [float(i) for i in range(FRAMES) if i != 4]
 
-    cut = run('grasp_bringup', 'bag_play', write_mixed_mcap(tmp_path / 'cut.mcap', cut=True),
+    cut = run('grasp_bags', 'bag_play', write_mixed_mcap(tmp_path / 'cut.mcap', cut=True),
               '--delay', 0)
     assert cut.returncode == 1, cut.stderr
     assert 'the bag ends early' in cut.stderr and 'cut off' in cut.stderr
 
 
 def test_play_refuses_bad_bags_and_arguments_with_one_message(tmp_path):
-    missing = run('grasp_bringup', 'bag_play', tmp_path / 'nothing')
+    missing = run('grasp_bags', 'bag_play', tmp_path / 'nothing')
     assert missing.returncode == 2 and 'no such bag' in missing.stderr
     garbage = tmp_path / 'garbage.mcap'
     garbage.write_bytes(b'not a bag at all' * 20)
-    corrupt = run('grasp_bringup', 'bag_play', garbage)
+    corrupt = run('grasp_bags', 'bag_play', garbage)
     assert corrupt.returncode == 2 and 'not an MCAP file' in corrupt.stderr
     bag = write_camera_bag(tmp_path / 'bag', frames=1)
-    unknown = run('grasp_bringup', 'bag_play', bag, '--topics', '/nope', '--delay', 0)
+    unknown = run('grasp_bags', 'bag_play', bag, '--topics', '/nope', '--delay', 0)
     assert unknown.returncode == 2
     assert 'no topic /nope' in unknown.stderr and '/camera/image_raw' in unknown.stderr
     for bad in (['--remap', 'nonsense'], ['--rate', '0']):
-        refused = run('grasp_bringup', 'bag_play', bag, *bad)
+        refused = run('grasp_bags', 'bag_play', bag, *bad)
         assert refused.returncode == 2 and ('old:=new' in refused.stderr
                                             or 'positive' in refused.stderr), refused.stderr
     for result in (missing, corrupt, unknown, refused):
@@ -264,7 +267,7 @@ def test_record_matches_each_publishers_qos_and_closes_on_a_signal(
     normal = ros_graph.publisher(Float64, '/normal', RELIABLE_10)
     latched.publish(String(data='before the recorder'))
     recording = tmp_path / 'recording'
-    recorder = node_processes.start('grasp_bringup', 'bag_record', '/sensor', 'latched',
+    recorder = node_processes.start('grasp_bags', 'bag_record', '/sensor', 'latched',
                                     '/normal', '/never', '-o', recording, '--wait', 5.0,
                                     '--compression', 'lz4')
     recorder.wait_for_output('recording /normal', timeout=15.0)
@@ -296,12 +299,12 @@ def test_record_matches_each_publishers_qos_and_closes_on_a_signal(
 
 
 def test_record_without_any_publisher_is_one_error_and_no_bag(tmp_path):
-    result = run('grasp_bringup', 'bag_record', '/nobody/publishes/this', '-o',
+    result = run('grasp_bags', 'bag_record', '/nobody/publishes/this', '-o',
                  tmp_path / 'empty', '--wait', 1)
     assert result.returncode == 2
     assert 'no publisher of /nobody/publishes/this appeared within 1 s' in result.stderr
     assert not (tmp_path / 'empty').exists()
-    nothing = run('grasp_bringup', 'bag_record', '-o', tmp_path / 'x')
+    nothing = run('grasp_bags', 'bag_record', '-o', tmp_path / 'x')
     assert nothing.returncode == 2 and 'name the topics' in nothing.stderr
 
 
@@ -309,7 +312,7 @@ def test_a_killed_recording_keeps_its_messages_and_plays(node_processes, ros_gra
     camera = ros_graph.publisher(Image, '/camera/image_raw', QoSProfile(
         depth=5, reliability=ReliabilityPolicy.RELIABLE))
     recording = tmp_path / 'recording'
-    recorder = node_processes.start('grasp_bringup', 'bag_record', '/camera/image_raw', '-o',
+    recorder = node_processes.start('grasp_bags', 'bag_record', '/camera/image_raw', '-o',
                                     recording, '--flush-interval', 0.2, '--chunk-size', 0.1)
     recorder.wait_for_output('recording /camera/image_raw', timeout=15.0)
     ros_graph.wait_for_subscribers(camera)
@@ -334,7 +337,7 @@ def test_a_killed_recording_keeps_its_messages_and_plays(node_processes, ros_gra
     assert set(stamps) <= {T0 + i * STEP for i in range(sent)}
 
     replay = ros_graph.record(Image, '/camera/image_raw', RELIABLE_10)
-    player = node_processes.start('grasp_bringup', 'bag_play', recording, '--rate', 4,
+    player = node_processes.start('grasp_bags', 'bag_play', recording, '--rate', 4,
                                   '--wait-for-subscribers', 1)
     assert wait_exit(player) in (0, 1), player.output()  # 1: its last chunk was cut off
     assert 'no metadata.yaml' in player.output()

@@ -5,11 +5,10 @@ from __future__ import annotations
 import pytest
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 
-from grasp_bringup.cli_args import split_ros_args
-from grasp_bringup.message_types import UnknownMessageTypeError, message_class
-from grasp_bringup.playback import PlaybackClock, PlaybackError, parse_remaps
-from grasp_bringup.qos_adaptation import describe, publisher_qos, subscription_qos
-from grasp_vision_snakes.bag_io import default_qos
+from grasp_bags.message_types import UnknownMessageTypeError, message_class
+from grasp_bags.playback import PlaybackClock, PlaybackError, parse_remaps
+from grasp_bags.qos import default_qos, describe, publisher_qos, subscription_qos
+from grasp_runtime.cli_args import split_ros_args
 
 IMAGE, STATE = 'sensor_msgs/msg/Image', 'sensor_msgs/msg/JointState'
 S = 10**9

@@ -1,19 +1,73 @@
-"""Which QoS to record and to play a topic with, from what its publishers offer (no ROS here).
+"""QoS in bags: the profiles ``metadata.yaml`` records (rosbags ``Qos`` tuples), the
+workspace's defaults for topics recorded without any, and which profile to record or play
+a topic with, given what its publishers offered (no ROS here).
 
 A subscription must be compatible with every publisher it should hear: a reliable one does
 not match a best-effort publisher, a transient-local one does not match a volatile
 publisher. A player should offer what the recording's publishers offered, so that the
-subscribers that worked live work on the replay. Profiles are rosbags ``Qos`` tuples (the
-form ``metadata.yaml`` holds); the CLIs convert them to and from rclpy.
+subscribers that worked live work on the replay. The CLIs convert these profiles to and
+from rclpy with :mod:`grasp_bags.rclpy_qos`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosReliability
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2.metadata import parse_qos
 
-from grasp_vision_snakes.bag_io import default_qos
+from grasp_common.qos import publisher_default
+
+# rmw's "infinite" duration (RMW_DURATION_INFINITE), as rosbag2 writes it.
+INFINITE = QosTime(sec=9223372036, nsec=854775807)
+
+
+def default_qos(msgtype: str) -> Qos:
+    """What a workspace publisher offers (:mod:`grasp_common.qos`), as a bag records it."""
+    contract = publisher_default(msgtype)
+    return Qos(
+        history=QosHistory.KEEP_LAST, depth=contract.depth,
+        reliability=QosReliability.RELIABLE if contract.reliable else QosReliability.BEST_EFFORT,
+        durability=QosDurability.TRANSIENT_LOCAL if contract.transient_local
+        else QosDurability.VOLATILE,
+        deadline=INFINITE, lifespan=INFINITE, liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=INFINITE, avoid_ros_namespace_conventions=False,
+    )
+
+
+def qos_to_dict(qos: Qos) -> dict:
+    """One offered QoS profile as metadata version 9 writes it (names, not numbers)."""
+
+    def time(value: QosTime) -> dict:
+        return {'sec': int(value.sec), 'nsec': int(value.nsec)}
+
+    return {
+        'history': qos.history.name.lower(),
+        'depth': int(qos.depth),
+        'reliability': qos.reliability.name.lower(),
+        'durability': qos.durability.name.lower(),
+        'deadline': time(qos.deadline),
+        'lifespan': time(qos.lifespan),
+        'liveliness': qos.liveliness.name.lower(),
+        'liveliness_lease_duration': time(qos.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def recorded_qos(profiles) -> tuple[Qos, ...]:
+    """Offered QoS from metadata (a list in v9, a YAML string before), () if unreadable."""
+    try:
+        return tuple(parse_qos(profiles or []))
+    except Exception:  # a profile a newer or older rosbag2 wrote differently: not fatal
+        return ()
+
 
 RECORD_MIN_DEPTH = 10
 

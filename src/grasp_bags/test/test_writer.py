@@ -22,14 +22,11 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 import yaml
 
-from grasp_vision_snakes import bag_io
-from grasp_vision_snakes.bag_io import (
-    BagReader,
-    BagWriter,
-    default_qos,
-    message_definition,
-    type_hash,
-)
+from grasp_bags import definitions
+from grasp_bags.definitions import message_definition, type_hash
+from grasp_bags.qos import default_qos
+from grasp_bags.reader import BagReader
+from grasp_bags.writer import BagWriter
 
 T0 = 1_700_000_000 * 10**9
 
@@ -159,11 +156,11 @@ def test_message_definitions_of_a_package_of_ones_own(tmp_path, monkeypatch):
                                       'builtin_interfaces/Time stamp\n')
     monkeypatch.setenv('AMENT_PREFIX_PATH', f'{tmp_path / "prefix"}{os.pathsep}'
                        + os.environ.get('AMENT_PREFIX_PATH', ''))
-    bag_io.message_definition.cache_clear()
+    definitions.message_definition.cache_clear()
     try:
         encoding, text = message_definition('grip_msgs/msg/Grip')
     finally:
-        bag_io.message_definition.cache_clear()
+        definitions.message_definition.cache_clear()
     assert encoding == 'ros2msg'
     sections = text.split('=' * 80 + '\n')
     assert sections[0].startswith('# a grip\n')

@@ -24,12 +24,13 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from grasp_bringup.cli_args import non_negative_number, positive_number, split_ros_args
-from grasp_bringup.message_types import UnknownMessageTypeError, message_class
-from grasp_bringup.qos_adaptation import describe, subscription_qos
-from grasp_bringup.rclpy_qos import to_bag_qos, to_rclpy_qos
+from grasp_bags.message_types import UnknownMessageTypeError, message_class
+from grasp_bags.qos import describe, subscription_qos
+from grasp_bags.rclpy_qos import to_bag_qos, to_rclpy_qos
+from grasp_bags.records import BagError
+from grasp_bags.writer import COMPRESSIONS, BagWriter
 from grasp_runtime import stopped_by_signal
-from grasp_vision_snakes.bag_io import COMPRESSIONS, BagError, BagWriter
+from grasp_runtime.cli_args import non_negative_number, positive_number, split_ros_args
 
 # Recorded by --all only when named: they are about the graph, not the experiment.
 ALL_EXCLUDES = ('/rosout', '/parameter_events')

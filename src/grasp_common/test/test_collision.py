@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.collision import (
-    point_to_segment_distances,
-    polygons_overlap,
-    snake_distance,
-)
-from grasp_vision_snakes.geometry import object_on_left
-from grasp_vision_snakes.synthetic import disc_outline
+from grasp_common.collision import outline_distance, point_to_segment_distances, polygons_overlap
+from grasp_common.polygons import object_on_left
+
+
+def disc_outline(centre, radius: float, count: int) -> np.ndarray:
+    """``count`` points on a circle, in the winding of grasp_common.polygons."""
+    angle = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+    circle = np.column_stack([np.cos(angle), np.sin(angle)]) * radius + np.asarray(centre)
+    return object_on_left(circle)
 
 
 def box(x0, y0, x1, y1):
@@ -33,23 +35,23 @@ A = box(0, 0, 10, 10)
     (box(13, 14, 20, 20), 5.0),  # corner to corner, a 3-4-5 triangle
 ])
 def test_snake_distance(b, expected):
-    assert snake_distance(A, b) == pytest.approx(expected)
-    assert snake_distance(b, A) == pytest.approx(expected)  # symmetric
+    assert outline_distance(A, b) == pytest.approx(expected)
+    assert outline_distance(b, A) == pytest.approx(expected)  # symmetric
 
 
 def test_point_on_a_segment_is_at_distance_zero():
     # the paper's figure 9: a point of the finger snake lies on a segment of the block snake
     triangle = object_on_left(np.array([[5, 10], [0, 20], [10, 20]], float))
-    assert snake_distance(A, triangle) == 0.0
-    assert snake_distance(triangle, A) == 0.0
+    assert outline_distance(A, triangle) == 0.0
+    assert outline_distance(triangle, A) == 0.0
 
 
 def test_a_vertex_nearest_a_segment_interior_uses_point_to_segment():
     # The tip (5, 13) is 3 px below the middle of A's bottom side; the nearest vertices of A
     # are √34 ≈ 5.83 px away, the nearest other vertices further still.
     wedge = object_on_left(np.array([[5, 13], [-5, 30], [15, 30]], float))
-    assert snake_distance(A, wedge) == pytest.approx(3.0)  # segment to point
-    assert snake_distance(wedge, A) == pytest.approx(3.0)  # point to segment
+    assert outline_distance(A, wedge) == pytest.approx(3.0)  # segment to point
+    assert outline_distance(wedge, A) == pytest.approx(3.0)  # point to segment
     vertex_to_vertex = np.linalg.norm(A[:, None] - wedge[None], axis=2).min()
     assert vertex_to_vertex == pytest.approx(np.sqrt(34))
 
@@ -76,19 +78,19 @@ def test_distance_is_symmetric_on_random_convex_snakes():
     for _ in range(30):
         a = disc_outline(rng.uniform(0, 50, 2), rng.uniform(3, 10), int(rng.integers(5, 20)))
         b = disc_outline(rng.uniform(0, 50, 2), rng.uniform(3, 10), int(rng.integers(5, 20)))
-        assert snake_distance(a, b) == pytest.approx(snake_distance(b, a))
+        assert outline_distance(a, b) == pytest.approx(outline_distance(b, a))
         if not polygons_overlap(a, b):
             # the brute-force definition: the minimum over both point-to-segment sets
             brute = min(point_to_segment_distances(a, b).min(),
                         point_to_segment_distances(b, a).min())
-            assert snake_distance(a, b) == pytest.approx(brute)
-            assert snake_distance(a, b) > 0
+            assert outline_distance(a, b) == pytest.approx(brute)
+            assert outline_distance(a, b) > 0
 
 
 def test_distance_of_two_discs_matches_geometry():
     a = disc_outline((0, 0), 10, 360)
     b = disc_outline((30, 0), 10, 360)
-    assert snake_distance(a, b) == pytest.approx(10.0, abs=1e-9)  # vertices at (±10, 0)
+    assert outline_distance(a, b) == pytest.approx(10.0, abs=1e-9)  # vertices at (±10, 0)
 
 
 def test_polygons_overlap():
@@ -123,4 +125,4 @@ def test_the_pruned_distance_is_the_brute_force_one(seed):
         direction = rng.normal(size=2)
         centre = shift * direction / np.linalg.norm(direction)
         b = wobbly(centre, rng.uniform(2, 60), int(rng.integers(10, 150)))
-        assert snake_distance(a, b) == pytest.approx(brute_force_distance(a, b), abs=1e-9)
+        assert outline_distance(a, b) == pytest.approx(brute_force_distance(a, b), abs=1e-9)

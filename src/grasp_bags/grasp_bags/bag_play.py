@@ -3,7 +3,7 @@
     bag_play BAG [--rate 1.0] [--loop] [--topics T ...] [--remap old:=new ...]
              [--start-offset S] [--restamp] [--wait-for-subscribers N] [--delay 1.0]
 
-BAG is anything :class:`grasp_vision_snakes.bag_io.BagReader` reads (rosbag2 directories
+BAG is anything :class:`grasp_bags.reader.BagReader` reads (rosbag2 directories
 of metadata versions 4 to 9 with MCAP or sqlite3 storage, split bags, a bare .mcap or
 .db3, ...). Each topic is published with the QoS its publishers offered when it was
 recorded (reliable, depth 10, and depth 5 for images, when the bag does not say). Before
@@ -30,13 +30,15 @@ from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
-from grasp_bringup.cli_args import non_negative_number, positive_number, split_ros_args
-from grasp_bringup.message_types import UnknownMessageTypeError, message_class
-from grasp_bringup.playback import PlaybackClock, PlaybackError, parse_remaps
-from grasp_bringup.qos_adaptation import describe, publisher_qos
-from grasp_bringup.rclpy_qos import to_rclpy_qos
+from grasp_bags.message_types import UnknownMessageTypeError, message_class
+from grasp_bags.playback import PlaybackClock, PlaybackError, parse_remaps
+from grasp_bags.qos import describe, publisher_qos
+from grasp_bags.rclpy_qos import to_rclpy_qos
+from grasp_bags.reader import BagReader
+from grasp_bags.records import BagError, normalise_topic
+from grasp_common.stamps import set_stamp, stamp_to_ns
 from grasp_runtime import stopped_by_signal
-from grasp_vision_snakes.bag_io import BagError, BagReader, normalise_topic
+from grasp_runtime.cli_args import non_negative_number, positive_number, split_ros_args
 
 MAX_WARNINGS = 5
 
@@ -149,8 +151,7 @@ class BagPlayer(Node):
             return
         header = getattr(message, 'header', None)
         if self.options.restamp and header is not None and hasattr(header, 'stamp'):
-            stamp = clock.restamp(header.stamp.sec * 10**9 + header.stamp.nanosec)
-            header.stamp.sec, header.stamp.nanosec = divmod(stamp, 10**9)
+            set_stamp(header.stamp, clock.restamp(stamp_to_ns(header.stamp)))
             data = serialize_message(message)
         topic.publisher.publish(data)
         self.published[topic.name] += 1
