@@ -15,12 +15,12 @@ import numpy as np
 
 from fma_gripper_driver.chambers import CHAMBER_COUNT
 from fma_gripper_driver.pneumatics import ChamberBank, PneumaticConfig
-from fma_gripper_driver.serial_protocol import (
-    BOARD_MS_MODULO,
+from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
     FLAG_SUPPLY_LOW,
     FLAG_WATCHDOG_VENTED,
 )
+from fma_gripper_driver.protocol.serial import BOARD_MS_MODULO
 
 DEFAULT_FIRMWARE = 'fma-emu-1.0'
 

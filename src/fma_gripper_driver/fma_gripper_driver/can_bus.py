@@ -6,7 +6,7 @@ from typing import Any
 
 import can
 
-from fma_gripper_driver.can_protocol import CanFrame
+from fma_gripper_driver.protocol.can import CanFrame
 
 
 def open_bus(interface: str, channel: str, bitrate: int) -> Any:

@@ -33,13 +33,12 @@ from fma_gripper_driver.backends.base import (
     LinkLostError,
 )
 from fma_gripper_driver.chambers import CHAMBER_COUNT, CommandError, apply_command
-from fma_gripper_driver.safety import CommandTimeout, RateLimiter, clamp_setpoints
-from fma_gripper_driver.serial_protocol import (
+from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
     FLAG_SUPPLY_LOW,
     FLAG_WATCHDOG_VENTED,
-    flag_names,
 )
+from fma_gripper_driver.safety import CommandTimeout, RateLimiter, clamp_setpoints
 
 MAX_STEP_S = 0.1  # a stalled loop must not turn into one big set-point jump
 
@@ -421,10 +420,3 @@ class DriverCore:
             last_rejection=self.last_rejection,
             counts=counts,
         )
-
-
-def describe_flags(flags: int | None) -> str:
-    if flags is None:
-        return 'unknown'
-    names = flag_names(flags)
-    return ', '.join(names) if names else 'none'

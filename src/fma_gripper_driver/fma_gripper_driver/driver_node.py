@@ -41,9 +41,9 @@ from fma_gripper_driver.driver_core import (
     DriverCore,
     DriverDiagnostics,
     LinkState,
-    describe_flags,
 )
 from fma_gripper_driver.pneumatics import PneumaticConfig
+from fma_gripper_driver.protocol.flags import describe_flags
 from grasp_runtime import run_node
 
 NODE_NAME = 'driver'

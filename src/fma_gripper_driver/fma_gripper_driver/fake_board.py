@@ -18,7 +18,8 @@ import random
 import numpy as np
 
 from fma_gripper_driver.board_model import BoardCore
-from fma_gripper_driver.can_protocol import (
+from fma_gripper_driver.chambers import CHAMBER_COUNT
+from fma_gripper_driver.protocol.can import (
     CHAMBERS_PER_FINGER,
     FINGERS,
     CanFormatError,
@@ -30,8 +31,7 @@ from fma_gripper_driver.can_protocol import (
     encode_board_heartbeat,
     encode_state,
 )
-from fma_gripper_driver.chambers import CHAMBER_COUNT
-from fma_gripper_driver.serial_protocol import (
+from fma_gripper_driver.protocol.serial import (
     Ack,
     BoardMessage,
     HostMessage,

@@ -6,7 +6,7 @@ import numpy as np
 
 from fma_gripper_driver.board_model import BoardConfig, BoardCore
 from fma_gripper_driver.pneumatics import PneumaticConfig
-from fma_gripper_driver.serial_protocol import (
+from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
     FLAG_SUPPLY_LOW,
     FLAG_WATCHDOG_VENTED,

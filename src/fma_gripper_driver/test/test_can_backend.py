@@ -7,7 +7,7 @@ import pytest
 
 from fma_gripper_driver.backends.base import BackendError
 from fma_gripper_driver.backends.can_link import CanBackend
-from fma_gripper_driver.can_protocol import HostHeartbeat, SetPointFrame, VentFrame
+from fma_gripper_driver.protocol.can import HostHeartbeat, SetPointFrame, VentFrame
 
 SETPOINTS = np.array([100_000, 0, 0, 0, 50_000, 0, 0, 0, 20_000], dtype=float)
 

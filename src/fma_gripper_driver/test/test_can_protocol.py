@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fma_gripper_driver.can_protocol import (
+from fma_gripper_driver.protocol.can import (
     BoardHeartbeat,
     CanFormatError,
     CanFrame,

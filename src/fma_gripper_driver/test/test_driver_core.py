@@ -13,7 +13,7 @@ from fma_gripper_driver.board_model import BoardConfig
 from fma_gripper_driver.chambers import CHAMBER_NAMES
 from fma_gripper_driver.driver_core import DriverConfig, DriverCore, LinkState
 from fma_gripper_driver.pneumatics import PneumaticConfig
-from fma_gripper_driver.serial_protocol import FLAG_WATCHDOG_VENTED
+from fma_gripper_driver.protocol.flags import FLAG_WATCHDOG_VENTED
 
 
 class Clock:

@@ -14,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from sensor_msgs.msg import JointState
 
-from fma_gripper_driver.serial_protocol import InfoRequest, Vent
+from fma_gripper_driver.protocol.serial import InfoRequest, Vent
 from grasp_testing.processes import installed_executable
 
 pytestmark = pytest.mark.integration

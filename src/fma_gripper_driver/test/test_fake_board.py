@@ -7,7 +7,8 @@ import contextlib
 import numpy as np
 
 from fma_gripper_driver.board_model import BoardConfig, BoardCore
-from fma_gripper_driver.can_protocol import (
+from fma_gripper_driver.fake_board import CanBoardEmulator, Misbehaviour, SerialBoardEmulator
+from fma_gripper_driver.protocol.can import (
     CanFrame,
     StateFrame,
     decode_board_frame,
@@ -15,9 +16,8 @@ from fma_gripper_driver.can_protocol import (
     encode_setpoints,
     encode_vent,
 )
-from fma_gripper_driver.fake_board import CanBoardEmulator, Misbehaviour, SerialBoardEmulator
-from fma_gripper_driver.serial_protocol import (
-    FLAG_WATCHDOG_VENTED,
+from fma_gripper_driver.protocol.flags import FLAG_WATCHDOG_VENTED
+from fma_gripper_driver.protocol.serial import (
     Ack,
     ChecksumError,
     LineFramer,

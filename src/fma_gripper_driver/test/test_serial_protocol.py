@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from fma_gripper_driver.serial_protocol import (
-    FLAG_OVER_PRESSURE,
-    FLAG_SUPPLY_LOW,
-    FLAG_WATCHDOG_VENTED,
+from fma_gripper_driver.protocol.serial import (
     MAX_LINE_BYTES,
     Ack,
     ChecksumError,
@@ -26,7 +23,6 @@ from fma_gripper_driver.serial_protocol import (
     decode_board_line,
     decode_host_line,
     encode,
-    flag_names,
     frame,
     next_seq,
     unframe,
@@ -164,14 +160,6 @@ def test_framing_refuses_separators_and_overlong_lines():
 def test_seq_wraps_at_65536():
     assert next_seq(65535) == 0
     assert next_seq(41) == 42
-
-
-def test_flags_have_names():
-    assert flag_names(0) == []
-    assert flag_names(FLAG_WATCHDOG_VENTED | FLAG_OVER_PRESSURE | FLAG_SUPPLY_LOW) == [
-        'vented by watchdog', 'over-pressure', 'supply low',
-    ]
-    assert flag_names(0x10) == ['unknown bits 0x10']
 
 
 # ---- the line framer -------------------------------------------------------------------------

@@ -28,7 +28,8 @@ from fma_gripper_driver.backends.base import (
     LinkLostError,
 )
 from fma_gripper_driver.can_bus import from_message, open_bus, to_message
-from fma_gripper_driver.can_protocol import (
+from fma_gripper_driver.chambers import CHAMBER_COUNT
+from fma_gripper_driver.protocol.can import (
     MAX_UNITS,
     PA_PER_UNIT,
     CanFormatError,
@@ -40,7 +41,6 @@ from fma_gripper_driver.can_protocol import (
     encode_setpoints,
     encode_vent,
 )
-from fma_gripper_driver.chambers import CHAMBER_COUNT
 
 
 class CanBackend(Backend):

@@ -33,7 +33,7 @@ from fma_gripper_driver.backends.base import (
     LinkLostError,
 )
 from fma_gripper_driver.chambers import CHAMBER_COUNT
-from fma_gripper_driver.serial_protocol import (
+from fma_gripper_driver.protocol.serial import (
     Ack,
     ChecksumError,
     HostMessage,

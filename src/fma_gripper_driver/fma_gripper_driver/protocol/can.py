@@ -59,7 +59,7 @@ class HostHeartbeat:
 class StateFrame:
     finger: int  # 1..3
     pressures_pa: tuple[int, int, int]
-    flags: int
+    flags: int  # the bits of fma_gripper_driver.protocol.flags
 
 
 @dataclass(frozen=True)

@@ -20,10 +20,6 @@ MAX_LINE_BYTES = 128
 SEQ_MODULO = 65536
 BOARD_MS_MODULO = 2**32
 
-FLAG_WATCHDOG_VENTED = 0x01
-FLAG_OVER_PRESSURE = 0x02
-FLAG_SUPPLY_LOW = 0x04
-
 _INTEGER = re.compile(r'-?[0-9]{1,10}')
 _HEX = re.compile(r'[0-9A-Fa-f]{1,4}')
 _CHECKSUM = re.compile(r'[0-9A-Fa-f]{2}')
@@ -137,7 +133,10 @@ class InfoReply:
 
 @dataclass(frozen=True)
 class Status:
-    """board → host: measured pressures (integer Pa) and flags, at least 20 Hz."""
+    """board → host: measured pressures (integer Pa) and flags, at least 20 Hz.
+
+    ``flags`` holds the bits of :mod:`fma_gripper_driver.protocol.flags`.
+    """
 
     board_ms: int
     pressures: tuple[int, ...]
@@ -374,21 +373,6 @@ def decode_board_line(line: bytes) -> BoardMessage:
 def next_seq(seq: int) -> int:
     """seq counts 0..65535 and wraps."""
     return (seq + 1) % SEQ_MODULO
-
-
-def flag_names(flags: int) -> list[str]:
-    """Human-readable names of the bits set in a STA flags field."""
-    names = []
-    if flags & FLAG_WATCHDOG_VENTED:
-        names.append('vented by watchdog')
-    if flags & FLAG_OVER_PRESSURE:
-        names.append('over-pressure')
-    if flags & FLAG_SUPPLY_LOW:
-        names.append('supply low')
-    unknown = flags & ~(FLAG_WATCHDOG_VENTED | FLAG_OVER_PRESSURE | FLAG_SUPPLY_LOW)
-    if unknown:
-        names.append(f'unknown bits 0x{unknown:X}')
-    return names
 
 
 def is_valid_field_text(text: str) -> bool:
