@@ -1,4 +1,9 @@
-"""Valve-board backends behind one interface (:class:`~.base.Backend`)."""
+"""Valve-board backends behind one interface (:class:`~.base.Backend`).
+
+``sim`` (an in-process board), ``serial_link`` and ``can_link`` are the links; ``factory``
+builds the one a ``backend`` parameter names; ``can_bus`` is the python-can glue the CAN link
+shares with the CAN board emulator.
+"""
 
 from fma_gripper_driver.backends.base import (
     Backend,

@@ -27,7 +27,7 @@ from fma_gripper_driver.backends.base import (
     BoardState,
     LinkLostError,
 )
-from fma_gripper_driver.can_bus import from_message, open_bus, to_message
+from fma_gripper_driver.backends.can_bus import from_message, open_bus, to_message
 from fma_gripper_driver.chambers import CHAMBER_COUNT
 from fma_gripper_driver.protocol.can import (
     MAX_UNITS,
