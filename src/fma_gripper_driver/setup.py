@@ -25,7 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'driver = fma_gripper_driver.driver_node:main',
-            'fake_valve_board = fma_gripper_driver.fake_valve_board:main',
+            'fake_valve_board = fma_gripper_driver.emulator.fake_valve_board:main',
         ],
     },
 )

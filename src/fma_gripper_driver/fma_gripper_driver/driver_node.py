@@ -34,7 +34,6 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from fma_gripper_driver.backends import BACKEND_KINDS, BackendSettings, create_backend
-from fma_gripper_driver.board_model import BoardConfig
 from fma_gripper_driver.chambers import CHAMBER_NAMES
 from fma_gripper_driver.driver_core import (
     DriverConfig,
@@ -42,6 +41,7 @@ from fma_gripper_driver.driver_core import (
     DriverDiagnostics,
     LinkState,
 )
+from fma_gripper_driver.emulator.board_model import BoardConfig
 from fma_gripper_driver.pneumatics import PneumaticConfig
 from fma_gripper_driver.protocol.flags import describe_flags
 from grasp_runtime import run_node

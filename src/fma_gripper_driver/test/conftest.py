@@ -9,9 +9,13 @@ import uuid
 
 import pytest
 
-from fma_gripper_driver.board_model import BoardConfig, BoardCore
-from fma_gripper_driver.fake_board import CanBoardEmulator, Misbehaviour, SerialBoardEmulator
-from fma_gripper_driver.fake_board_runners import CanBoardServer, PtyBoardServer
+from fma_gripper_driver.emulator.board_model import BoardConfig, BoardCore
+from fma_gripper_driver.emulator.fake_board import (
+    CanBoardEmulator,
+    Misbehaviour,
+    SerialBoardEmulator,
+)
+from fma_gripper_driver.emulator.runners import CanBoardServer, PtyBoardServer
 
 
 def _wait_until(predicate: Callable[[], object], timeout: float = 5.0, interval: float = 0.01):

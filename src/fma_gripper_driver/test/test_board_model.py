@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fma_gripper_driver.board_model import BoardConfig, BoardCore
+from fma_gripper_driver.emulator.board_model import BoardConfig, BoardCore
 from fma_gripper_driver.pneumatics import PneumaticConfig
 from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,

@@ -9,9 +9,9 @@ import pytest
 
 from fma_gripper_driver.backends.base import BackendError
 from fma_gripper_driver.backends.sim import SimBackend
-from fma_gripper_driver.board_model import BoardConfig
 from fma_gripper_driver.chambers import CHAMBER_NAMES
 from fma_gripper_driver.driver_core import DriverConfig, DriverCore, LinkState
+from fma_gripper_driver.emulator.board_model import BoardConfig
 from fma_gripper_driver.pneumatics import PneumaticConfig
 from fma_gripper_driver.protocol.flags import FLAG_WATCHDOG_VENTED
 

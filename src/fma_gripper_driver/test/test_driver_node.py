@@ -15,7 +15,7 @@ from std_srvs.srv import SetBool, Trigger
 from fma_gripper_driver.chambers import CHAMBER_NAMES
 from fma_gripper_driver.driver_core import LinkState
 from fma_gripper_driver.driver_node import ConfigurationError, DriverNode
-from fma_gripper_driver.fake_board import Misbehaviour
+from fma_gripper_driver.emulator.fake_board import Misbehaviour
 from fma_gripper_driver.protocol.serial import InfoRequest, Vent
 
 FAST = {'max_rate_pa_per_s': 1e7, 'diagnostics_rate': 10.0}

@@ -6,8 +6,12 @@ import contextlib
 
 import numpy as np
 
-from fma_gripper_driver.board_model import BoardConfig, BoardCore
-from fma_gripper_driver.fake_board import CanBoardEmulator, Misbehaviour, SerialBoardEmulator
+from fma_gripper_driver.emulator.board_model import BoardConfig, BoardCore
+from fma_gripper_driver.emulator.fake_board import (
+    CanBoardEmulator,
+    Misbehaviour,
+    SerialBoardEmulator,
+)
 from fma_gripper_driver.protocol.can import (
     CanFrame,
     StateFrame,

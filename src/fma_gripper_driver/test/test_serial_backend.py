@@ -9,7 +9,7 @@ import pytest
 
 from fma_gripper_driver.backends.base import BackendError
 from fma_gripper_driver.backends.serial_link import SerialBackend
-from fma_gripper_driver.fake_board import Misbehaviour
+from fma_gripper_driver.emulator.fake_board import Misbehaviour
 from fma_gripper_driver.protocol.serial import InfoRequest, Ping, SetPoints, Vent
 
 SETPOINTS = np.array([100_000, 0, 0, 0, 50_000, 0, 0, 0, 20_000], dtype=float)

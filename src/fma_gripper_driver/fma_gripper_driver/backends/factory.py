@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import time
 
 from fma_gripper_driver.backends.base import Backend
-from fma_gripper_driver.board_model import BoardConfig
+from fma_gripper_driver.emulator.board_model import BoardConfig
 
 BACKEND_KINDS = ('sim', 'serial', 'can')
 

@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from fma_gripper_driver.backends.base import Backend, BoardInfo, BoardState
-from fma_gripper_driver.board_model import BoardConfig, BoardCore
+from fma_gripper_driver.emulator.board_model import BoardConfig, BoardCore
 
 
 class SimBackend(Backend):

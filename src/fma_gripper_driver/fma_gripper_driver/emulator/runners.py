@@ -22,7 +22,7 @@ import tty
 import can
 
 from fma_gripper_driver.backends.can_bus import from_message, open_bus, to_message
-from fma_gripper_driver.fake_board import CanBoardEmulator, SerialBoardEmulator
+from fma_gripper_driver.emulator.fake_board import CanBoardEmulator, SerialBoardEmulator
 
 
 class PtyBoardServer:

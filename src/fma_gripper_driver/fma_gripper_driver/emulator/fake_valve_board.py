@@ -25,10 +25,14 @@ import threading
 import time
 from typing import TextIO
 
-from fma_gripper_driver.board_model import DEFAULT_FIRMWARE, BoardConfig, BoardCore
 from fma_gripper_driver.chambers import CHAMBER_NAMES, CommandError, chamber_index
-from fma_gripper_driver.fake_board import CanBoardEmulator, Misbehaviour, SerialBoardEmulator
-from fma_gripper_driver.fake_board_runners import CanBoardServer, PtyBoardServer
+from fma_gripper_driver.emulator.board_model import DEFAULT_FIRMWARE, BoardConfig, BoardCore
+from fma_gripper_driver.emulator.fake_board import (
+    CanBoardEmulator,
+    Misbehaviour,
+    SerialBoardEmulator,
+)
+from fma_gripper_driver.emulator.runners import CanBoardServer, PtyBoardServer
 from fma_gripper_driver.pneumatics import PneumaticConfig
 
 

@@ -2,7 +2,7 @@
 
 No I/O here: the serial emulator takes received bytes and returns the bytes to send, the CAN
 emulator takes frames and returns frames, each with the time passed in. The runners in
-:mod:`fma_gripper_driver.fake_board_runners` connect them to a pty or a python-can bus.
+:mod:`fma_gripper_driver.emulator.runners` connect them to a pty or a python-can bus.
 
 The emulator can misbehave on purpose, to exercise a driver: drop replies, put garbage bytes
 on the line, corrupt checksums, go silent (transmit nothing, still obey what it receives).
@@ -17,8 +17,8 @@ import random
 
 import numpy as np
 
-from fma_gripper_driver.board_model import BoardCore
 from fma_gripper_driver.chambers import CHAMBER_COUNT
+from fma_gripper_driver.emulator.board_model import BoardCore
 from fma_gripper_driver.protocol.can import (
     CHAMBERS_PER_FINGER,
     FINGERS,
