@@ -1,4 +1,4 @@
-"""Codec of the valve board's CAN protocol, version 1 (ARCHITECTURE.md).
+"""Codec of the valve board's CAN protocol, version 1 (docs/architecture.md).
 
 Classic 11-bit identifiers, little-endian, pressures as uint16 in units of 10 Pa, one frame
 per finger (chambers a, b, c). Frames are plain ``(arbitration_id, data)`` values so the codec

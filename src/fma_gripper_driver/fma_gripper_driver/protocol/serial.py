@@ -1,4 +1,4 @@
-"""Codec of the valve board's serial protocol, version 1 (ARCHITECTURE.md).
+"""Codec of the valve board's serial protocol, version 1 (docs/architecture.md).
 
 A line is ``$BODY*HH\\r\\n`` where ``HH`` is the XOR of the bytes of BODY in upper-case hex, at
 most 128 bytes a line. Host and board share this module, so the driver and the emulator can
