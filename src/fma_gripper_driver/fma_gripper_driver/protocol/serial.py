@@ -1,4 +1,4 @@
-"""Codec of the valve board's serial protocol, version 1 (ARCHITECTURE.md).
+"""Codec of the valve board's serial protocol, version 1 (docs/architecture.md).
 
 A line is ``$BODY*HH\\r\\n`` where ``HH`` is the XOR of the bytes of BODY in upper-case hex, at
 most 128 bytes a line. Host and board share this module, so the driver and the emulator can
@@ -19,10 +19,6 @@ from fma_gripper_driver.chambers import CHAMBER_COUNT
 MAX_LINE_BYTES = 128
 SEQ_MODULO = 65536
 BOARD_MS_MODULO = 2**32
-
-FLAG_WATCHDOG_VENTED = 0x01
-FLAG_OVER_PRESSURE = 0x02
-FLAG_SUPPLY_LOW = 0x04
 
 _INTEGER = re.compile(r'-?[0-9]{1,10}')
 _HEX = re.compile(r'[0-9A-Fa-f]{1,4}')
@@ -137,7 +133,10 @@ class InfoReply:
 
 @dataclass(frozen=True)
 class Status:
-    """board → host: measured pressures (integer Pa) and flags, at least 20 Hz."""
+    """board → host: measured pressures (integer Pa) and flags, at least 20 Hz.
+
+    ``flags`` holds the bits of :mod:`fma_gripper_driver.protocol.flags`.
+    """
 
     board_ms: int
     pressures: tuple[int, ...]
@@ -374,21 +373,6 @@ def decode_board_line(line: bytes) -> BoardMessage:
 def next_seq(seq: int) -> int:
     """seq counts 0..65535 and wraps."""
     return (seq + 1) % SEQ_MODULO
-
-
-def flag_names(flags: int) -> list[str]:
-    """Human-readable names of the bits set in a STA flags field."""
-    names = []
-    if flags & FLAG_WATCHDOG_VENTED:
-        names.append('vented by watchdog')
-    if flags & FLAG_OVER_PRESSURE:
-        names.append('over-pressure')
-    if flags & FLAG_SUPPLY_LOW:
-        names.append('supply low')
-    unknown = flags & ~(FLAG_WATCHDOG_VENTED | FLAG_OVER_PRESSURE | FLAG_SUPPLY_LOW)
-    if unknown:
-        names.append(f'unknown bits 0x{unknown:X}')
-    return names
 
 
 def is_valid_field_text(text: str) -> bool:
