@@ -57,7 +57,12 @@ def test_a_progress_table_stays_within_its_phase():
         ProgressTable({Stage.SETTLE: (0.8, 0.3)})
 
 
+ROS_MODULES = ('rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'diagnostic_msgs',
+               'std_srvs', 'builtin_interfaces', 'rcl_interfaces')
+
+
 def test_the_phases_package_imports_no_ros():
+    """test_purity looks at the package's top level only; the phases live one level down."""
     package = Path(phases_package.__file__).parent
     modules = sorted(package.glob('*.py'))
     assert len(modules) >= 8
@@ -68,7 +73,8 @@ def test_the_phases_package_imports_no_ros():
                 names = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom) and node.module:
                 names = [node.module]
-            assert not any(n.split('.')[0] == 'rclpy' for n in names), path.name
+            ros = {n.split('.')[0] for n in names} & set(ROS_MODULES)
+            assert not ros, f'{path.name} imports {ros}'
 
 
 # ----------------------------------------------------------------- a toy phase
