@@ -32,13 +32,14 @@ from fma_gripper_driver.backends.base import (
     BoardState,
     LinkLostError,
 )
-from fma_gripper_driver.chambers import CHAMBER_COUNT, CommandError, apply_command
+from fma_gripper_driver.chambers import CommandError, apply_command
 from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
     FLAG_SUPPLY_LOW,
     FLAG_WATCHDOG_VENTED,
 )
 from fma_gripper_driver.safety import CommandTimeout, RateLimiter, clamp_setpoints
+from grasp_common.chambers import CHAMBER_COUNT
 
 MAX_STEP_S = 0.1  # a stalled loop must not turn into one big set-point jump
 

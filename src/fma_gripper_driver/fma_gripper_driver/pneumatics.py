@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fma_gripper_driver.chambers import CHAMBER_COUNT
+from grasp_common.chambers import CHAMBER_COUNT
 
 
 @dataclass

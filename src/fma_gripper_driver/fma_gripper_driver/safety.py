@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fma_gripper_driver.chambers import CHAMBER_COUNT
+from grasp_common.chambers import CHAMBER_COUNT
 
 
 def clamp_setpoints(values: np.ndarray, max_pa: float) -> tuple[np.ndarray, int]:

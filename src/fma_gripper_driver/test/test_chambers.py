@@ -5,14 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fma_gripper_driver.chambers import (
-    CHAMBER_COUNT,
-    CHAMBER_NAMES,
-    CommandError,
-    apply_command,
-    chamber_index,
-    validate_command,
-)
+from fma_gripper_driver.chambers import CommandError, apply_command, chamber_index, validate_command
+from grasp_common.chambers import CHAMBER_COUNT, CHAMBER_NAMES
 
 
 def test_names_are_the_wire_order_of_architecture_md():

@@ -12,11 +12,11 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from fma_gripper_driver.chambers import CHAMBER_NAMES
 from fma_gripper_driver.driver_core import LinkState
 from fma_gripper_driver.driver_node import ConfigurationError, DriverNode
 from fma_gripper_driver.emulator.fake_board import Misbehaviour
 from fma_gripper_driver.protocol.serial import InfoRequest, Vent
+from grasp_common.chambers import CHAMBER_NAMES
 
 FAST = {'max_rate_pa_per_s': 1e7, 'diagnostics_rate': 10.0}
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from grasp_supervisor.chambers import CHAMBER_INDEX, FINGERS, finger_of
+from grasp_common.chambers import CHAMBER_INDEX, FINGER_NAMES, finger_of
 
 TASKS: tuple[str, ...] = ('calibrate', 'touch', 'grasp', 'extract')
 
@@ -212,8 +212,8 @@ def _task_errors(tasks: tuple[str, ...]) -> list[str]:
 
 def _finger_errors(task: str, fingers: tuple[str, ...], target: str,
                    chambers: tuple[str, ...]) -> list[str]:
-    errors = [f'{task}: unknown finger {f!r} (fingers are {", ".join(FINGERS)})'
-              for f in fingers if f not in FINGERS]
+    errors = [f'{task}: unknown finger {f!r} (fingers are {", ".join(FINGER_NAMES)})'
+              for f in fingers if f not in FINGER_NAMES]
     if not target or target in fingers:
         errors.append(f'{task}.target must name an object other than the fingers (got {target!r})')
     unknown = [c for c in chambers if c not in CHAMBER_INDEX]
@@ -223,7 +223,7 @@ def _finger_errors(task: str, fingers: tuple[str, ...], target: str,
     if foreign:
         errors.append(f'{task}.chambers {foreign} belong to no finger of {task} {list(fingers)}')
     for finger in fingers:
-        if finger in FINGERS and not any(finger_of(c) == finger for c in known):
+        if finger in FINGER_NAMES and not any(finger_of(c) == finger for c in known):
             errors.append(
                 f'{task}.chambers has no chamber of {finger}: the fallback chamber map needs one'
             )

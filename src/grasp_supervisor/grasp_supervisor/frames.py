@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grasp_supervisor.observation import Contact, pair_key
+from grasp_common.contact_pairs import pair_key
+from grasp_supervisor.observation import Contact
 
 
 @dataclass

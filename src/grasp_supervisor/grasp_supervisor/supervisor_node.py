@@ -34,10 +34,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
+from grasp_common.chambers import CHAMBER_NAMES
 from grasp_common.polygons import as_polygon
 from grasp_common.stamps import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
 from grasp_runtime import run_node
-from grasp_supervisor.chambers import CHAMBERS
 from grasp_supervisor.frames import Frame, FrameAssembler
 from grasp_supervisor.observation import ERROR, Contact, Health, Observation, parse_pair
 from grasp_supervisor.parameters import PARAMETERS, SPECS, build_config, config_errors
@@ -245,7 +245,7 @@ class SupervisorNode(Node):
                                      f'{len(msg.effort)} efforts')
             return
         pressures = {n: float(p) for n, p in zip(msg.name, msg.effort, strict=True)
-                     if n in CHAMBERS and math.isfinite(p)}
+                     if n in CHAMBER_NAMES and math.isfinite(p)}
         if pressures:
             self._pressures = pressures
 
@@ -356,7 +356,7 @@ class SupervisorNode(Node):
                 self.get_logger().info(text)
         stamp = ns_to_stamp(command.stamp_ns)
         if command.setpoints is not None:
-            msg = JointState(name=list(CHAMBERS), effort=[float(p) for p in command.setpoints])
+            msg = JointState(name=list(CHAMBER_NAMES), effort=[float(p) for p in command.setpoints])
             msg.header.stamp = stamp
             self._command_pub.publish(msg)
             self._last_command = msg
@@ -404,7 +404,7 @@ class SupervisorNode(Node):
         """Leave nothing inflated: a supervisor that stops commanding vents first."""
         if self.logic.commanding:
             try:
-                msg = JointState(name=list(CHAMBERS), effort=[0.0] * len(CHAMBERS))
+                msg = JointState(name=list(CHAMBER_NAMES), effort=[0.0] * len(CHAMBER_NAMES))
                 msg.header.stamp = self.get_clock().now().to_msg()
                 self._command_pub.publish(msg)
             except Exception:  # shutting down: the driver's watchdog vents

@@ -16,8 +16,9 @@ import math
 import numpy as np
 import pytest
 
-from grasp_supervisor.chambers import CHAMBER_INDEX, CHAMBERS
-from grasp_supervisor.observation import OK, Contact, Health, Observation, pair_key
+from grasp_common.chambers import CHAMBER_INDEX, CHAMBER_NAMES
+from grasp_common.contact_pairs import pair_key
+from grasp_supervisor.observation import OK, Contact, Health, Observation
 from grasp_supervisor.parameters import build_config
 from grasp_supervisor.phases import Command, Phase
 from grasp_supervisor.supervisor import Supervisor
@@ -69,8 +70,8 @@ class World:
     hold_pa: float = 0.0
     px_per_m: float = 2000.0
     tau_s: float = 0.0  # pressure lag
-    pressures: np.ndarray = field(default_factory=lambda: np.zeros(len(CHAMBERS)))
-    setpoints: np.ndarray = field(default_factory=lambda: np.zeros(len(CHAMBERS)))
+    pressures: np.ndarray = field(default_factory=lambda: np.zeros(len(CHAMBER_NAMES)))
+    setpoints: np.ndarray = field(default_factory=lambda: np.zeros(len(CHAMBER_NAMES)))
     z_m: float = 0.0
     frame: int = 0
     vents: int = 0
@@ -86,8 +87,8 @@ class World:
             self.z_m = command.z_m
         if command.vent:
             self.vents += 1
-            self.setpoints = np.zeros(len(CHAMBERS))
-            self.pressures = np.zeros(len(CHAMBERS))
+            self.setpoints = np.zeros(len(CHAMBER_NAMES))
+            self.pressures = np.zeros(len(CHAMBER_NAMES))
 
     def _advance_pressures(self) -> None:
         if self.tau_s <= 0:
@@ -161,7 +162,7 @@ class World:
             snakes=snakes,
             contacts=pairs,
             statuses=statuses if statuses is not None else {n: Health(OK) for n in everything},
-            pressures={c: float(p) for c, p in zip(CHAMBERS, self.pressures, strict=True)},
+            pressures={c: float(p) for c, p in zip(CHAMBER_NAMES, self.pressures, strict=True)},
             driver_fault=driver_fault,
         )
         self.frame += 1

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from grasp_common.contact_pairs import pair_key
 from grasp_supervisor.frames import FrameAssembler
-from grasp_supervisor.observation import Contact, pair_key, parse_pair
+from grasp_supervisor.observation import Contact, parse_pair
 
 POLY = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
 PAIRS = [('finger1', 'block')]

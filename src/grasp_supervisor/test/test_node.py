@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from grasp_supervisor.chambers import CHAMBERS
+from grasp_common.chambers import CHAMBER_NAMES
 from grasp_supervisor.supervisor_node import (
     PHASE_QOS,
     SupervisorNode,
@@ -82,7 +82,8 @@ class ScriptedInputs:
     def publish(self, obs) -> None:
         stamp = ns_to_stamp(obs.stamp_ns)
         self.publish_status(obs.stamp_ns, {n: DiagnosticStatus.OK for n in obs.snakes})
-        state = JointState(name=list(CHAMBERS), effort=[obs.pressures[c] for c in CHAMBERS])
+        state = JointState(name=list(CHAMBER_NAMES),
+                           effort=[obs.pressures[c] for c in CHAMBER_NAMES])
         state.header.stamp = stamp
         self.state.publish(state)
         for name, polygon in obs.snakes.items():
@@ -130,7 +131,7 @@ def test_closed_loop_touch_autostarts_and_stamps_every_command(ros_graph, world_
     assert _phases(phases) == ['idle', 'calibrate', 'touch', 'done']
     assert commands.messages, 'no command was published'
     for msg in commands.messages:
-        assert list(msg.name) == list(CHAMBERS)
+        assert list(msg.name) == list(CHAMBER_NAMES)
         assert stamp_to_ns(msg.header.stamp) in published  # the causing frame's stamp
     efforts = [msg.effort[0] for msg in commands.messages]
     assert max(efforts) > 10000.0  # finger1_a was ramped (calibration found it)
@@ -160,7 +161,7 @@ def test_phase_is_latched_and_start_abort_vent(ros_graph):
     late.wait_for(1, predicate=lambda m: m.data == 'aborted')
     assert vent.wait(5.0) and vent.calls == 1
     zero = commands.wait_for(1, predicate=lambda m: not any(m.effort))
-    assert list(zero[-1].name) == list(CHAMBERS)
+    assert list(zero[-1].name) == list(CHAMBER_NAMES)
     # a subscriber joining now sees the phase the supervisor is in: aborted
     latest = ros_graph.record(String, 'supervisor/phase', PHASE_QOS)
     assert latest.wait_for(1, timeout=10.0)[-1].data == 'aborted'
@@ -264,7 +265,7 @@ def test_malformed_input_is_ignored_without_a_crash(ros_graph, world_kit):
     inputs.contacts.publish(bad_contacts)
     nan_contacts = JointState(name=['finger1|block', 'nonsense'], position=[float('nan'), 2.0])
     inputs.contacts.publish(nan_contacts)
-    inputs.state.publish(JointState(name=list(CHAMBERS), effort=[1.0, 2.0]))
+    inputs.state.publish(JointState(name=list(CHAMBER_NAMES), effort=[1.0, 2.0]))
     odd_level = DiagnosticArray(status=[DiagnosticStatus(level=b'\x07', name='driver: x')])
     inputs.diagnostics.publish(odd_level)
     time.sleep(0.5)

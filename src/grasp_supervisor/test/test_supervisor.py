@@ -11,7 +11,8 @@ import itertools
 import numpy as np
 import pytest
 
-from grasp_supervisor.observation import ERROR, OK, WARN, Contact, Health, pair_key
+from grasp_common.contact_pairs import pair_key
+from grasp_supervisor.observation import ERROR, OK, WARN, Contact, Health
 from grasp_supervisor.phases import Phase
 
 TOUCH = ['calibrate', 'touch']

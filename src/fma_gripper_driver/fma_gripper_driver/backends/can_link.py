@@ -28,7 +28,6 @@ from fma_gripper_driver.backends.base import (
     LinkLostError,
 )
 from fma_gripper_driver.backends.can_bus import from_message, open_bus, to_message
-from fma_gripper_driver.chambers import CHAMBER_COUNT
 from fma_gripper_driver.protocol.can import (
     MAX_UNITS,
     PA_PER_UNIT,
@@ -41,6 +40,7 @@ from fma_gripper_driver.protocol.can import (
     encode_setpoints,
     encode_vent,
 )
+from grasp_common.chambers import CHAMBER_COUNT
 
 
 class CanBackend(Backend):

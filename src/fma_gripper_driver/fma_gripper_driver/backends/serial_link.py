@@ -32,7 +32,6 @@ from fma_gripper_driver.backends.base import (
     BoardState,
     LinkLostError,
 )
-from fma_gripper_driver.chambers import CHAMBER_COUNT
 from fma_gripper_driver.protocol.serial import (
     Ack,
     ChecksumError,
@@ -52,6 +51,7 @@ from fma_gripper_driver.protocol.serial import (
     encode,
     next_seq,
 )
+from grasp_common.chambers import CHAMBER_COUNT
 
 READ_TIMEOUT_S = 0.02
 WRITE_TIMEOUT_S = 0.5

@@ -9,6 +9,7 @@ import numpy as np
 
 from fma_gripper_driver.backends.base import Backend, BoardInfo, BoardState
 from fma_gripper_driver.emulator.board_model import BoardConfig, BoardCore
+from grasp_common.chambers import CHAMBER_COUNT
 
 
 class SimBackend(Backend):
@@ -43,7 +44,7 @@ class SimBackend(Backend):
         self._last_sent = None
         self.counters.connects += 1
         self.board.feed_watchdog(self.clock())
-        return BoardInfo('sim', 9, float(self.config.max_setpoint_pa))
+        return BoardInfo('sim', CHAMBER_COUNT, float(self.config.max_setpoint_pa))
 
     def close(self) -> None:
         self._connected = False
@@ -59,7 +60,7 @@ class SimBackend(Backend):
 
     def vent(self, timeout: float) -> bool:
         self.board.vent(self.clock())
-        self._last_sent = np.zeros(9)
+        self._last_sent = np.zeros(CHAMBER_COUNT)
         self.counters.tx_messages += 1
         return True
 

@@ -13,7 +13,6 @@ import threading
 
 import numpy as np
 
-from fma_gripper_driver.chambers import CHAMBER_COUNT
 from fma_gripper_driver.pneumatics import ChamberBank, PneumaticConfig
 from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
@@ -21,6 +20,7 @@ from fma_gripper_driver.protocol.flags import (
     FLAG_WATCHDOG_VENTED,
 )
 from fma_gripper_driver.protocol.serial import BOARD_MS_MODULO
+from grasp_common.chambers import CHAMBER_COUNT
 
 DEFAULT_FIRMWARE = 'fma-emu-1.0'
 

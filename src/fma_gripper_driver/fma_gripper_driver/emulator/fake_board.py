@@ -17,11 +17,8 @@ import random
 
 import numpy as np
 
-from fma_gripper_driver.chambers import CHAMBER_COUNT
 from fma_gripper_driver.emulator.board_model import BoardCore
 from fma_gripper_driver.protocol.can import (
-    CHAMBERS_PER_FINGER,
-    FINGERS,
     CanFormatError,
     CanFrame,
     HostHeartbeat,
@@ -48,6 +45,7 @@ from fma_gripper_driver.protocol.serial import (
     decode_host_line,
     encode,
 )
+from grasp_common.chambers import CHAMBER_COUNT, CHAMBERS_PER_FINGER, FINGER_COUNT
 
 GARBAGE_ALPHABET = bytes(range(256))
 
@@ -222,7 +220,7 @@ class CanBoardEmulator:
         self._next_state = 0.0
         self._next_heartbeat = 0.0
         self._heartbeat_seq = 0
-        self._last_seq: list[int | None] = [None] * FINGERS
+        self._last_seq: list[int | None] = [None] * FINGER_COUNT
 
     def receive(self, frame: CanFrame, now: float) -> None:
         self.core.advance(now)  # a trip due before this frame happens first
@@ -261,7 +259,7 @@ class CanBoardEmulator:
             self._next_state = max(self._next_state + self.state_period_s, now)
             pressures = self.core.pressures(now)
             flags = self.core.flags()
-            for finger in range(1, FINGERS + 1):
+            for finger in range(1, FINGER_COUNT + 1):
                 start = (finger - 1) * CHAMBERS_PER_FINGER
                 frames.append(
                     encode_state(finger, pressures[start : start + CHAMBERS_PER_FINGER], flags)

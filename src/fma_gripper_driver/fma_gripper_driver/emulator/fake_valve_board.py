@@ -25,7 +25,7 @@ import threading
 import time
 from typing import TextIO
 
-from fma_gripper_driver.chambers import CHAMBER_NAMES, CommandError, chamber_index
+from fma_gripper_driver.chambers import CommandError, chamber_index
 from fma_gripper_driver.emulator.board_model import DEFAULT_FIRMWARE, BoardConfig, BoardCore
 from fma_gripper_driver.emulator.fake_board import (
     CanBoardEmulator,
@@ -34,6 +34,7 @@ from fma_gripper_driver.emulator.fake_board import (
 )
 from fma_gripper_driver.emulator.runners import CanBoardServer, PtyBoardServer
 from fma_gripper_driver.pneumatics import PneumaticConfig
+from grasp_common.chambers import CHAMBER_NAMES
 
 
 def _probability(text: str) -> float:

@@ -13,8 +13,7 @@ import struct
 
 import numpy as np
 
-from grasp_common.chambers import CHAMBER_COUNT, CHAMBERS_PER_FINGER
-from grasp_common.chambers import FINGER_COUNT as FINGERS
+from grasp_common.chambers import CHAMBER_COUNT, CHAMBERS_PER_FINGER, FINGER_COUNT
 
 PA_PER_UNIT = 10
 MAX_UNITS = 0xFFFF
@@ -88,8 +87,8 @@ def saturate_units(pressure_pa: float) -> int:
 
 
 def _check_finger(finger: int) -> None:
-    if not 1 <= finger <= FINGERS:
-        raise ValueError(f'finger {finger} outside 1..{FINGERS}')
+    if not 1 <= finger <= FINGER_COUNT:
+        raise ValueError(f'finger {finger} outside 1..{FINGER_COUNT}')
 
 
 def encode_setpoints(pressures_pa: Sequence[float], seq: int) -> list[CanFrame]:
@@ -97,7 +96,7 @@ def encode_setpoints(pressures_pa: Sequence[float], seq: int) -> list[CanFrame]:
     if len(pressures_pa) != CHAMBER_COUNT:
         raise ValueError(f'need {CHAMBER_COUNT} set-points, got {len(pressures_pa)}')
     frames = []
-    for finger in range(1, FINGERS + 1):
+    for finger in range(1, FINGER_COUNT + 1):
         chunk = pressures_pa[(finger - 1) * CHAMBERS_PER_FINGER : finger * CHAMBERS_PER_FINGER]
         units = [pa_to_units(p) for p in chunk]
         frames.append(
@@ -146,7 +145,7 @@ def _single_byte(frame: CanFrame) -> int:
 def decode_host_frame(frame: CanFrame) -> HostFrame | None:
     """What a board receives; ``None`` for identifiers that are not ours (shared bus)."""
     arbitration_id = frame.arbitration_id
-    if SETPOINT_BASE_ID + 1 <= arbitration_id <= SETPOINT_BASE_ID + FINGERS:
+    if SETPOINT_BASE_ID + 1 <= arbitration_id <= SETPOINT_BASE_ID + FINGER_COUNT:
         pressures, seq = _unpack_triple(frame)
         return SetPointFrame(arbitration_id - SETPOINT_BASE_ID, pressures, seq)
     if arbitration_id == VENT_ID:
@@ -159,7 +158,7 @@ def decode_host_frame(frame: CanFrame) -> HostFrame | None:
 def decode_board_frame(frame: CanFrame) -> BoardFrame | None:
     """What the host receives; ``None`` for identifiers that are not ours."""
     arbitration_id = frame.arbitration_id
-    if STATE_BASE_ID + 1 <= arbitration_id <= STATE_BASE_ID + FINGERS:
+    if STATE_BASE_ID + 1 <= arbitration_id <= STATE_BASE_ID + FINGER_COUNT:
         pressures, flags = _unpack_triple(frame)
         return StateFrame(arbitration_id - STATE_BASE_ID, pressures, flags)
     if arbitration_id == BOARD_HEARTBEAT_ID:
@@ -176,12 +175,12 @@ class StateAssembler:
 
     def __init__(self) -> None:
         self._pressures = np.zeros(CHAMBER_COUNT)
-        self._flags = [0] * FINGERS
-        self._seen = [False] * FINGERS
+        self._flags = [0] * FINGER_COUNT
+        self._seen = [False] * FINGER_COUNT
 
     def reset(self) -> None:
-        self._seen = [False] * FINGERS
-        self._flags = [0] * FINGERS
+        self._seen = [False] * FINGER_COUNT
+        self._flags = [0] * FINGER_COUNT
 
     def add(self, frame: StateFrame) -> bool:
         """Store one finger's frame; return whether a complete reading is now available."""

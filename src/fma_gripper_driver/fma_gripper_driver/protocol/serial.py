@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import enum
 import re
 
-from fma_gripper_driver.chambers import CHAMBER_COUNT
+from grasp_common.chambers import CHAMBER_COUNT
 
 MAX_LINE_BYTES = 128
 SEQ_MODULO = 65536
