@@ -4,7 +4,7 @@
     source tools/env.sh && python bench/colour_spaces.py --data DIR [--sequences a b ...]
 
 DIR is in the DAVIS layout (as for real_video.py). For each colour space and bin count, the
-histogram appearance (``grasp_vision_snakes.appearance``, its own code with its two module
+histogram appearance (``grasp_vision_snakes.algorithm.appearance``, its own code with its two module
 settings, ``BINS`` and ``to_model_space``, swapped for the run) learns from the first frame's
 mask, and on frames 5 and 15 the pixels with P(object | colour) > ½ are compared with the true
 mask in a box 40 px around it (IoU). Printed: per sequence and the mean. The tracker uses the
@@ -21,8 +21,8 @@ import sys
 import cv2
 import numpy as np
 
-from grasp_vision_snakes import appearance
-from grasp_vision_snakes.segmentation_scores import polygon_from_mask
+from grasp_vision_snakes.algorithm import appearance
+from grasp_vision_snakes.algorithm.segmentation_scores import polygon_from_mask
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 

@@ -53,13 +53,13 @@ from plain_greedy_snake import PlainGreedySnake  # noqa: E402
 
 from grasp_common.polygons import object_on_left  # noqa: E402
 from grasp_testing import synthetic_images as synthetic  # noqa: E402
-from grasp_vision_snakes import segmentation_scores  # noqa: E402
-from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range  # noqa: E402
-from grasp_vision_snakes.energies import window_offsets  # noqa: E402
-from grasp_vision_snakes.features import Region, compute_feature_maps  # noqa: E402
-from grasp_vision_snakes.geometry import resample_evenly  # noqa: E402
-from grasp_vision_snakes.greedy import SnakeBatch, greedy_step  # noqa: E402
-from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters  # noqa: E402
+from grasp_vision_snakes.algorithm import segmentation_scores  # noqa: E402
+from grasp_vision_snakes.algorithm.colour_model import HsvRange, learn_hsv_range  # noqa: E402
+from grasp_vision_snakes.algorithm.energies import window_offsets  # noqa: E402
+from grasp_vision_snakes.algorithm.features import Region, compute_feature_maps  # noqa: E402
+from grasp_vision_snakes.algorithm.geometry import resample_evenly  # noqa: E402
+from grasp_vision_snakes.algorithm.greedy import SnakeBatch, greedy_step  # noqa: E402
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackerParameters  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / 'out'
 NOISE_SIGMA = 6.0  # grey levels per channel

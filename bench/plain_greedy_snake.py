@@ -1,7 +1,7 @@
 """The paper's greedy snake done the plain way: a Python loop, one point at a time.
 
-The reference the vectorised tracker (``grasp_vision_snakes.greedy``) is measured against in
-``bench/compare_peers.py``. It computes the same energy with the same definitions and the
+The reference the vectorised tracker (``grasp_vision_snakes.algorithm.greedy``) is measured
+against in ``bench/compare_peers.py``. It computes the same energy with the same definitions and the
 same normalisation (docs/snake_algorithm.md): for each control point in turn, for each of its
 ``window`` × ``window`` positions,
 
@@ -46,11 +46,11 @@ import math
 import numpy as np
 
 from grasp_common.polygons import object_on_left
-from grasp_vision_snakes.colour_model import HsvRange
-from grasp_vision_snakes.energies import window_offsets
-from grasp_vision_snakes.features import Region, compute_feature_maps
-from grasp_vision_snakes.geometry import remove_folds, resample
-from grasp_vision_snakes.greedy import GreedyParameters
+from grasp_vision_snakes.algorithm.colour_model import HsvRange
+from grasp_vision_snakes.algorithm.energies import window_offsets
+from grasp_vision_snakes.algorithm.features import Region, compute_feature_maps
+from grasp_vision_snakes.algorithm.geometry import remove_folds, resample
+from grasp_vision_snakes.algorithm.greedy import GreedyParameters
 
 
 def _turn_cos(ax: float, ay: float, bx: float, by: float) -> float:

@@ -53,16 +53,16 @@ import time  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from grasp_vision_snakes.features import Region  # noqa: E402
-from grasp_vision_snakes.segmentation_scores import (  # noqa: E402
+from grasp_vision_snakes.algorithm.features import Region  # noqa: E402
+from grasp_vision_snakes.algorithm.segmentation_scores import (  # noqa: E402
     contour_accuracy,
     polygon_from_mask,
     polygon_to_mask,
     region_similarity,
     sequence_mean,
 )
-from grasp_vision_snakes.track_status import TrackLevel  # noqa: E402
-from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters  # noqa: E402
+from grasp_vision_snakes.algorithm.track_status import TrackLevel  # noqa: E402
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackerParameters  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / 'out'
 METHODS = ('tracker', 'hsv_box', 'still', 'skimage')

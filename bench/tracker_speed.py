@@ -33,7 +33,7 @@ import time  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters  # noqa: E402
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackerParameters  # noqa: E402
 
 # Ten hues 36° apart (OpenCV hue 0, 18, ..., 162), saturated: neighbouring discs never share
 # a colour range (each snake's range is learned inside its initial contour).

@@ -31,8 +31,8 @@ import compare_peers  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from grasp_vision_snakes import features, greedy, tracker  # noqa: E402
-from grasp_vision_snakes.energies import window_offsets  # noqa: E402
+from grasp_vision_snakes.algorithm import features, greedy, tracker  # noqa: E402
+from grasp_vision_snakes.algorithm.energies import window_offsets  # noqa: E402
 
 STAGES = (
     # (label, owner, attribute): the function of ``owner`` timed as stage ``label``

@@ -32,7 +32,7 @@ import numpy as np
 from grasp_bringup.bag_data import RunData
 from grasp_common.collision import outline_distance
 from grasp_common.polygons import points_in_polygon
-from grasp_vision_snakes.segmentation_scores import boundary_distances, iou
+from grasp_vision_snakes.algorithm.segmentation_scores import boundary_distances, iou
 
 TERMINAL = ('done', 'failed', 'aborted')
 NOT_TASKS = ('idle', *TERMINAL)

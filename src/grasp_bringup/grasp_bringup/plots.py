@@ -14,9 +14,9 @@ import numpy as np
 
 from grasp_bringup.bag_data import RunData
 from grasp_bringup.figures import Segment, true_distances
+from grasp_vision_snakes.algorithm.track_status import TrackLevel
+from grasp_vision_snakes.algorithm.tracker import ObjectResult
 from grasp_vision_snakes.debug_image import draw_snakes
-from grasp_vision_snakes.track_status import TrackLevel
-from grasp_vision_snakes.tracker import ObjectResult
 
 PHASE_COLOURS = {
     'idle': '#d9d9d9', 'calibrate': '#9ecae1', 'touch': '#a1d99b', 'grasp': '#fdd0a2',

@@ -11,7 +11,7 @@ pixel gets the share of its area that the object covers (estimated on a ``supers
 ``supersample`` sub-pixel grid), so the edge lies where the outline says to a small fraction
 of a pixel. Optional Gaussian noise is added per channel, deterministic for a given ``seed``.
 
-How well a snake matches these outlines is :mod:`grasp_vision_snakes.segmentation_scores`
+How well a snake matches these outlines is :mod:`grasp_vision_snakes.algorithm.segmentation_scores`
 (:func:`iou`, :func:`mean_boundary_distance`). Pure numpy and OpenCV, no ROS.
 """
 

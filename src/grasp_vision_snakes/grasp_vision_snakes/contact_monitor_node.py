@@ -3,7 +3,7 @@
 Subscribes ``snakes/<object>`` for every object of the configured pairs and publishes, per
 image stamp, one sensor_msgs/JointState: ``name`` "a|b", ``position`` the distance in px
 (0 when touching or overlapping), ``velocity`` its rate in px/s (negative when closing),
-stamped like the image. The logic is :class:`grasp_vision_snakes.contacts.ContactMonitor`.
+stamped like the image. The logic is :class:`grasp_vision_snakes.algorithm.contacts.ContactMonitor`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from std_msgs.msg import Header
 from grasp_common.polygons import InvalidPolygonError
 from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import run_node
-from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.messages import contacts_message, polygon_points
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

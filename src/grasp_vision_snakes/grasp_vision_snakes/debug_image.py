@@ -5,8 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from grasp_vision_snakes.track_status import TrackLevel
-from grasp_vision_snakes.tracker import ObjectResult
+from grasp_vision_snakes.algorithm.track_status import TrackLevel
+from grasp_vision_snakes.algorithm.tracker import ObjectResult
 
 _PALETTE = [(255, 255, 255), (255, 255, 0), (0, 255, 255), (255, 0, 255), (255, 128, 0),
             (128, 255, 0), (0, 128, 255)]

@@ -12,9 +12,9 @@ from sensor_msgs.msg import CompressedImage, Image, JointState
 from std_msgs.msg import Header
 
 from grasp_common.polygons import Points, as_polygon
-from grasp_vision_snakes.contacts import ContactFrame
+from grasp_vision_snakes.algorithm.contacts import ContactFrame
+from grasp_vision_snakes.algorithm.tracker import ObjectResult
 from grasp_vision_snakes.image_codec import ImageDecodeError, compressed_to_rgb, image_to_rgb
-from grasp_vision_snakes.tracker import ObjectResult
 
 STATUS_PREFIX = 'snake_tracker/'
 

@@ -14,10 +14,10 @@ from typing import Any
 
 from grasp_common.contact_pairs import valid_object_name
 from grasp_common.polygons import as_polygon
-from grasp_vision_snakes.colour_model import HsvRange
-from grasp_vision_snakes.greedy import GreedyParameters
-from grasp_vision_snakes.track_status import LossThresholds
-from grasp_vision_snakes.tracker import APPEARANCES, ObjectSpec, TrackerParameters
+from grasp_vision_snakes.algorithm.colour_model import HsvRange
+from grasp_vision_snakes.algorithm.greedy import GreedyParameters
+from grasp_vision_snakes.algorithm.track_status import LossThresholds
+from grasp_vision_snakes.algorithm.tracker import APPEARANCES, ObjectSpec, TrackerParameters
 
 #: What ``<object>.appearance`` may be.
 APPEARANCE_CHOICES = ('auto', *APPEARANCES)

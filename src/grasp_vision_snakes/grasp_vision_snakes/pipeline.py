@@ -15,6 +15,12 @@ from geometry_msgs.msg import PolygonStamped
 import numpy as np
 from sensor_msgs.msg import CompressedImage, Image
 
+from grasp_vision_snakes.algorithm.tracker import (
+    ObjectResult,
+    ObjectSpec,
+    SnakeTracker,
+    TrackerParameters,
+)
 from grasp_vision_snakes.debug_image import draw_snakes
 from grasp_vision_snakes.messages import (
     image_message_to_rgb,
@@ -22,7 +28,6 @@ from grasp_vision_snakes.messages import (
     rgb_image_message,
     status_message,
 )
-from grasp_vision_snakes.tracker import ObjectResult, ObjectSpec, SnakeTracker, TrackerParameters
 
 
 @dataclass

@@ -27,12 +27,12 @@ from grasp_bags.reader import BagReader
 from grasp_bags.records import BagError
 from grasp_bags.writer import BagWriter
 from grasp_common.stamps import stamp_to_ns
-from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.algorithm.track_status import TrackLevel
 from grasp_vision_snakes.image_codec import ImageDecodeError
 from grasp_vision_snakes.messages import contacts_message
 from grasp_vision_snakes.parameters import SPEC_BY_NAME, object_spec, tracker_parameters
 from grasp_vision_snakes.pipeline import TrackingPipeline
-from grasp_vision_snakes.track_status import TrackLevel
 
 NODE_ONLY_PARAMETERS = {'objects', 'image_transport', 'publish_debug_image'}
 IMAGE_TYPES = {'sensor_msgs/msg/Image': Image, 'sensor_msgs/msg/CompressedImage': CompressedImage}

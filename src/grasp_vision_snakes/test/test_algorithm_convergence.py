@@ -20,9 +20,13 @@ from grasp_testing.synthetic_images import (
     ellipse_outline,
     square_outline,
 )
-from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range
-from grasp_vision_snakes.segmentation_scores import boundary_distances, iou, mean_boundary_distance
-from grasp_vision_snakes.tracker import (
+from grasp_vision_snakes.algorithm.colour_model import HsvRange, learn_hsv_range
+from grasp_vision_snakes.algorithm.segmentation_scores import (
+    boundary_distances,
+    iou,
+    mean_boundary_distance,
+)
+from grasp_vision_snakes.algorithm.tracker import (
     ObjectSpec,
     SnakeTracker,
     TrackerParameters,

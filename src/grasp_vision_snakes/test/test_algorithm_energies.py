@@ -12,7 +12,7 @@ import pytest
 
 from grasp_common.polygons import points_in_polygon, signed_area
 from grasp_testing.synthetic_images import disc_outline, l_shape_outline
-from grasp_vision_snakes.energies import (
+from grasp_vision_snakes.algorithm.energies import (
     EDGE,
     INSIDE,
     OUTSIDE,
@@ -26,7 +26,7 @@ from grasp_vision_snakes.energies import (
     normalise_window,
     window_offsets,
 )
-from grasp_vision_snakes.features import edge_strength
+from grasp_vision_snakes.algorithm.features import edge_strength
 
 
 def vectors_for(candidates, prev, nxt):

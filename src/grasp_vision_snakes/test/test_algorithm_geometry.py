@@ -15,7 +15,7 @@ from grasp_common.polygons import (
     signed_area,
 )
 from grasp_testing.synthetic_images import disc_outline
-from grasp_vision_snakes.geometry import (
+from grasp_vision_snakes.algorithm.geometry import (
     remove_folds,
     resample,
     resample_evenly,
@@ -23,7 +23,7 @@ from grasp_vision_snakes.geometry import (
     self_intersecting_segments,
     split_curved_segments,
 )
-from grasp_vision_snakes.segmentation_scores import boundary_distances
+from grasp_vision_snakes.algorithm.segmentation_scores import boundary_distances
 
 SQUARE = np.array([[0, 0], [0, 10], [10, 10], [10, 0]], float)  # the tracker's winding
 

@@ -14,8 +14,8 @@ import itertools
 import numpy as np
 
 from grasp_testing.synthetic_images import disc_outline, draw_disc, ellipse_outline
-from grasp_vision_snakes.segmentation_scores import iou
-from grasp_vision_snakes.tracker import (
+from grasp_vision_snakes.algorithm.segmentation_scores import iou
+from grasp_vision_snakes.algorithm.tracker import (
     ObjectSpec,
     SnakeTracker,
     TrackerParameters,

@@ -1,4 +1,4 @@
-"""Sub-pixel outline (grasp_vision_snakes.subpixel) on exact-coverage synthetic images.
+"""Sub-pixel outline (grasp_vision_snakes.algorithm.subpixel) on exact-coverage synthetic images.
 
 The images give every pixel the share of its area the object covers, as a camera does, so
 the true outline is known to a small fraction of a pixel: the refined points must land on it,
@@ -17,9 +17,12 @@ import pytest
 from grasp_common.collision import outline_distance
 from grasp_common.polygons import object_on_left
 from grasp_testing.synthetic_images import coverage, disc_outline, draw_disc
-from grasp_vision_snakes.segmentation_scores import boundary_distances, mean_boundary_distance
-from grasp_vision_snakes.subpixel import refine_outline
-from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters
+from grasp_vision_snakes.algorithm.segmentation_scores import (
+    boundary_distances,
+    mean_boundary_distance,
+)
+from grasp_vision_snakes.algorithm.subpixel import refine_outline
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackerParameters
 
 #: The paper's object model, which these tests are about (the default would pick the
 #: histogram appearance for an object given by a polygon alone).

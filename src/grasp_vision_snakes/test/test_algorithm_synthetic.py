@@ -18,7 +18,11 @@ from grasp_testing.synthetic_images import (
     render,
     square_outline,
 )
-from grasp_vision_snakes.segmentation_scores import boundary_distances, iou, mean_boundary_distance
+from grasp_vision_snakes.algorithm.segmentation_scores import (
+    boundary_distances,
+    iou,
+    mean_boundary_distance,
+)
 
 
 def box(x0, y0, x1, y1):

@@ -18,11 +18,11 @@ from grasp_testing.synthetic_images import (
     render,
     square_outline,
 )
-from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range
-from grasp_vision_snakes.geometry import segment_lengths
-from grasp_vision_snakes.initialisation import polygon_from_colour
-from grasp_vision_snakes.segmentation_scores import iou, mean_boundary_distance
-from grasp_vision_snakes.tracker import (
+from grasp_vision_snakes.algorithm.colour_model import HsvRange, learn_hsv_range
+from grasp_vision_snakes.algorithm.geometry import segment_lengths
+from grasp_vision_snakes.algorithm.initialisation import polygon_from_colour
+from grasp_vision_snakes.algorithm.segmentation_scores import iou, mean_boundary_distance
+from grasp_vision_snakes.algorithm.tracker import (
     ObjectSpec,
     SnakeTracker,
     TrackerParameters,

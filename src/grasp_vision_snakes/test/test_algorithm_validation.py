@@ -11,23 +11,23 @@ import pytest
 
 from grasp_common.polygons import signed_area
 from grasp_testing.synthetic_images import disc_outline, draw_l_shape, ellipse_outline
-from grasp_vision_snakes import tracker as tracker_module
-from grasp_vision_snakes.colour_model import learn_hsv_range
-from grasp_vision_snakes.features import Region, compute_feature_maps
-from grasp_vision_snakes.geometry import (
+from grasp_vision_snakes.algorithm import tracker as tracker_module
+from grasp_vision_snakes.algorithm.colour_model import learn_hsv_range
+from grasp_vision_snakes.algorithm.features import Region, compute_feature_maps
+from grasp_vision_snakes.algorithm.geometry import (
     resample,
     segment_lengths,
     self_intersecting_segments,
     turn_cosine,
 )
-from grasp_vision_snakes.greedy import (
+from grasp_vision_snakes.algorithm.greedy import (
     GreedyParameters,
     SnakeBatch,
     StepResult,
     fit_snakes,
     keep_valid_moves,
 )
-from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackerParameters
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackerParameters
 
 MIN_SPACING = 0.5
 MAX_TURN = 120.0

@@ -7,11 +7,15 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.appearance import HistogramAppearance, posterior_map, sample_masks
-from grasp_vision_snakes.colour_model import polygon_mask
-from grasp_vision_snakes.image_motion import estimate_motion, mean_shift, to_gray
-from grasp_vision_snakes.initialisation import polygon_from_posterior
-from grasp_vision_snakes.segmentation_scores import (
+from grasp_vision_snakes.algorithm.appearance import (
+    HistogramAppearance,
+    posterior_map,
+    sample_masks,
+)
+from grasp_vision_snakes.algorithm.colour_model import polygon_mask
+from grasp_vision_snakes.algorithm.image_motion import estimate_motion, mean_shift, to_gray
+from grasp_vision_snakes.algorithm.initialisation import polygon_from_posterior
+from grasp_vision_snakes.algorithm.segmentation_scores import (
     boundary_map,
     contour_accuracy,
     polygon_from_mask,

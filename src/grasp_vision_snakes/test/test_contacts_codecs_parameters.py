@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.algorithm.tracker import TrackerParameters
 from grasp_vision_snakes.image_codec import ImageDecodeError, compressed_to_rgb, image_to_rgb
 from grasp_vision_snakes.parameters import SPECS, object_spec, parameter_values, tracker_parameters
-from grasp_vision_snakes.tracker import TrackerParameters
 
 SQUARE = np.array([[0, 0], [0, 10], [10, 10], [10, 0]], float)
 
@@ -174,8 +174,13 @@ def test_every_parameter_is_documented_in_the_readme_and_the_config():
 
 def test_a_snake_shrunk_inside_its_object_is_reported_degraded():
     from grasp_testing.synthetic_images import disc_outline, draw_disc
-    from grasp_vision_snakes.colour_model import HsvRange
-    from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackLevel, with_greedy
+    from grasp_vision_snakes.algorithm.colour_model import HsvRange
+    from grasp_vision_snakes.algorithm.tracker import (
+        ObjectSpec,
+        SnakeTracker,
+        TrackLevel,
+        with_greedy,
+    )
 
     # A darker ring inside the disc (same hue: same object) is an interior edge that a snake
     # without its balloon settles on, as scikit-image's does on real footage.

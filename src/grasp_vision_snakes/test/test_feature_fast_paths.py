@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from grasp_testing.synthetic_images import disc_outline, ellipse_outline, render
-from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range
-from grasp_vision_snakes.features import Region, compute_feature_maps, edge_strength
+from grasp_vision_snakes.algorithm.colour_model import HsvRange, learn_hsv_range
+from grasp_vision_snakes.algorithm.features import Region, compute_feature_maps, edge_strength
 
 
 def plain_mask(colour: HsvRange, hsv: np.ndarray) -> np.ndarray:

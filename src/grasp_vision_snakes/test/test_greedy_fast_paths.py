@@ -14,8 +14,8 @@ import pytest
 
 from grasp_common.polygons import following, preceding, segments_intersect, vector_length
 from grasp_testing.synthetic_images import draw_l_shape, ellipse_outline
-from grasp_vision_snakes.colour_model import learn_hsv_range
-from grasp_vision_snakes.energies import (
+from grasp_vision_snakes.algorithm.colour_model import learn_hsv_range
+from grasp_vision_snakes.algorithm.energies import (
     WindowVectors,
     balloon_energy,
     classify_regions,
@@ -28,9 +28,9 @@ from grasp_vision_snakes.energies import (
     normalise_windows,
     window_offsets,
 )
-from grasp_vision_snakes.features import Region, compute_feature_maps
-from grasp_vision_snakes.geometry import turn_cosine
-from grasp_vision_snakes.greedy import (
+from grasp_vision_snakes.algorithm.features import Region, compute_feature_maps
+from grasp_vision_snakes.algorithm.geometry import turn_cosine
+from grasp_vision_snakes.algorithm.greedy import (
     GreedyParameters,
     SnakeBatch,
     StepResult,

@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.colour_model import polygon_mask
-from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackLevel
+from grasp_vision_snakes.algorithm.colour_model import polygon_mask
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackLevel
 
 H, W = 240, 320
 
@@ -250,7 +250,7 @@ def test_rotation_and_growth_are_followed_by_the_measured_motion():
 
 
 def test_a_histogram_object_given_by_its_colour_starts_on_it_and_learns_its_surroundings():
-    from grasp_vision_snakes.colour_model import HsvRange
+    from grasp_vision_snakes.algorithm.colour_model import HsvRange
 
     rng = np.random.default_rng(7)
     ground = blobs(rng, [(60, 90, 160), (70, 100, 170)], [0.5, 0.5], blob=8)

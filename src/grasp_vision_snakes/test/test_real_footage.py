@@ -18,9 +18,9 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_vision_snakes.colour_model import polygon_mask
-from grasp_vision_snakes.initialisation import polygon_from_colour
-from grasp_vision_snakes.tracker import ObjectSpec, SnakeTracker, TrackLevel
+from grasp_vision_snakes.algorithm.colour_model import polygon_mask
+from grasp_vision_snakes.algorithm.initialisation import polygon_from_colour
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackLevel
 
 skimage_data = pytest.importorskip('skimage.data')
 PHOTO = Path(skimage_data.__file__).parent / 'motorcycle_left.png'

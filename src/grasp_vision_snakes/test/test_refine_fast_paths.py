@@ -24,8 +24,8 @@ from grasp_common.polygons import (
     vector_length,
 )
 from grasp_testing.synthetic_images import coverage, disc_outline, ellipse_outline
-from grasp_vision_snakes.energies import inward_normals
-from grasp_vision_snakes.geometry import (
+from grasp_vision_snakes.algorithm.energies import inward_normals
+from grasp_vision_snakes.algorithm.geometry import (
     _split_segments,
     remove_folds,
     resample,
@@ -33,14 +33,14 @@ from grasp_vision_snakes.geometry import (
     split_curved_segments,
     turn_cosine,
 )
-from grasp_vision_snakes.subpixel import (
+from grasp_vision_snakes.algorithm.subpixel import (
     _LAST_OBJECT,
     _SEARCHED,
     PROFILE_HALF_LENGTH,
     _outward_steps,
     refine_outlines,
 )
-from grasp_vision_snakes.tracker import (
+from grasp_vision_snakes.algorithm.tracker import (
     ObjectSpec,
     SnakeTracker,
     TrackerParameters,

@@ -3,15 +3,15 @@
 Per frame: initialise the objects that ask for it (a polygon given by the user, or the
 largest region of the object's colour), fit every snake with the greedy iteration (all
 snakes in one batch), resample them, judge each one (tracking, degraded or lost), and give
-its outline refined to sub-pixel precision (:mod:`~grasp_vision_snakes.subpixel`; the snake
-tracked on to the next frame stays on whole pixels, as the greedy iteration wants). A lost
+its outline refined to sub-pixel precision (:mod:`~grasp_vision_snakes.algorithm.subpixel`; the
+snake tracked on to the next frame stays on whole pixels, as the greedy iteration wants). A lost
 snake is re-initialised from its colour when ``auto_reinitialize`` is on; otherwise, and when
 its colour is nowhere to be seen, it is reported lost and no polygon is given for it.
 
 Each object has an object model (``ObjectSpec.appearance``): the paper's HSV box, or, for real
 scenes, colour histograms of the object and its surroundings
-(:mod:`~grasp_vision_snakes.appearance`). A histogram object is first moved by the motion
-measured in the image (:mod:`~grasp_vision_snakes.image_motion`), then fitted with a few,
+(:mod:`~grasp_vision_snakes.algorithm.appearance`). A histogram object is first moved by the motion
+measured in the image (:mod:`~grasp_vision_snakes.algorithm.image_motion`), then fitted with a few,
 bounded iterations; a leak is pulled back to the motion-scaled reference area, a lost object
 is searched for near where it was, and its histograms follow the light on good frames
 (docs/snake_algorithm.md, "Real scenes").
@@ -35,30 +35,26 @@ from grasp_common.polygons import (
     object_size,
     signed_area,
 )
-from grasp_vision_snakes.appearance import HistogramAppearance
-from grasp_vision_snakes.colour_model import HsvRange, learn_hsv_range, polygon_mask
-from grasp_vision_snakes.features import (
+from grasp_vision_snakes.algorithm.appearance import HistogramAppearance
+from grasp_vision_snakes.algorithm.colour_model import HsvRange, learn_hsv_range, polygon_mask
+from grasp_vision_snakes.algorithm.features import (
     Appearance,
     FeatureMaps,
     Region,
     compute_feature_maps,
     object_mask,
 )
-from grasp_vision_snakes.geometry import remove_folds, resample, split_curved_segments
-from grasp_vision_snakes.greedy import GreedyParameters, fit_snakes
-from grasp_vision_snakes.image_motion import (
+from grasp_vision_snakes.algorithm.geometry import remove_folds, resample, split_curved_segments
+from grasp_vision_snakes.algorithm.greedy import GreedyParameters, fit_snakes
+from grasp_vision_snakes.algorithm.image_motion import (
     MotionParameters,
     estimate_motion,
     mean_shift,
     to_gray,
 )
-from grasp_vision_snakes.initialisation import polygon_from_colour, polygon_from_posterior
-from grasp_vision_snakes.subpixel import refine_outlines
-from grasp_vision_snakes.track_status import (
-    LossThresholds,
-    TrackLevel,
-    assess_track,
-)
+from grasp_vision_snakes.algorithm.initialisation import polygon_from_colour, polygon_from_posterior
+from grasp_vision_snakes.algorithm.subpixel import refine_outlines
+from grasp_vision_snakes.algorithm.track_status import LossThresholds, TrackLevel, assess_track
 
 
 @dataclass(frozen=True)

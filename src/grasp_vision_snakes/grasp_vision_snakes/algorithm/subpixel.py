@@ -127,7 +127,7 @@ def _outward_steps(points: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
     outward normal is closest to, x on a tie; (1, 0) where it has none (it will not move).
     ``neighbours`` (2, P): the indices of each point's previous and next point.
 
-    The normal is −:func:`~grasp_vision_snakes.energies.inward_normals`, computed here the
+    The normal is −:func:`~grasp_vision_snakes.algorithm.energies.inward_normals`, computed here the
     same way, operation for operation (so to the bit), with x and y as rows of the points:
     numpy's inner loops then run over the points, not over pairs of coordinates.
     """

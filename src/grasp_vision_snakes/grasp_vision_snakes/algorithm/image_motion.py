@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from grasp_common.polygons import Points
-from grasp_vision_snakes.colour_model import polygon_mask
+from grasp_vision_snakes.algorithm.colour_model import polygon_mask
 
 
 @dataclass(frozen=True)

@@ -17,8 +17,8 @@ same reason an iteration makes as few numpy calls as it can: what stays fixed du
 computed once (:class:`_FitConstants`), the three normalised terms are one stack, and the
 validation tests exactly only the few segment pairs whose bounding boxes overlap. Each value
 is computed by the same floating-point operations as the term-by-term definitions in
-:mod:`~grasp_vision_snakes.energies` and :mod:`~grasp_vision_snakes.geometry`: the fit is the
-same to the bit.
+:mod:`~grasp_vision_snakes.algorithm.energies` and
+:mod:`~grasp_vision_snakes.algorithm.geometry`: the fit is the same to the bit.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from functools import cached_property
 import numpy as np
 
 from grasp_common.polygons import segments_intersect, vector_length
-from grasp_vision_snakes.energies import (
+from grasp_vision_snakes.algorithm.energies import (
     WindowVectors,
     balloon_energy,
     classify_regions,
@@ -39,8 +39,8 @@ from grasp_vision_snakes.energies import (
     normalise_windows,
     window_offsets,
 )
-from grasp_vision_snakes.features import FeatureMaps
-from grasp_vision_snakes.geometry import turn_cosine
+from grasp_vision_snakes.algorithm.features import FeatureMaps
+from grasp_vision_snakes.algorithm.geometry import turn_cosine
 
 
 @dataclass(frozen=True)

@@ -7,10 +7,10 @@ import cv2
 import numpy as np
 
 from grasp_common.polygons import Points, object_on_left, object_size
-from grasp_vision_snakes.appearance import HistogramAppearance, object_like, smoothed
-from grasp_vision_snakes.colour_model import HsvRange
-from grasp_vision_snakes.features import object_mask
-from grasp_vision_snakes.geometry import resample_evenly
+from grasp_vision_snakes.algorithm.appearance import HistogramAppearance, object_like, smoothed
+from grasp_vision_snakes.algorithm.colour_model import HsvRange
+from grasp_vision_snakes.algorithm.features import object_mask
+from grasp_vision_snakes.algorithm.geometry import resample_evenly
 
 
 def polygon_from_colour(

@@ -17,7 +17,7 @@ import numpy as np
 
 from grasp_common.collision import point_to_segment_distances
 from grasp_common.polygons import supersampled_mask
-from grasp_vision_snakes.colour_model import polygon_mask
+from grasp_vision_snakes.algorithm.colour_model import polygon_mask
 
 #: DAVIS's boundary tolerance, as a share of the image diagonal.
 BOUNDARY_TOLERANCE = 0.008

@@ -10,10 +10,10 @@ gradient of each of the R, G and B channels, |∂x| + |∂y| per channel, and th
 three. An edge between two colours of equal brightness (a red finger on a green bolt) is as
 strong as a brightness edge, which a gray-level gradient would miss.
 
-With a :class:`~grasp_vision_snakes.appearance.HistogramAppearance` instead of an HSV box, the
-object mask is where the object's posterior P(object | colour), lightly smoothed, exceeds one
-half (a positive log-ratio), and pixels that another tracked object covers (``exclude``) are
-never this object's. The edge term then favours edges *between object-like and
+With a :class:`~grasp_vision_snakes.algorithm.appearance.HistogramAppearance` instead of an HSV
+box, the object mask is where the object's posterior P(object | colour), lightly smoothed,
+exceeds one half (a positive log-ratio), and pixels that another tracked object covers
+(``exclude``) are never this object's. The edge term then favours edges *between object-like and
 background-like regions*: the image's brightness edge where the posterior changes across
 it, √(edge · posterior edge), so that texture inside the object or inside the background,
 where the posterior is flat, no longer holds the snake.
@@ -27,8 +27,8 @@ from functools import cache
 import cv2
 import numpy as np
 
-from grasp_vision_snakes.appearance import HistogramAppearance, object_like, smoothed
-from grasp_vision_snakes.colour_model import HsvRange
+from grasp_vision_snakes.algorithm.appearance import HistogramAppearance, object_like, smoothed
+from grasp_vision_snakes.algorithm.colour_model import HsvRange
 
 #: What a snake's object looks like: the paper's HSV box, or colour histograms.
 Appearance = HsvRange | HistogramAppearance

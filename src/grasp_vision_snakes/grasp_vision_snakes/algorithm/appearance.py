@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from grasp_common.polygons import Points, object_size
-from grasp_vision_snakes.colour_model import polygon_mask
+from grasp_vision_snakes.algorithm.colour_model import polygon_mask
 
 #: Bins per channel (H, S, V; OpenCV's full-range hue, 0–255).
 BINS = (16, 16, 16)

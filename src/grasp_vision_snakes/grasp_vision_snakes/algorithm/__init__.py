@@ -1,0 +1,10 @@
+"""The snake algorithm (paper, section IV, and what goes beyond it), with no ROS in it.
+
+Image features and the appearance models (:mod:`features`, :mod:`colour_model`,
+:mod:`appearance`), the snake energies and the vectorised greedy step (:mod:`energies`,
+:mod:`greedy`), contour upkeep (:mod:`geometry`), initialisation, image motion, the
+sub-pixel outline (:mod:`subpixel`), the per-frame :class:`~tracker.SnakeTracker`, the
+tracking verdicts (:mod:`track_status`), the contact monitor (:mod:`contacts`) and the
+accuracy scores (:mod:`segmentation_scores`). The ROS adapters (nodes, messages, track_bag)
+are the modules one level up.
+"""
