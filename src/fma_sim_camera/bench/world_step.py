@@ -10,7 +10,7 @@ bank, once per seed). Per step it times:
 - ``step``: ``World.step``, i.e. ``physics`` (``World.advance``: arm, bolt, contact search)
   plus ``render`` (``World.frame``: the image, the truth polygons, the state);
 - ``noise``: of the render, drawing the frame's sensor noise (``Renderer.noise``);
-- ``publish conversion``: the camera node's ``image_message`` (frame → sensor_msgs/Image,
+- ``publish conversion``: the camera node's ``messages.image_message`` (frame → sensor_msgs/Image,
   into the message of the step before, as the node does), which the node adds to every
   step (not included in ``step``).
 
@@ -28,7 +28,7 @@ import time
 import cv2
 from std_msgs.msg import Header
 
-from fma_sim_camera.camera_node import image_message
+from fma_sim_camera.messages import image_message
 from fma_sim_camera.world import World
 
 DT = 1.0 / 30.0

@@ -1,17 +1,17 @@
 """A live camera (V4L2 device path or OpenCV index) that survives being unplugged.
 
-:meth:`DeviceSource.poll` is called in a loop by a capture thread: it opens the device when
-a retry is due, reads a frame when it is open, and turns every failure into an event (a
-message with a level) plus a retry after a back-off that doubles from ``retry_initial`` to
-``retry_max`` seconds. Nothing here raises on a missing or failing camera, and the rate the
-camera really delivers is measured, not assumed.
+:meth:`DeviceSource.poll` opens the device when a retry is due, reads a frame when it is
+open, and turns every failure into an event (a message with a level) plus a retry after a
+back-off that doubles from ``retry_initial`` to ``retry_max`` seconds. Nothing here raises on
+a missing or failing camera, and the rate the camera really delivers is measured, not
+assumed. As a :class:`~fma_sim_camera.frame_source.FrameSource`, :meth:`DeviceSource.start`
+runs ``poll`` in a :class:`~fma_sim_camera.capture_thread.CaptureThread` and delivers each
+frame as it arrives.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 import os
 import re
 import time
@@ -19,36 +19,19 @@ import time
 import cv2
 import numpy as np
 
+from fma_sim_camera.camera_calibration import CameraCalibration
+from fma_sim_camera.capture_thread import CaptureThread
+from fma_sim_camera.frame_source import (
+    EventSink,
+    FrameSink,
+    SourceEvent,
+    SourceFrame,
+    SourceStatus,
+)
+from fma_sim_camera.projection import default_intrinsics
+from fma_sim_camera.rate_meter import RateMeter
 
-@dataclass(frozen=True)
-class DeviceEvent:
-    level: str  # 'debug', 'info', 'warn' or 'error'
-    message: str
-
-
-class RateMeter:
-    """Frames per second over the last ``window`` seconds."""
-
-    def __init__(self, window: float = 2.0) -> None:
-        self.window = window
-        self._stamps: deque[float] = deque()
-
-    def tick(self, now: float) -> None:
-        self._stamps.append(now)
-        while self._stamps and now - self._stamps[0] > self.window:
-            self._stamps.popleft()
-
-    def rate(self, now: float | None = None) -> float:
-        if now is not None:
-            while self._stamps and now - self._stamps[0] > self.window:
-                self._stamps.popleft()
-        if len(self._stamps) < 2:
-            return 0.0
-        span = self._stamps[-1] - self._stamps[0]
-        return (len(self._stamps) - 1) / span if span > 0.0 else 0.0
-
-    def reset(self) -> None:
-        self._stamps.clear()
+__all__ = ['DeviceSource', 'RateMeter', 'parse_device']
 
 
 def parse_device(text: str | int) -> int | str:
@@ -60,6 +43,11 @@ def parse_device(text: str | int) -> int | str:
 
 
 class DeviceSource:
+    """The ``device`` source: a camera read in a capture thread, reopened when it fails."""
+
+    kind = 'device'
+    paced = False
+
     def __init__(
         self,
         device: str | int,
@@ -95,6 +83,10 @@ class DeviceSource:
         self._next_attempt = clock()
         self._failed_before = False
         self._warned_at_max = False
+        self._problem = ''  # the last error while no frames come, for /diagnostics
+        self._thread: CaptureThread[np.ndarray] | None = None
+        self._deliver: FrameSink | None = None
+        self._report: EventSink | None = None
 
     @property
     def is_open(self) -> bool:
@@ -107,9 +99,9 @@ class DeviceSource:
     def seconds_until_retry(self) -> float:
         return 0.0 if self.is_open else max(0.0, self._next_attempt - self.clock())
 
-    def poll(self) -> tuple[np.ndarray | None, list[DeviceEvent]]:
+    def poll(self) -> tuple[np.ndarray | None, list[SourceEvent]]:
         """Open if due, else read one frame. Returns (RGB frame or None, events)."""
-        events: list[DeviceEvent] = []
+        events: list[SourceEvent] = []
         if self._capture is None:
             if self.clock() < self._next_attempt:
                 return None, events
@@ -131,7 +123,7 @@ class DeviceSource:
         size = (frame.shape[1], frame.shape[0])
         if size != self.frame_size:
             if self.frame_size is None and size != (self.width, self.height):
-                events.append(DeviceEvent(
+                events.append(SourceEvent(
                     'warn', f'{self.name} delivers {size[0]}x{size[1]}, not the requested '
                     f'{self.width}x{self.height}; publishing what it delivers'))
             self.frame_size = size
@@ -139,7 +131,7 @@ class DeviceSource:
             return cv2.cvtColor(frame, cv2.COLOR_GRAY2RGB), events
         return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), events
 
-    def _open(self, events: list[DeviceEvent]) -> None:
+    def _open(self, events: list[SourceEvent]) -> None:
         self.attempts += 1
         device = self.device
         if isinstance(device, str) and device.startswith('/dev/') and not os.path.exists(device):
@@ -165,13 +157,13 @@ class DeviceSource:
         self.frame_size = None
         reported = capture.get(cv2.CAP_PROP_FPS)
         again = ' again' if self._failed_before else ''
-        events.append(DeviceEvent(
+        events.append(SourceEvent(
             'info', f'opened {self.name}{again}: asked {self.width}x{self.height} at '
             f'{self.framerate:g} fps, the driver reports '
             f'{int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))}x'
             f'{int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))} at {reported:g} fps'))
 
-    def _fail(self, events: list[DeviceEvent], reason: str) -> None:
+    def _fail(self, events: list[SourceEvent], reason: str) -> None:
         self.failures += 1
         delay = self._backoff
         self._next_attempt = self.clock() + delay
@@ -179,14 +171,14 @@ class DeviceSource:
         message = f'{reason}; retrying in {delay:.1f} s'
         # One clear error for each new problem, quieter reminders while it lasts.
         if not self._failed_before or reason != self.last_error:
-            events.append(DeviceEvent('error', message))
+            events.append(SourceEvent('error', message))
         elif delay >= self.retry_max and not self._warned_at_max:
-            events.append(DeviceEvent(
+            events.append(SourceEvent(
                 'warn', f'{reason}; still failing after {self.attempts} attempts, retrying '
                 f'every {self.retry_max:.1f} s'))
             self._warned_at_max = True
         else:
-            events.append(DeviceEvent('debug', message))
+            events.append(SourceEvent('debug', message))
         self._failed_before = True
         self.last_error = reason
 
@@ -196,5 +188,52 @@ class DeviceSource:
             self._capture = None
         self.rate.reset()
 
+    # ------------------------------------------------------------------ FrameSource
+    def start(self, deliver: FrameSink, report: EventSink) -> None:
+        self._deliver, self._report = deliver, report
+        self._thread = CaptureThread(self.name, self.poll, self.seconds_until_retry,
+                                     self._recover, self._release, self._on_frame,
+                                     self._on_event)
+        self._thread.start()
+
+    def tick(self) -> None:
+        pass  # the capture thread delivers frames as the camera produces them
+
+    def status(self) -> SourceStatus:
+        values: dict[str, object] = {
+            'device': self.name, 'open': self.is_open, 'attempts': self.attempts,
+            'failures': self.failures, 'losses': self.losses,
+            'retry_in': f'{self.seconds_until_retry():.1f}', 'last_error': self.last_error}
+        if self.frame_size:
+            values['frame_size'] = f'{self.frame_size[0]}x{self.frame_size[1]}'
+        return SourceStatus(problem=self._problem, values=values,
+                            rate_label=self.name if self.is_open else '')
+
+    def stop(self) -> None:
+        if self._thread is not None:
+            self._thread.stop()
+
     def close(self) -> None:
+        """Stop the capture thread, then release the device (the thread's, if it is stuck)."""
+        self.stop()
+        if self._thread is None or not self._thread.running:
+            self._release()
+
+    def _on_frame(self, frame: np.ndarray) -> None:
+        self._problem = ''
+        height, width = frame.shape[:2]
+        calibration = CameraCalibration.pinhole(default_intrinsics(width, height), width,
+                                                height)
+        if self._deliver is not None:
+            self._deliver(SourceFrame(frame, calibration))
+
+    def _on_event(self, event: SourceEvent) -> None:
+        if event.level == 'error':
+            self._problem = event.message
+        if self._report is not None:
+            self._report(event)
+
+    def _recover(self) -> float:
+        """After an unexpected error: release the device, wait the longest back-off."""
         self._release()
+        return self.retry_max

@@ -1,8 +1,8 @@
 """Frames from a video file or a folder of images, for replaying recorded footage.
 
 A folder plays its images (png, jpg, jpeg, bmp, tif, tiff) in name order. Frames come out
-RGB; pacing is the caller's (the camera node plays at ``framerate``). At the end the source
-either starts again (``loop``) or reports that it has ended.
+RGB; pacing is the caller's (the camera node's timer ticks at ``framerate``). At the end the
+source either starts again (``loop``) or reports once that it has ended.
 """
 
 from __future__ import annotations
@@ -12,11 +12,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from fma_sim_camera.camera_calibration import CameraCalibration
+from fma_sim_camera.frame_source import (
+    EventSink,
+    FrameSink,
+    SourceError,
+    SourceEvent,
+    SourceFrame,
+    SourceStatus,
+)
+from fma_sim_camera.projection import default_intrinsics
+
+__all__ = ['IMAGE_SUFFIXES', 'FileSource', 'SourceError']
+
 IMAGE_SUFFIXES = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff')
-
-
-class SourceError(RuntimeError):
-    """A frame source that cannot be opened; the message says why and what to do."""
 
 
 def _rgb(frame: np.ndarray) -> np.ndarray:
@@ -28,9 +37,15 @@ def _rgb(frame: np.ndarray) -> np.ndarray:
 
 
 class FileSource:
-    """Plays ``path`` (a video file or an image folder) frame by frame."""
+    """Plays ``path`` (a video file or an image folder) frame by frame.
 
-    def __init__(self, path: str | Path, loop: bool = True) -> None:
+    ``framerate`` is the rate the caller ticks at, for the log only.
+    """
+
+    kind = 'file'
+    paced = True
+
+    def __init__(self, path: str | Path, loop: bool = True, framerate: float = 30.0) -> None:
         text = str(path).strip()
         if not text:
             raise SourceError('no file given: set `file` to a video file or an image folder')
@@ -42,6 +57,10 @@ class FileSource:
         self._capture: cv2.VideoCapture | None = None
         self._images: list[Path] = []
         self._position = 0
+        self.framerate = framerate
+        self._ended = False
+        self._deliver: FrameSink | None = None
+        self._report: EventSink | None = None
         if self.path.is_dir():
             self._images = sorted(p for p in self.path.iterdir()
                                   if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
@@ -127,3 +146,44 @@ class FileSource:
         if self._capture is not None:
             self._capture.release()
             self._capture = None
+
+    # ------------------------------------------------------------------ FrameSource
+    def start(self, deliver: FrameSink, report: EventSink) -> None:
+        self._deliver, self._report = deliver, report
+        kind = 'image folder' if self.is_folder else 'video'
+        report(SourceEvent('info', f'playing {kind} {self.path} at {self.framerate:g} fps'
+                                   f'{" in a loop" if self.loop else ""}'))
+
+    def tick(self) -> None:
+        if self._deliver is None or self._ended:
+            return
+        frame = self.next_frame()
+        if frame is None:
+            self._ended = True
+            if self._report is not None:
+                self._report(SourceEvent(
+                    'info', f'end of {self.path} (loop is off): no more frames'))
+            return
+        height, width = frame.shape[:2]
+        calibration = CameraCalibration.pinhole(default_intrinsics(width, height), width,
+                                                height)
+        self._deliver(SourceFrame(frame, calibration))
+
+    def status(self) -> SourceStatus:
+        return SourceStatus(ended='end of file' if self._ended else '',
+                            values={'file': str(self.path), 'loops': self.loops,
+                                    'skipped': len(self.skipped)})
+
+    def stop(self) -> None:
+        self._deliver = None
+
+    @property
+    def ended(self) -> bool:
+        """The end was reached without ``loop``: no more frames until loop is turned on."""
+        return self._ended
+
+    def set_loop(self, loop: bool) -> None:
+        """Turn looping on or off; on, a playback that had ended starts again."""
+        self.loop = loop
+        if loop:
+            self._ended = False

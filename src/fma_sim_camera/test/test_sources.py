@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+import threading
 
 import cv2
 import numpy as np
 import pytest
 
+from fma_sim_camera.capture_thread import CaptureThread
 from fma_sim_camera.device_source import DeviceSource, RateMeter, parse_device
 from fma_sim_camera.file_source import FileSource, SourceError
+from fma_sim_camera.frame_source import SourceEvent
 
 FRAMES = 8
 SIZE = (96, 64)  # width, height
@@ -179,3 +182,78 @@ def test_parse_device():
         DeviceSource(' ')
     with pytest.raises(ValueError, match='4 characters'):
         DeviceSource('/dev/video0', fourcc='MJPEG')
+
+
+def test_capture_thread_delivers_and_survives_an_unexpected_error():
+    script = [(1, []), RuntimeError('driver fault'), (None, [SourceEvent('info', 'x')]),
+              (2, []), (3, [])]
+    delivered, events, calls = [], [], []
+    done = threading.Event()
+
+    def poll():
+        step = script.pop(0) if script else (None, [])
+        if isinstance(step, Exception):
+            raise step
+        return step
+
+    def deliver(frame):
+        delivered.append(frame)
+        if frame == 3:
+            done.set()
+
+    thread = CaptureThread('cam', poll, idle=lambda: 0.0,
+                           recover=lambda: calls.append('recover') or 0.01,
+                           release=lambda: calls.append('release'), deliver=deliver,
+                           report=events.append)
+    thread.start()
+    assert done.wait(5.0)
+    assert thread.stop() and not thread.running
+    assert delivered == [1, 2, 3]
+    assert [e.level for e in events] == ['error', 'info']
+    assert events[0].message == "cam: unexpected capture error: RuntimeError('driver fault')"
+    assert calls == ['recover', 'release']  # released after the error and at the end
+
+
+def test_device_source_delivers_frames_from_its_capture_thread(tmp_path):
+    clip = write_video(tmp_path / 'camera.avi', frames=4)
+    device = DeviceSource(str(clip), width=SIZE[0], height=SIZE[1], retry_initial=0.05)
+    frames, events = [], []
+    enough = threading.Event()
+
+    def deliver(frame):
+        frames.append(frame)
+        if len(frames) >= 6:
+            enough.set()
+
+    assert not device.paced and device.kind == 'device'
+    device.start(deliver, events.append)
+    try:
+        assert enough.wait(10.0), f'{len(frames)} frames, events {events}'
+    finally:
+        device.close()
+    assert [frame_number(f.image) for f in frames[:6]] == [0, 1, 2, 3, 0, 1]  # reopened
+    first = frames[0]
+    assert first.stamp is None and not first.truth
+    assert (first.calibration.width, first.calibration.height) == SIZE
+    assert first.calibration.k == (96.0, 0.0, 47.5, 0.0, 96.0, 31.5, 0.0, 0.0, 1.0)
+    assert any(e.level == 'error' and 'stopped delivering' in e.message for e in events)
+    status = device.status()
+    assert status.values['device'] == str(clip) and status.values['frame_size'] == '96x64'
+    assert not device.is_open  # closed with the thread
+
+
+def test_file_source_ticks_frames_and_ends_once(folder):
+    source = FileSource(folder, loop=False, framerate=12.5)
+    frames, events = [], []
+    assert source.paced and source.kind == 'file'
+    source.start(frames.append, events.append)
+    for _ in range(FRAMES + 3):
+        source.tick()
+    assert [frame_number(f.image) for f in frames] == list(range(FRAMES))
+    assert [e.message for e in events] == [
+        f'playing image folder {folder} at 12.5 fps',
+        f'end of {folder} (loop is off): no more frames']
+    assert source.ended and source.status().ended == 'end of file'
+    source.set_loop(True)  # starts again
+    source.tick()
+    assert frame_number(frames[-1].image) == 0 and not source.status().ended
