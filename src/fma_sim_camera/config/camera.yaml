@@ -16,3 +16,5 @@ camera:
     fourcc: ''                     # device: e.g. MJPG or YUYV; '' = driver default
     retry_initial: 0.5             # device: first retry delay (s), doubles after each failure
     retry_max: 8.0                 # device: longest retry delay (s)
+    camera_info_url: ''            # device, file: calibration YAML (file:///abs.yaml, package://pkg/path.yaml, a path);
+                                   # '' = none: an approximate K (see camera_info_example.yaml)

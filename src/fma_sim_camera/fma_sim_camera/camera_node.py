@@ -10,7 +10,9 @@
 * ``file`` (:mod:`~fma_sim_camera.file_source`): a video file or an image folder played at
   ``framerate``, optionally looping.
 
-Every image goes out with a CameraInfo of the same stamp (and, in sim, the truth too).
+Every image goes out with a CameraInfo of the same stamp (and, in sim, the truth too): the
+simulator's exact projection, or for a device or file the calibration of ``camera_info_url``
+(without one an approximate K, which ``/diagnostics`` says).
 This module only declares the parameters, publishes what the source yields and serves the
 simulator's subscriptions and service; the sources hold the logic, without ROS.
 """
@@ -108,13 +110,14 @@ class CameraNode(Node):
                              framerate)
         try:
             if kind == 'file':
-                return FileSource(self._value('file'), bool(self._value('loop')), framerate)
+                return FileSource(self._value('file'), bool(self._value('loop')), framerate,
+                                  self._value('camera_info_url'))
             if kind == 'device':
                 width, height = self._image_size()
                 return DeviceSource(
                     self._value('video_device'), width, height, framerate,
                     self._value('fourcc'), float(self._value('retry_initial')),
-                    float(self._value('retry_max')))
+                    float(self._value('retry_max')), self._value('camera_info_url'))
         except (SourceError, ValueError) as error:  # a missing file, an empty device name
             return UnavailableSource(kind, f'{error}; publishing nothing')
         return UnavailableSource(kind, f'source {kind!r} is not one of {", ".join(SOURCES)}: '
@@ -144,6 +147,9 @@ class CameraNode(Node):
                           {'float': (0.05, 60.0), 'read_only': True}),
         'retry_max': (8.0, 'device: longest retry delay (s)',
                       {'float': (0.05, 600.0), 'read_only': True}),
+        'camera_info_url': ('', 'device, file: the camera calibration YAML, as file:///abs/path'
+                            '.yaml, package://<pkg>/<path> or a path ("" = none: an approximate '
+                            'K from the image size)', {'read_only': True}),
     }
 
     def _declare_parameters(self) -> None:

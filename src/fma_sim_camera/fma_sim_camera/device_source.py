@@ -19,8 +19,8 @@ import time
 import cv2
 import numpy as np
 
-from fma_sim_camera.camera_calibration import CameraCalibration
 from fma_sim_camera.capture_thread import CaptureThread
+from fma_sim_camera.frame_calibration import FrameCalibration
 from fma_sim_camera.frame_source import (
     EventSink,
     FrameSink,
@@ -28,7 +28,6 @@ from fma_sim_camera.frame_source import (
     SourceFrame,
     SourceStatus,
 )
-from fma_sim_camera.projection import default_intrinsics
 from fma_sim_camera.rate_meter import RateMeter
 
 __all__ = ['DeviceSource', 'RateMeter', 'parse_device']
@@ -57,6 +56,7 @@ class DeviceSource:
         fourcc: str = '',
         retry_initial: float = 0.5,
         retry_max: float = 8.0,
+        camera_info_url: str = '',
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.device = parse_device(device)
@@ -71,6 +71,7 @@ class DeviceSource:
         self.retry_initial = retry_initial
         self.retry_max = retry_max
         self.clock = clock
+        self.calibration = FrameCalibration.from_url(camera_info_url)
         self.rate = RateMeter()
         self.frames = 0
         self.attempts = 0
@@ -191,6 +192,8 @@ class DeviceSource:
     # ------------------------------------------------------------------ FrameSource
     def start(self, deliver: FrameSink, report: EventSink) -> None:
         self._deliver, self._report = deliver, report
+        for event in self.calibration.start_events():
+            report(event)
         self._thread = CaptureThread(self.name, self.poll, self.seconds_until_retry,
                                      self._recover, self._release, self._on_frame,
                                      self._on_event)
@@ -206,7 +209,9 @@ class DeviceSource:
             'retry_in': f'{self.seconds_until_retry():.1f}', 'last_error': self.last_error}
         if self.frame_size:
             values['frame_size'] = f'{self.frame_size[0]}x{self.frame_size[1]}'
-        return SourceStatus(problem=self._problem, values=values,
+        values['calibration'] = self.calibration.describe()
+        return SourceStatus(problem=self._problem, warning=self.calibration.warning,
+                            note=self.calibration.note, values=values,
                             rate_label=self.name if self.is_open else '')
 
     def stop(self) -> None:
@@ -221,9 +226,9 @@ class DeviceSource:
 
     def _on_frame(self, frame: np.ndarray) -> None:
         self._problem = ''
-        height, width = frame.shape[:2]
-        calibration = CameraCalibration.pinhole(default_intrinsics(width, height), width,
-                                                height)
+        calibration, events = self.calibration.for_frame(frame.shape[1], frame.shape[0])
+        for event in events:
+            self._on_event(event)
         if self._deliver is not None:
             self._deliver(SourceFrame(frame, calibration))
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from fma_sim_camera.camera_calibration import CameraCalibration
+from fma_sim_camera.frame_calibration import FrameCalibration
 from fma_sim_camera.frame_source import (
     EventSink,
     FrameSink,
@@ -21,7 +21,6 @@ from fma_sim_camera.frame_source import (
     SourceFrame,
     SourceStatus,
 )
-from fma_sim_camera.projection import default_intrinsics
 
 __all__ = ['IMAGE_SUFFIXES', 'FileSource', 'SourceError']
 
@@ -39,13 +38,15 @@ def _rgb(frame: np.ndarray) -> np.ndarray:
 class FileSource:
     """Plays ``path`` (a video file or an image folder) frame by frame.
 
-    ``framerate`` is the rate the caller ticks at, for the log only.
+    ``framerate`` is the rate the caller ticks at, for the log only; ``camera_info_url``
+    the calibration of the camera that recorded it (:mod:`~fma_sim_camera.calibration_url`).
     """
 
     kind = 'file'
     paced = True
 
-    def __init__(self, path: str | Path, loop: bool = True, framerate: float = 30.0) -> None:
+    def __init__(self, path: str | Path, loop: bool = True, framerate: float = 30.0,
+                 camera_info_url: str = '') -> None:
         text = str(path).strip()
         if not text:
             raise SourceError('no file given: set `file` to a video file or an image folder')
@@ -58,6 +59,7 @@ class FileSource:
         self._images: list[Path] = []
         self._position = 0
         self.framerate = framerate
+        self.calibration = FrameCalibration.from_url(camera_info_url)
         self._ended = False
         self._deliver: FrameSink | None = None
         self._report: EventSink | None = None
@@ -150,6 +152,8 @@ class FileSource:
     # ------------------------------------------------------------------ FrameSource
     def start(self, deliver: FrameSink, report: EventSink) -> None:
         self._deliver, self._report = deliver, report
+        for event in self.calibration.start_events():
+            report(event)
         kind = 'image folder' if self.is_folder else 'video'
         report(SourceEvent('info', f'playing {kind} {self.path} at {self.framerate:g} fps'
                                    f'{" in a loop" if self.loop else ""}'))
@@ -164,15 +168,18 @@ class FileSource:
                 self._report(SourceEvent(
                     'info', f'end of {self.path} (loop is off): no more frames'))
             return
-        height, width = frame.shape[:2]
-        calibration = CameraCalibration.pinhole(default_intrinsics(width, height), width,
-                                                height)
+        calibration, events = self.calibration.for_frame(frame.shape[1], frame.shape[0])
+        for event in events:
+            if self._report is not None:
+                self._report(event)
         self._deliver(SourceFrame(frame, calibration))
 
     def status(self) -> SourceStatus:
         return SourceStatus(ended='end of file' if self._ended else '',
+                            warning=self.calibration.warning, note=self.calibration.note,
                             values={'file': str(self.path), 'loops': self.loops,
-                                    'skipped': len(self.skipped)})
+                                    'skipped': len(self.skipped),
+                                    'calibration': self.calibration.describe()})
 
     def stop(self) -> None:
         self._deliver = None

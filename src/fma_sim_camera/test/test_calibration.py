@@ -17,6 +17,7 @@ from fma_sim_camera.camera_calibration import (
     parse_calibration,
     size_mismatch,
 )
+from fma_sim_camera.frame_calibration import FrameCalibration
 
 # What `camera_calibration` writes (its Python calibrator's layout and number format).
 GOOD = """\
@@ -193,3 +194,46 @@ def test_package_url_of_the_installed_example():
 def test_unsupported_schemes_are_refused():
     with pytest.raises(CalibrationError, match='unsupported scheme http://'):
         resolve_camera_info_url('http://example.org/cam.yaml')
+
+
+# ---------------------------------------------------------------------- per frame
+def test_without_a_url_every_frame_gets_an_approximate_k():
+    frames = FrameCalibration.from_url('')
+    [event] = frames.start_events()
+    assert event.level == 'warn' and 'no camera_info_url' in event.message
+    calibration, events = frames.for_frame(96, 64)
+    assert events == [] and (calibration.width, calibration.height) == (96, 64)
+    assert calibration.k == (96.0, 0.0, 47.5, 0.0, 96.0, 31.5, 0.0, 0.0, 1.0)
+    assert frames.for_frame(640, 480)[0].k[2] == 319.5  # each frame its own size
+    assert frames.describe() == \
+        'none (approximate K from the image size; set camera_info_url)'
+    assert frames.note.startswith('uncalibrated') and frames.warning == ''
+
+
+def test_a_calibration_goes_with_every_frame_and_a_size_change_is_warned_once(tmp_path):
+    path = tmp_path / 'cam.yaml'
+    path.write_text(GOOD)
+    frames = FrameCalibration.from_url(f'file://{path}')
+    [event] = frames.start_events()
+    assert event.level == 'info' and f'test_cam (96x64, plumb_bob) from {path}' in event.message
+    assert frames.for_frame(96, 64) == (parse_calibration(GOOD), [])
+    assert frames.warning == '' and frames.note == ''
+    calibration, events = frames.for_frame(128, 64)
+    assert calibration.width == 96  # published as it is
+    assert [e.level for e in events] == ['warn'] and '96x64 images' in events[0].message
+    assert frames.for_frame(128, 64)[1] == []  # once per size
+    assert 'the frames are 128x64' in frames.warning
+    assert frames.describe() == f'{path} (test_cam, 96x64)'
+    frames.for_frame(96, 64)
+    assert frames.warning == ''
+
+
+def test_a_bad_calibration_is_one_error_and_an_approximate_k(tmp_path):
+    frames = FrameCalibration.from_url(str(tmp_path / 'missing.yaml'))
+    [event] = frames.start_events()
+    assert event.level == 'error' and 'does not exist' in event.message
+    assert 'approximate K instead' in event.message
+    assert frames.for_frame(96, 64)[0].k[0] == 96.0
+    assert frames.warning.startswith('camera_info_url failed')
+    assert frames.describe().startswith('none: camera calibration file')
+    assert frames.note == ''

@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
+import yaml
 
 from fma_sim_camera.camera_node import CameraNode
 from fma_sim_camera.geometry import signed_area
@@ -201,6 +202,7 @@ def test_installed_camera_plays_an_image_folder_once(node_processes, ros_graph, 
     time.sleep(0.3)
     assert len(images.messages) == count  # and then no more
     assert camera.running()
+    assert camera.output().count('no camera_info_url') == 1  # said once, at start
 
 
 def test_installed_camera_survives_a_missing_device(node_processes, ros_graph):
@@ -221,3 +223,93 @@ def test_installed_camera_survives_a_missing_device(node_processes, ros_graph):
     assert len(errors) == 1  # one clear error, then quieter reminders while it lasts
     assert 'Traceback' not in camera.output()
     assert not math.isnan(float(values['achieved_rate']))
+
+
+def image_folder(path: Path, count: int = 5, size: tuple[int, int] = (96, 64)) -> Path:
+    path.mkdir()
+    for i in range(count):
+        cv2.imwrite(str(path / f'{i:02d}.png'), np.full((size[1], size[0], 3), 30 * i, np.uint8))
+    return path
+
+
+def calibration_file(path: Path, width: int = 96, height: int = 64) -> Path:
+    path.write_text(yaml.safe_dump({
+        'image_width': width, 'image_height': height, 'camera_name': 'bench_cam',
+        'camera_matrix': {'rows': 3, 'cols': 3,
+                          'data': [101.5, 0.0, 47.25, 0.0, 102.0, 31.75, 0.0, 0.0, 1.0]},
+        'distortion_model': 'plumb_bob',
+        'distortion_coefficients': {'rows': 1, 'cols': 5,
+                                    'data': [-0.125, 0.0625, 0.001, -0.002, 0.0]},
+        'rectification_matrix': {'rows': 3, 'cols': 3,
+                                 'data': [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]},
+        'projection_matrix': {'rows': 3, 'cols': 4, 'data': [
+            99.0, 0.0, 47.0, 0.0, 0.0, 100.0, 31.5, 0.0, 0.0, 0.0, 1.0, 0.0]},
+    }))
+    return path
+
+
+def camera_status(ros_graph):
+    """The first /diagnostics status after some frames went out."""
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    return diagnostics.wait_for(1, timeout=TIMEOUT, predicate=lambda m: int(
+        diagnostics_values(m).get('frames_published', '0')) > 0)[0].status[0]
+
+
+def test_file_source_publishes_the_calibration_of_camera_info_url(ros_graph, tmp_path):
+    folder = image_folder(tmp_path / 'frames')
+    calibration = calibration_file(tmp_path / 'bench cam.yaml')
+    infos = ros_graph.record(CameraInfo, 'camera/camera_info')
+    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0,
+              camera_info_url='file://' + str(calibration).replace(' ', '%20'))
+    info = infos.wait_for(2, timeout=TIMEOUT)[-1]
+    assert (info.width, info.height, info.distortion_model) == (96, 64, 'plumb_bob')
+    assert list(info.k) == [101.5, 0.0, 47.25, 0.0, 102.0, 31.75, 0.0, 0.0, 1.0]
+    assert list(info.d) == [-0.125, 0.0625, 0.001, -0.002, 0.0]
+    assert list(info.r) == [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    assert list(info.p) == [99.0, 0.0, 47.0, 0.0, 0.0, 100.0, 31.5, 0.0, 0.0, 0.0, 1.0, 0.0]
+    status = camera_status(ros_graph)
+    assert status.level == status.OK and 'uncalibrated' not in status.message
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['calibration'] == f'{calibration} (bench_cam, 96x64)'
+
+
+def test_without_camera_info_url_the_status_says_uncalibrated(ros_graph, tmp_path):
+    folder = image_folder(tmp_path / 'frames')
+    infos = ros_graph.record(CameraInfo, 'camera/camera_info')
+    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0)
+    info = infos.wait_for(1, timeout=TIMEOUT)[0]
+    assert list(info.k) == [96.0, 0.0, 47.5, 0.0, 96.0, 31.5, 0.0, 0.0, 1.0]  # as before
+    assert list(info.d) == [0.0] * 5
+    status = camera_status(ros_graph)
+    assert status.level == status.OK
+    assert 'uncalibrated: approximate K' in status.message
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['calibration'] == \
+        'none (approximate K from the image size; set camera_info_url)'
+
+
+def test_a_calibration_of_another_size_is_published_with_a_warning(ros_graph, tmp_path):
+    """The shipped example (640x480, package:// URL) with 96x64 frames."""
+    folder = image_folder(tmp_path / 'frames')
+    infos = ros_graph.record(CameraInfo, 'camera/camera_info')
+    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0,
+              camera_info_url='package://fma_sim_camera/config/camera_info_example.yaml')
+    info = infos.wait_for(1, timeout=TIMEOUT)[0]
+    assert (info.width, info.height) == (640, 480) and info.k[0] == pytest.approx(628.4)
+    status = camera_status(ros_graph)
+    assert status.level == status.WARN
+    assert 'is for 640x480 images but the frames are 96x64' in status.message
+
+
+def test_a_bad_camera_info_url_is_an_approximate_k_and_a_warning(ros_graph, tmp_path):
+    folder = image_folder(tmp_path / 'frames')
+    images = ros_graph.record(Image, 'camera/image_raw')
+    infos = ros_graph.record(CameraInfo, 'camera/camera_info')
+    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0,
+              camera_info_url=str(tmp_path / 'missing.yaml'))
+    assert images.wait_for(1, timeout=TIMEOUT)  # the frames still go out
+    assert infos.wait_for(1, timeout=TIMEOUT)[0].k[0] == 96.0
+    status = camera_status(ros_graph)
+    assert status.level == status.WARN and 'camera_info_url failed' in status.message
+    values = {kv.key: kv.value for kv in status.values}
+    assert 'missing.yaml does not exist' in values['calibration']

@@ -237,8 +237,11 @@ def test_device_source_delivers_frames_from_its_capture_thread(tmp_path):
     assert (first.calibration.width, first.calibration.height) == SIZE
     assert first.calibration.k == (96.0, 0.0, 47.5, 0.0, 96.0, 31.5, 0.0, 0.0, 1.0)
     assert any(e.level == 'error' and 'stopped delivering' in e.message for e in events)
+    assert events[0].level == 'warn' and 'no camera_info_url' in events[0].message
     status = device.status()
     assert status.values['device'] == str(clip) and status.values['frame_size'] == '96x64'
+    assert status.values['calibration'].startswith('none (approximate K')
+    assert status.note.startswith('uncalibrated')
     assert not device.is_open  # closed with the thread
 
 
@@ -250,7 +253,7 @@ def test_file_source_ticks_frames_and_ends_once(folder):
     for _ in range(FRAMES + 3):
         source.tick()
     assert [frame_number(f.image) for f in frames] == list(range(FRAMES))
-    assert [e.message for e in events] == [
+    assert [e.message for e in events[1:]] == [
         f'playing image folder {folder} at 12.5 fps',
         f'end of {folder} (loop is off): no more frames']
     assert source.ended and source.status().ended == 'end of file'
