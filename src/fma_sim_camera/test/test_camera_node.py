@@ -41,9 +41,12 @@ def diagnostics_values(msg: DiagnosticArray) -> dict[str, str]:
     return {kv.key: kv.value for kv in msg.status[0].values}
 
 
-def start_sim(ros_graph, **parameters) -> CameraNode:
+def start_camera(ros_graph, **parameters) -> CameraNode:
     overrides = [Parameter(name, value=value) for name, value in parameters.items()]
     return ros_graph.add_node(CameraNode, parameter_overrides=overrides)
+
+
+start_sim = start_camera  # source defaults to sim
 
 
 def test_installed_sim_publishes_images_info_and_truth_with_one_stamp(node_processes,
@@ -259,7 +262,7 @@ def test_file_source_publishes_the_calibration_of_camera_info_url(ros_graph, tmp
     folder = image_folder(tmp_path / 'frames')
     calibration = calibration_file(tmp_path / 'bench cam.yaml')
     infos = ros_graph.record(CameraInfo, 'camera/camera_info')
-    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0,
+    start_camera(ros_graph, source='file', file=str(folder), framerate=20.0,
               camera_info_url='file://' + str(calibration).replace(' ', '%20'))
     info = infos.wait_for(2, timeout=TIMEOUT)[-1]
     assert (info.width, info.height, info.distortion_model) == (96, 64, 'plumb_bob')
@@ -276,7 +279,7 @@ def test_file_source_publishes_the_calibration_of_camera_info_url(ros_graph, tmp
 def test_without_camera_info_url_the_status_says_uncalibrated(ros_graph, tmp_path):
     folder = image_folder(tmp_path / 'frames')
     infos = ros_graph.record(CameraInfo, 'camera/camera_info')
-    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0)
+    start_camera(ros_graph, source='file', file=str(folder), framerate=20.0)
     info = infos.wait_for(1, timeout=TIMEOUT)[0]
     assert list(info.k) == [96.0, 0.0, 47.5, 0.0, 96.0, 31.5, 0.0, 0.0, 1.0]  # as before
     assert list(info.d) == [0.0] * 5
@@ -292,7 +295,7 @@ def test_a_calibration_of_another_size_is_published_with_a_warning(ros_graph, tm
     """The shipped example (640x480, package:// URL) with 96x64 frames."""
     folder = image_folder(tmp_path / 'frames')
     infos = ros_graph.record(CameraInfo, 'camera/camera_info')
-    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0,
+    start_camera(ros_graph, source='file', file=str(folder), framerate=20.0,
               camera_info_url='package://fma_sim_camera/config/camera_info_example.yaml')
     info = infos.wait_for(1, timeout=TIMEOUT)[0]
     assert (info.width, info.height) == (640, 480) and info.k[0] == pytest.approx(628.4)
@@ -305,7 +308,7 @@ def test_a_bad_camera_info_url_is_an_approximate_k_and_a_warning(ros_graph, tmp_
     folder = image_folder(tmp_path / 'frames')
     images = ros_graph.record(Image, 'camera/image_raw')
     infos = ros_graph.record(CameraInfo, 'camera/camera_info')
-    start_sim(ros_graph, source='file', file=str(folder), framerate=20.0,
+    start_camera(ros_graph, source='file', file=str(folder), framerate=20.0,
               camera_info_url=str(tmp_path / 'missing.yaml'))
     assert images.wait_for(1, timeout=TIMEOUT)  # the frames still go out
     assert infos.wait_for(1, timeout=TIMEOUT)[0].k[0] == 96.0
