@@ -19,7 +19,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import CompressedImage, JointState
 from std_msgs.msg import Float64, Header
 
-from fma_sim_camera.camera_node import camera_info_message, image_message, polygon_message
+from fma_sim_camera.messages import camera_info_message, image_message, polygon_message
 from fma_sim_camera.world import World
 from grasp_bags.writer import BagWriter
 

@@ -190,8 +190,9 @@ def publish_replay(rate: float, seconds: float) -> None:
     import rclpy
     from std_msgs.msg import Header
 
-    from fma_sim_camera.camera_node import IMAGE_QOS, camera_info_message, image_message
+    from fma_sim_camera.messages import camera_info_message, image_message
     from fma_sim_camera.world import World
+    from grasp_runtime.qos import IMAGES as IMAGE_QOS
 
     world = World.from_scenario('grasp_extract', seed=0, image_size=(640, 480))
     messages = []

@@ -3,11 +3,13 @@
 <package format="3">
   <name>grasp_runtime</name>
   <version>0.1.0</version>
-  <description>How the processes of the visual grasping workspace run and stop: the main() of every node, and installed executables as child processes that are always stopped.</description>
+  <description>How the processes of the visual grasping workspace run: the main() of every node, installed executables as child processes that are always stopped, the parameter layer every node declares its parameters with, the QoS profiles and command-line argument helpers.</description>
   <maintainer email="grasp-maintainers@example.org">Visual Grasping Maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>grasp_common</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -9,27 +9,15 @@ process exits.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 import functools
 import math
 import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-from rclpy.exceptions import (
-    InvalidParameterTypeException,
-    InvalidParameterValueException,
-    ParameterException,
-)
 from rclpy.logging import get_logger
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
@@ -41,10 +29,11 @@ from fma_gripper_driver.driver_core import (
     LinkState,
 )
 from fma_gripper_driver.emulator.board_model import BoardConfig
-from fma_gripper_driver.pneumatics import PneumaticConfig
 from fma_gripper_driver.protocol.flags import describe_flags
 from grasp_common.chambers import CHAMBER_NAMES
 from grasp_runtime import run_node
+from grasp_runtime.node_parameters import NodeParameters, ParameterError
+from grasp_runtime.parameter_spec import ParameterSpec, build_config, field_parameter
 
 NODE_NAME = 'driver'
 
@@ -53,125 +42,79 @@ class ConfigurationError(Exception):
     """A parameter the node cannot start with; the message names it and says why."""
 
 
-# name: (default, description, (low, high) or None, read_only)
-PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
-    'backend': ('sim', 'valve board backend: sim, serial or can', None, True),
-    'port': (
-        '/dev/ttyUSB0',
-        'serial port as a pyserial URL: /dev/ttyUSB0, a pty path, socket://host:port, loop://',
-        None,
-        True,
-    ),
-    'baudrate': (115200, 'serial baud rate (8N1)', (1200, 4_000_000), True),
-    'can_interface': ('socketcan', 'python-can interface (socketcan, virtual, ...)', None, True),
-    'can_channel': ('can0', 'python-can channel (can0, vcan0, a virtual bus name)', None, True),
-    'can_bitrate': (500_000, 'CAN bit rate (ignored by virtual buses)', (10_000, 1_000_000), True),
-    'max_pressure_pa': (
-        250_000.0,
-        'set-points are clamped to [0, this] gauge Pa (and to the board limit)',
-        (1.0, 1_000_000.0),
-        False,
-    ),
-    'command_timeout': (
-        1.0,
-        'vent when no command has arrived for this many seconds',
-        (0.05, 3600.0),
-        False,
-    ),
-    'state_rate': (50.0, 'rate of fma/state, Hz', (1.0, 1000.0), True),
-    'loop_rate': (50.0, 'rate of the control loop that sends set-points, Hz', (1.0, 1000.0), True),
-    'diagnostics_rate': (2.0, 'rate of /diagnostics, Hz', (0.1, 100.0), True),
-    'max_rate_pa_per_s': (
-        500_000.0,
-        'largest change of a set-point per second (venting is not limited)',
-        (1.0, 100_000_000.0),
-        False,
-    ),
-    'time_constant': (
-        0.15,
-        'sim backend: first-order time constant of a chamber, s',
-        (0.001, 60.0),
-        False,
-    ),
-    'supply_pressure_pa': (
-        300_000.0,
-        'sim backend: supply pressure, the most a chamber can reach, Pa',
-        (1.0, 10_000_000.0),
-        False,
-    ),
-    'vent_rate_pa_per_s': (
-        1_000_000.0,
-        'sim backend: pressure drop of a vented chamber, Pa/s',
-        (1.0, 1_000_000_000.0),
-        False,
-    ),
-    'board_max_pa': (
-        250_000,
-        'sim backend: the simulated board refuses set-points above this, Pa',
-        (1, 10_000_000),
-        True,
-    ),
-    'heartbeat_period': (
-        0.1,
-        'serial/can: send a heartbeat when nothing else was sent for this long, s '
-        '(the board vents after 0.5 s without one)',
-        (0.01, 0.4),
-        True,
-    ),
-    'ack_timeout': (
-        0.1, 'serial: wait this long for an ACK before resending, s', (0.005, 2.0), True
-    ),
-    'max_retries': (3, 'serial: resends before the link counts as lost', (0, 20), True),
-    'link_timeout': (
-        0.5,
-        'the link counts as lost when the board has sent no state for this long, s',
-        (0.05, 10.0),
-        False,
-    ),
-    'reconnect_backoff_min': (
-        0.2,
-        'first delay between reconnection attempts, s (doubles up to the maximum)',
-        (0.01, 60.0),
-        False,
-    ),
-    'reconnect_backoff_max': (
-        5.0, 'longest delay between reconnection attempts, s', (0.01, 600.0), False
-    ),
-    'start_enabled': (
-        True, 'accept commands from the start (else wait for fma/enable)', None, True
-    ),
-}
+def _backend(path: str, description: str, low: float | None = None,
+             high: float | None = None, **options: Any) -> ParameterSpec:
+    return field_parameter(BackendSettings, path, description, low, high, **options)
 
 
-def _descriptor(name: str) -> ParameterDescriptor:
-    default, description, bounds, read_only = PARAMETERS[name]
-    descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if bounds is not None:
-        if isinstance(default, float):
-            descriptor.floating_point_range = [
-                FloatingPointRange(from_value=float(bounds[0]), to_value=float(bounds[1]), step=0.0)
-            ]
-        else:
-            descriptor.integer_range = [
-                IntegerRange(from_value=int(bounds[0]), to_value=int(bounds[1]), step=1)
-            ]
-    return descriptor
+def _driver(path: str, description: str, low: float | None = None,
+            high: float | None = None, **options: Any) -> ParameterSpec:
+    return field_parameter(DriverConfig, path, description, low, high, **options)
+
+
+_SIM_BOARD = 'sim_board.pneumatics.'
+PARAMETERS: tuple[ParameterSpec, ...] = (
+    _backend('kind', 'valve board backend: sim, serial or can', name='backend',
+             choices=BACKEND_KINDS, read_only=True),
+    _backend('port', 'serial port as a pyserial URL: /dev/ttyUSB0, a pty path, '
+             'socket://host:port, loop://', read_only=True),
+    _backend('baudrate', 'serial baud rate (8N1)', 1200, 4_000_000, read_only=True),
+    _backend('can_interface', 'python-can interface (socketcan, virtual, ...)', read_only=True),
+    _backend('can_channel', 'python-can channel (can0, vcan0, a virtual bus name)',
+             read_only=True),
+    _backend('can_bitrate', 'CAN bit rate (ignored by virtual buses)', 10_000, 1_000_000,
+             read_only=True),
+    _driver('max_pressure_pa', 'set-points are clamped to [0, this] gauge Pa (and to the board '
+            'limit)', 1.0, 1_000_000.0),
+    _driver('command_timeout_s', 'vent when no command has arrived for this many seconds',
+            0.05, 3600.0, name='command_timeout'),
+    ParameterSpec('state_rate', 50.0, 'rate of fma/state, Hz', 1.0, 1000.0, read_only=True),
+    ParameterSpec('loop_rate', 50.0, 'rate of the control loop that sends set-points, Hz',
+                  1.0, 1000.0, read_only=True),
+    ParameterSpec('diagnostics_rate', 2.0, 'rate of /diagnostics, Hz', 0.1, 100.0,
+                  read_only=True),
+    _driver('max_rate_pa_per_s', 'largest change of a set-point per second (venting is not '
+            'limited)', 1.0, 100_000_000.0),
+    _backend(_SIM_BOARD + 'time_constant_s', 'sim backend: first-order time constant of a '
+             'chamber, s', 0.001, 60.0, name='time_constant'),
+    _backend(_SIM_BOARD + 'supply_pressure_pa', 'sim backend: supply pressure, the most a '
+             'chamber can reach, Pa', 1.0, 10_000_000.0, name='supply_pressure_pa'),
+    _backend(_SIM_BOARD + 'vent_rate_pa_per_s', 'sim backend: pressure drop of a vented '
+             'chamber, Pa/s', 1.0, 1_000_000_000.0, name='vent_rate_pa_per_s'),
+    _backend('sim_board.max_setpoint_pa', 'sim backend: the simulated board refuses '
+             'set-points above this, Pa', 1, 10_000_000, name='board_max_pa', read_only=True),
+    _backend('heartbeat_period', 'serial/can: send a heartbeat when nothing else was sent for '
+             'this long, s (the board vents after 0.5 s without one)', 0.01, 0.4,
+             read_only=True),
+    _backend('ack_timeout', 'serial: wait this long for an ACK before resending, s',
+             0.005, 2.0, read_only=True),
+    _backend('max_retries', 'serial: resends before the link counts as lost', 0, 20,
+             read_only=True),
+    _driver('link_timeout_s', 'the link counts as lost when the board has sent no state for '
+            'this long, s', 0.05, 10.0, name='link_timeout'),
+    _driver('reconnect_min_s', 'first delay between reconnection attempts, s (doubles up to '
+            'the maximum)', 0.01, 60.0, name='reconnect_backoff_min'),
+    _driver('reconnect_max_s', 'longest delay between reconnection attempts, s', 0.01, 600.0,
+            name='reconnect_backoff_max'),
+    _driver('start_enabled', 'accept commands from the start (else wait for fma/enable)',
+            read_only=True),
+)
 
 
 class DriverNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._closed = False
-        self._accept_integer_overrides()
         try:
-            values = self._declare_all()
-            settings, config = self._settings(values)
-        except ConfigurationError:
+            self.parameters = NodeParameters(self, PARAMETERS, check=self._problems,
+                                             apply=self._apply_parameters, strict=True)
+            settings, config = self._settings(self.parameters.values)
+        except (ParameterError, ConfigurationError) as error:
             super().destroy_node()
-            raise
+            raise ConfigurationError(str(error)) from None
+        values = self.parameters.values
         self.backend = create_backend(settings)
         self.core = DriverCore(self.backend, config, logger=self.get_logger())
-        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.state_publisher = self.create_publisher(JointState, 'fma/state', 10)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -197,102 +140,39 @@ class DriverNode(Node):
 
     # ---- parameters ----------------------------------------------------------------------
 
-    def _accept_integer_overrides(self) -> None:
-        """``-p max_pressure_pa:=200000`` means 200000.0: accept integers for double params."""
-        overrides = getattr(self, '_parameter_overrides', None)
-        if not isinstance(overrides, dict):
-            return
-        for name, (default, *_rest) in PARAMETERS.items():
-            override = overrides.get(name)
-            if (
-                isinstance(default, float)
-                and override is not None
-                and override.type_ == Parameter.Type.INTEGER
-            ):
-                overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(override.value))
-
-    def _declare_all(self) -> dict[str, Any]:
-        values: dict[str, Any] = {}
-        for name, (default, *_rest) in PARAMETERS.items():
-            try:
-                values[name] = self.declare_parameter(name, default, _descriptor(name)).value
-            except (
-                InvalidParameterValueException,
-                InvalidParameterTypeException,
-                ParameterException,
-            ) as error:
-                raise ConfigurationError(f'parameter {name!r}: {error}') from None
-        if values['backend'] not in BACKEND_KINDS:
-            raise ConfigurationError(
-                f'parameter backend is {values["backend"]!r}; use one of {", ".join(BACKEND_KINDS)}'
-            )
-        return values
-
     @staticmethod
-    def _driver_config(values: dict[str, Any]) -> DriverConfig:
-        return DriverConfig(
-            max_pressure_pa=values['max_pressure_pa'],
-            command_timeout_s=values['command_timeout'],
-            max_rate_pa_per_s=values['max_rate_pa_per_s'],
-            link_timeout_s=values['link_timeout'],
-            reconnect_min_s=values['reconnect_backoff_min'],
-            reconnect_max_s=values['reconnect_backoff_max'],
-            start_enabled=values['start_enabled'],
-        )
-
-    @staticmethod
-    def _pneumatic_config(values: dict[str, Any]) -> PneumaticConfig:
-        return PneumaticConfig(
-            time_constant_s=values['time_constant'],
-            supply_pressure_pa=values['supply_pressure_pa'],
-            vent_rate_pa_per_s=values['vent_rate_pa_per_s'],
-        )
-
-    def _settings(self, values: dict[str, Any]) -> tuple[BackendSettings, DriverConfig]:
-        board = BoardConfig(
-            pneumatics=self._pneumatic_config(values), max_setpoint_pa=values['board_max_pa']
-        )
-        board.over_pressure_pa = max(board.over_pressure_pa, 1.1 * values['board_max_pa'])
-        config = self._driver_config(values)
+    def _settings(values: Mapping[str, Any]) -> tuple[BackendSettings, DriverConfig]:
+        settings = build_config(BackendSettings, PARAMETERS, values)
+        settings.link_timeout = values['link_timeout']
+        board = settings.sim_board
+        board.over_pressure_pa = max(board.over_pressure_pa, 1.1 * board.max_setpoint_pa)
+        config = build_config(DriverConfig, PARAMETERS, values)
         try:
             board.validate()
             config.validate()
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
-        settings = BackendSettings(
-            kind=values['backend'],
-            port=values['port'],
-            baudrate=values['baudrate'],
-            can_interface=values['can_interface'],
-            can_channel=values['can_channel'],
-            can_bitrate=values['can_bitrate'],
-            ack_timeout=values['ack_timeout'],
-            max_retries=values['max_retries'],
-            heartbeat_period=values['heartbeat_period'],
-            link_timeout=values['link_timeout'],
-            sim_board=board,
-        )
         return settings, config
 
-    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        values = {name: self.get_parameter(name).value for name in PARAMETERS}
-        values.update({p.name: p.value for p in parameters if p.name in PARAMETERS})
-        config = self._driver_config(values)
-        pneumatics = self._pneumatic_config(values)
+    def _problems(self, values: Mapping[str, Any]) -> list[str]:
+        """What the driver cannot run with (beyond each parameter's own range)."""
         try:
-            config.validate()
-            pneumatics.validate()
-        except ValueError as error:
-            return SetParametersResult(successful=False, reason=str(error))
+            self._settings(values)
+        except ConfigurationError as error:
+            return [str(error)]
+        return []
+
+    def _apply_parameters(self, changed: Mapping[str, Any]) -> None:
+        settings, config = self._settings(self.parameters.values)
         self.core.reconfigure(config)
         if hasattr(self.backend, 'link_timeout'):
             self.backend.link_timeout = config.link_timeout_s
         board = getattr(self.backend, 'config', None)
         if isinstance(board, BoardConfig):
+            pneumatics = settings.sim_board.pneumatics
             board.pneumatics.time_constant_s = pneumatics.time_constant_s
             board.pneumatics.supply_pressure_pa = pneumatics.supply_pressure_pa
             board.pneumatics.vent_rate_pa_per_s = pneumatics.vent_rate_pa_per_s
-        return SetParametersResult(successful=True)
 
     # ---- callbacks -----------------------------------------------------------------------
 

@@ -201,7 +201,7 @@ def test_parameters_are_validated_at_run_time(ros_graph):
 @pytest.mark.parametrize(
     ('name', 'value', 'message'),
     [
-        ('backend', 'seral', "backend is 'seral'; use one of sim, serial, can"),
+        ('backend', 'seral', "backend must be one of sim, serial, can, got 'seral'"),
         ('max_pressure_pa', -5.0, "parameter 'max_pressure_pa'"),
         ('heartbeat_period', 1.0, "parameter 'heartbeat_period'"),
     ],

@@ -178,7 +178,8 @@ def test_a_wrong_parameter_stops_the_driver_with_one_clear_error(node_processes)
     driver = node_processes.start('fma_gripper_driver', 'driver', parameters={'backend': 'seral'})
     assert driver.process.wait(timeout=20.0) == 2
     output = driver.output()
-    assert "cannot start: parameter backend is 'seral'; use one of sim, serial, can" in output
+    refusal = "backend must be one of sim, serial, can, got 'seral'"
+    assert f"cannot start: parameter 'backend': {refusal}" in output
     assert 'Traceback' not in output
 
 

@@ -19,22 +19,14 @@ simulator's subscriptions and service; the sources hold the logic, without ROS.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 import math
 import time
-from typing import Any, ClassVar
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PolygonStamped
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64, Header
@@ -52,7 +44,6 @@ from fma_sim_camera.frame_source import (
 )
 from fma_sim_camera.messages import (
     calibration_message,
-    camera_info_message,
     image_message,
     polygon_message,
 )
@@ -61,25 +52,58 @@ from fma_sim_camera.scenario import ScenarioError
 from fma_sim_camera.sim_source import SimSource, load_world
 from fma_sim_camera.world import World
 from grasp_common.chambers import CHAMBER_NAMES
-from grasp_runtime import run_node
-
-# The message helpers were defined here before fma_sim_camera.messages; bench/ and bags/
-# tools import them from this module.
-__all__ = ['IMAGE_QOS', 'SOURCES', 'CameraNode', 'camera_info_message', 'image_message',
-           'main', 'polygon_message']
+from grasp_runtime import qos, run_node
+from grasp_runtime.node_parameters import NodeParameters
+from grasp_runtime.parameter_spec import ParameterSpec
 
 SOURCES = ('sim', 'device', 'file')
-IMAGE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
-                       history=HistoryPolicy.KEEP_LAST)
 _LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
            'error': DiagnosticStatus.ERROR}
+
+def _fourcc_rule(value: str) -> str | None:
+    return None if not value or len(value) == 4 else \
+        f'must have 4 characters (such as MJPG), got {value!r}'
+
+
+PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('source', 'sim', 'where frames come from: sim, device or file',
+                  read_only=True),
+    ParameterSpec('scenario', 'touch', 'sim: scenario name (touch, grasp_extract, slip) or '
+                  'YAML path'),
+    ParameterSpec('seed', 0, 'sim: 0 = the scenario as written, N > 0 = randomised variant N; '
+                  'also seeds the sensor noise', 0, 2**31 - 1),
+    ParameterSpec('video_device', '/dev/video0', 'device: V4L2 path or OpenCV index ("0")',
+                  read_only=True),
+    ParameterSpec('file', '', 'file: a video file or a folder of images', read_only=True),
+    ParameterSpec('loop', True, 'file: start again at the end'),
+    ParameterSpec('framerate', 30.0, 'frames per second (sim: simulation steps; device: '
+                  'requested; file: playback)', 0.5, 240.0),
+    ParameterSpec('image_width', 640, 'sim: rendered width; device: requested width (px)',
+                  16, 8192, read_only=True),
+    ParameterSpec('image_height', 480, 'sim: rendered height; device: requested height (px)',
+                  16, 8192, read_only=True),
+    ParameterSpec('frame_id', 'camera_optical_frame', 'frame_id of images, camera info and '
+                  'polygons', rule=lambda v: None if v.strip() else 'must not be empty'),
+    ParameterSpec('publish_ground_truth', True, 'sim: publish /sim/ground_truth/<object>'),
+    ParameterSpec('fourcc', '', 'device: pixel format to request, such as MJPG or YUYV '
+                  '("" = default)', read_only=True, rule=_fourcc_rule),
+    ParameterSpec('retry_initial', 0.5, 'device: first retry delay after a failure (s), '
+                  'doubling', 0.05, 60.0, read_only=True),
+    ParameterSpec('retry_max', 8.0, 'device: longest retry delay (s)', 0.05, 600.0,
+                  read_only=True),
+    ParameterSpec('camera_info_url', '', 'device, file: the camera calibration YAML, as '
+                  'file:///abs/path.yaml, package://<pkg>/<path> or a path ("" = none: an '
+                  'approximate K from the image size)', read_only=True),
+)
 
 
 class CameraNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('camera', **kwargs)
-        self._declare_parameters()
-        self.image_pub = self.create_publisher(Image, 'camera/image_raw', IMAGE_QOS)
+        self._pending_world: World | None = None
+        self.parameters = NodeParameters(self, PARAMETERS, refuse=self._refuse,
+                                         apply=self._apply_parameters)
+        self.image_pub = self.create_publisher(Image, 'camera/image_raw', qos.IMAGES)
         self.info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._truth_pubs: dict[str, Any] = {}
@@ -87,7 +111,6 @@ class CameraNode(Node):
         self._image_msg: Image | None = None
         self._publish_rate = RateMeter()
         self._timer = None
-        self._pending_world: World | None = None
         self._diagnostic_ticks = 0
 
         self._source = self._make_source(self._value('source'))
@@ -99,8 +122,6 @@ class CameraNode(Node):
         self._source.start(self._publish, self._log)
         if self._source.paced:
             self._restart_timer()
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _make_source(self, kind: str) -> FrameSource:
@@ -125,102 +146,34 @@ class CameraNode(Node):
                                  'publishing nothing; restart with source:=sim, device or file')
 
     # ------------------------------------------------------------------ parameters
-    _DESCRIPTIONS: ClassVar[dict[str, tuple[Any, str, dict[str, Any]]]] = {
-        'source': ('sim', 'where frames come from: sim, device or file', {'read_only': True}),
-        'scenario': ('touch', 'sim: scenario name (touch, grasp_extract, slip) or YAML path', {}),
-        'seed': (0, 'sim: 0 = the scenario as written, N > 0 = randomised variant N; also '
-                 'seeds the sensor noise', {'integer': (0, 2**31 - 1)}),
-        'video_device': ('/dev/video0', 'device: V4L2 path or OpenCV index ("0")',
-                         {'read_only': True}),
-        'file': ('', 'file: a video file or a folder of images', {'read_only': True}),
-        'loop': (True, 'file: start again at the end', {}),
-        'framerate': (30.0, 'frames per second (sim: simulation steps; device: requested; '
-                      'file: playback)', {'float': (0.5, 240.0)}),
-        'image_width': (640, 'sim: rendered width; device: requested width (px)',
-                        {'integer': (16, 8192), 'read_only': True}),
-        'image_height': (480, 'sim: rendered height; device: requested height (px)',
-                         {'integer': (16, 8192), 'read_only': True}),
-        'frame_id': ('camera_optical_frame', 'frame_id of images, camera info and polygons', {}),
-        'publish_ground_truth': (True, 'sim: publish /sim/ground_truth/<object>', {}),
-        'fourcc': ('', 'device: pixel format to request, such as MJPG or YUYV ("" = default)',
-                   {'read_only': True}),
-        'retry_initial': (0.5, 'device: first retry delay after a failure (s), doubling',
-                          {'float': (0.05, 60.0), 'read_only': True}),
-        'retry_max': (8.0, 'device: longest retry delay (s)',
-                      {'float': (0.05, 600.0), 'read_only': True}),
-        'camera_info_url': ('', 'device, file: the camera calibration YAML, as file:///abs/path'
-                            '.yaml, package://<pkg>/<path> or a path ("" = none: an approximate '
-                            'K from the image size)', {'read_only': True}),
-    }
-
-    def _declare_parameters(self) -> None:
-        overrides = getattr(self, '_parameter_overrides', {})
-        for name, (default, description, options) in self._DESCRIPTIONS.items():
-            descriptor = ParameterDescriptor(description=description,
-                                             read_only=options.get('read_only', False))
-            if 'float' in options:
-                low, high = options['float']
-                descriptor.floating_point_range = [
-                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-                # framerate:=30 on a command line is an integer: take it as 30.0.
-                given = overrides.get(name)
-                if given is not None and type(given.value) is int:
-                    overrides[name] = Parameter(name, value=float(given.value))
-            if 'integer' in options:
-                low, high = options['integer']
-                descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
-            given = overrides.get(name)
-            problem = given is not None and self._parameter_problem(name, given.value)
-            if problem:
-                self.get_logger().error(f'parameter {name}: {problem}; using {default!r}')
-            try:
-                self.declare_parameter(name, default, descriptor, ignore_override=bool(problem))
-            except (InvalidParameterTypeException, InvalidParameterValueException) as error:
-                self.get_logger().error(f'parameter {name}: {error}; using {default!r}')
-                self.declare_parameter(name, default, descriptor, ignore_override=True)
-
-    def _value(self, name: str) -> Any:
-        return self.get_parameter(name).value
-
-    def _parameter_problem(self, name: str, value: Any) -> str | None:
-        if name == 'source' and value not in SOURCES:
-            return None  # reported once by __init__, which then publishes nothing
-        if name == 'frame_id' and not str(value).strip():
-            return 'must not be empty'
-        if name == 'fourcc' and value and len(value) != 4:
-            return f'must have 4 characters (such as MJPG), got {value!r}'
-        return None
-
-    def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        changes = {p.name: p.value for p in parameters}
-        for name, value in changes.items():
-            problem = self._parameter_problem(name, value)
-            if problem:
-                return SetParametersResult(successful=False, reason=f'{name}: {problem}')
-        if isinstance(self._source, SimSource) and ('scenario' in changes or 'seed' in changes):
-            scenario = changes.get('scenario', self._value('scenario'))
-            seed = changes.get('seed', self._value('seed'))
+    def _refuse(self, changed: Mapping[str, Any]) -> str | None:
+        """A new scenario or seed is loaded before it is accepted: a bad one is refused."""
+        if isinstance(self._source, SimSource) and ('scenario' in changed or 'seed' in changed):
+            scenario = changed.get('scenario', self._value('scenario'))
+            seed = changed.get('seed', self._value('seed'))
             try:
                 self._pending_world = load_world(scenario, seed, self._image_size())
             except (ScenarioError, ValueError) as error:
-                return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
+                return str(error)
+        return None
 
-    def _apply_parameters(self, parameters: list[Parameter]) -> None:
-        names = {p.name for p in parameters}
+    def _apply_parameters(self, changed: Mapping[str, Any]) -> None:
         source = self._source
         if self._pending_world is not None and isinstance(source, SimSource):
             world, self._pending_world = self._pending_world, None
             self._add_truth_publishers(world.tracked_names)  # before its first frame
             source.use_world(world)
             self.get_logger().info(f'now simulating {source.label()}')
-        if 'framerate' in names:
+        if 'framerate' in changed:
             if isinstance(source, (SimSource, FileSource)):
                 source.framerate = float(self._value('framerate'))
             if self._timer is not None:
                 self._restart_timer()
-        if 'loop' in names and isinstance(source, FileSource):
+        if 'loop' in changed and isinstance(source, FileSource):
             source.set_loop(bool(self._value('loop')))
+
+    def _value(self, name: str) -> Any:
+        return self.parameters[name]
 
     def _image_size(self) -> tuple[int, int]:
         return (int(self._value('image_width')), int(self._value('image_height')))

@@ -15,15 +15,11 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from grasp_common.stamps import stamp_to_ns
-
-PHASE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+from grasp_runtime import qos
 
 
 @dataclass
@@ -43,7 +39,7 @@ class SupervisorWatch(Node):
         self.changes: list[PhaseChange] = []
         self.status: dict[str, str] = {}
         self.status_message = ''
-        self.create_subscription(String, '/supervisor/phase', self._on_phase, PHASE_QOS)
+        self.create_subscription(String, '/supervisor/phase', self._on_phase, qos.LATCHED)
         self.create_subscription(DiagnosticArray, '/supervisor/status', self._on_status, 10)
         # topic → {header stamp ns: first receipt ns}
         self.received: dict[str, dict[int, int]] = {'/fma/command': {}, '/contacts': {}}

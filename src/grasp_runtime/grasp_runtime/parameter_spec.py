@@ -13,7 +13,7 @@ and at run time: :meth:`ParameterSpec.coerce` turns them into floats before they
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 import dataclasses
 from dataclasses import dataclass
 import functools
@@ -50,6 +50,7 @@ class ParameterSpec:
     unset). ``low``/``high`` bound numbers (inclusive), ``choices`` bound strings.
     ``owner``/``path``: the configuration dataclass and field path this parameter sets.
     ``tags``: what a node needs to know besides (e.g. ``'structural'``: not while running).
+    ``rule``: a check of its own (a frame_id must not be empty), after type and range.
     """
 
     name: str
@@ -63,6 +64,7 @@ class ParameterSpec:
     owner: type | None = None
     path: tuple[str, ...] = ()
     tags: frozenset[str] = frozenset()
+    rule: Callable[[Any], str | None] | None = None  # a further check: why not, or None
 
     def __post_init__(self) -> None:
         if not self.kind:
@@ -94,6 +96,13 @@ class ParameterSpec:
 
     def check(self, value: Any) -> str | None:
         """Why ``value`` (already coerced) is not acceptable, or None when it is."""
+        problem = self._type_problem(value)
+        if problem is None and self.rule is not None and value is not None:
+            reason = self.rule(value)
+            problem = None if reason is None else f'{self.name} {reason}'
+        return problem
+
+    def _type_problem(self, value: Any) -> str | None:
         kind = self.kind
         if kind == 'any':
             return None

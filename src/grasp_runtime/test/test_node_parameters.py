@@ -108,7 +108,7 @@ def test_bad_values_are_refused_with_the_reason(context):
     try:
         for parameter, reason in (
             (Parameter('max_pa', Parameter.Type.DOUBLE, 0.0), 'max_pa'),  # rclpy's range check
-            (Parameter('max_pa', Parameter.Type.DOUBLE, float('nan')), 'NaN'),
+            (Parameter('max_pa', Parameter.Type.DOUBLE, float('nan')), 'nan'),
             (Parameter('mode', Parameter.Type.STRING, 'box'), 'one of auto'),
             (Parameter('attempts', Parameter.Type.STRING, 'x'), ''),
         ):

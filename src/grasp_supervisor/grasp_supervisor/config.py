@@ -1,6 +1,7 @@
 """The supervisor's configuration as typed, validated data.
 
-Built from the node's flat parameters by :func:`grasp_supervisor.parameters.build_config`;
+The defaults here are the parameters' defaults (:mod:`grasp_supervisor.parameters` declares
+each field as a parameter and builds the configuration from the values);
 :meth:`SupervisorConfig.errors` lists every inconsistency at once, so a user fixing a YAML
 file sees all of them in one go.
 """
@@ -18,53 +19,53 @@ TASKS: tuple[str, ...] = ('calibrate', 'touch', 'grasp', 'extract')
 class CalibrationConfig:
     """Pulse each chamber, watch the finger snakes move, pick the chambers that help."""
 
-    pulse_pa: float
-    pulse_s: float
-    settle_s: float
-    min_motion_px: float
-    min_alignment: float
-    timeout_s: float
+    pulse_pa: float = 30000.0
+    pulse_s: float = 0.5
+    settle_s: float = 0.7
+    min_motion_px: float = 1.0
+    min_alignment: float = 0.5
+    timeout_s: float = 20.0
 
 
 @dataclass(frozen=True)
 class RampConfig:
     """Raise pressure a little per frame, more gently inside ``slow_zone_px`` of contact."""
 
-    ramp_pa_per_frame: float
-    slow_zone_px: float
-    slow_fraction: float
+    ramp_pa_per_frame: float = 500.0
+    slow_zone_px: float = 10.0
+    slow_fraction: float = 0.25
 
 
 @dataclass(frozen=True)
 class TouchConfig:
     """Section V: one finger moves until its snake touches the target's."""
 
-    finger: str
-    target: str
-    chambers: tuple[str, ...]
-    ramp: RampConfig
-    timeout_s: float
+    finger: str = 'finger1'
+    target: str = 'block'
+    chambers: tuple[str, ...] = ('finger1_a',)
+    ramp: RampConfig = RampConfig()
+    timeout_s: float = 30.0
 
 
 @dataclass(frozen=True)
 class GraspConfig:
     """Section VI, first part: two fingers close on the target, then squeeze a margin more."""
 
-    fingers: tuple[str, ...]
-    target: str
-    chambers: tuple[str, ...]
-    ramp: RampConfig
-    margin_fraction: float
-    margin_pa: float
-    margin_increase_fraction: float
-    settle_s: float
-    stability_check: bool
-    stability_delta_pa: float
-    stability_s: float
-    stability_tolerance_px: float
-    release_s: float
-    max_attempts: int
-    timeout_s: float
+    fingers: tuple[str, ...] = ('finger1', 'finger2')
+    target: str = 'bolt'
+    chambers: tuple[str, ...] = ('finger1_a', 'finger2_a')
+    ramp: RampConfig = RampConfig()
+    margin_fraction: float = 0.2
+    margin_pa: float = 0.0
+    margin_increase_fraction: float = 0.25
+    settle_s: float = 0.5
+    stability_check: bool = False
+    stability_delta_pa: float = 3000.0
+    stability_s: float = 0.5
+    stability_tolerance_px: float = 2.0
+    release_s: float = 1.0
+    max_attempts: int = 3
+    timeout_s: float = 30.0
 
     def margin_for(self, attempt: int) -> float:
         """Fractional margin of attempt 1, 2, …: every retry squeezes harder."""
@@ -75,28 +76,28 @@ class GraspConfig:
 class ExtractConfig:
     """Section VI, second part: lift and check by vision that the target comes along."""
 
-    lift_height_m: float
-    lift_rate_m_s: float
-    lower_rate_m_s: float
-    slip_tolerance_px: float
-    contact_open_px: float
-    min_rise_px: float
-    hold_s: float
-    timeout_s: float
+    lift_height_m: float = 0.03
+    lift_rate_m_s: float = 0.01
+    lower_rate_m_s: float = 0.02
+    slip_tolerance_px: float = 3.0
+    contact_open_px: float = 3.0
+    min_rise_px: float = 3.0
+    hold_s: float = 0.5
+    timeout_s: float = 20.0
 
 
 @dataclass(frozen=True)
 class SupervisorConfig:
-    tasks: tuple[str, ...]
-    contact_threshold_px: float
-    max_pressure_pa: float
-    max_lead_pa: float
-    vision_timeout_s: float
-    use_degraded_frames: bool
-    calibration: CalibrationConfig
-    touch: TouchConfig
-    grasp: GraspConfig
-    extract: ExtractConfig
+    tasks: tuple[str, ...] = ('calibrate', 'touch')
+    contact_threshold_px: float = 1.0
+    max_pressure_pa: float = 150000.0
+    max_lead_pa: float = 20000.0
+    vision_timeout_s: float = 1.0
+    use_degraded_frames: bool = False
+    calibration: CalibrationConfig = CalibrationConfig()
+    touch: TouchConfig = TouchConfig()
+    grasp: GraspConfig = GraspConfig()
+    extract: ExtractConfig = ExtractConfig()
 
     def objects(self) -> tuple[str, ...]:
         """Every snake the configured tasks need, in a stable order."""

@@ -9,6 +9,7 @@ frame, ``/supervisor/phase`` (latched) and ``/supervisor/status``; it serves
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import partial
 import math
 from typing import Any
@@ -16,20 +17,7 @@ from typing import Any
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PolygonStamped
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-from rclpy.exceptions import (
-    InvalidParameterTypeException,
-    InvalidParameterValueException,
-    ParameterException,
-)
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -37,16 +25,13 @@ from std_srvs.srv import Trigger
 from grasp_common.chambers import CHAMBER_NAMES
 from grasp_common.polygons import as_polygon
 from grasp_common.stamps import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
-from grasp_runtime import run_node
+from grasp_runtime import qos, run_node
+from grasp_runtime.node_parameters import NodeParameters
 from grasp_supervisor.frames import Frame, FrameAssembler
 from grasp_supervisor.observation import ERROR, Contact, Health, Observation, parse_pair
 from grasp_supervisor.parameters import PARAMETERS, SPECS, build_config, config_errors
 from grasp_supervisor.phases import Command, Phase
 from grasp_supervisor.supervisor import Supervisor
-
-PHASE_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 
 def ns_to_stamp(ns: int) -> Time:
@@ -61,24 +46,13 @@ def status_level(level: Any) -> int:
     return int(level)
 
 
-def _descriptor(spec) -> ParameterDescriptor:
-    descriptor = ParameterDescriptor(description=spec.description)
-    if spec.kind == 'float' and spec.low is not None:
-        descriptor.floating_point_range = [
-            FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
-        ]
-    elif spec.kind == 'int' and spec.low is not None:
-        descriptor.integer_range = [
-            IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)
-        ]
-    return descriptor
-
 
 class SupervisorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('supervisor', **kwargs)
-        self._declare_parameters()
-        self._values = {spec.name: self.get_parameter(spec.name).value for spec in PARAMETERS}
+        self.parameters = NodeParameters(self, PARAMETERS, check=config_errors,
+                                         refuse=self._refuse_change, apply=self._apply_parameters)
+        self._values = self.parameters.values
         errors = config_errors(self._values)
         for error in errors:
             self.get_logger().error(f'parameter: {error}')
@@ -98,7 +72,7 @@ class SupervisorNode(Node):
 
         self._command_pub = self.create_publisher(JointState, 'fma/command', 10)
         self._z_pub = self.create_publisher(Float64, 'arm/z_command', 10)
-        self._phase_pub = self.create_publisher(String, 'supervisor/phase', PHASE_QOS)
+        self._phase_pub = self.create_publisher(String, 'supervisor/phase', qos.LATCHED)
         self._status_pub = self.create_publisher(DiagnosticArray, 'supervisor/status', 10)
         self._vent_client = self.create_client(Trigger, 'fma/vent')
 
@@ -115,8 +89,6 @@ class SupervisorNode(Node):
         self._tick_timer = None
         self._status_timer = None
         self._make_timers()
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._phase_pub.publish(String(data=self.logic.phase.value))
         self._publish_status()
@@ -127,44 +99,20 @@ class SupervisorNode(Node):
 
     # ----------------------------------------------------------------- parameters
 
-    def _declare_parameters(self) -> None:
-        for spec in PARAMETERS:
-            descriptor = _descriptor(spec)
-            try:
-                self.declare_parameter(spec.name, spec.default, descriptor)
-            except (InvalidParameterTypeException, InvalidParameterValueException,
-                    ParameterException) as exc:
-                self.get_logger().error(
-                    f'parameter {spec.name}: {exc}; using the default {spec.default!r}'
-                    + (' (write floats with a decimal point, e.g. 1.0)'
-                       if spec.kind == 'float' else '')
-                )
-                self.declare_parameter(spec.name, spec.default, descriptor, ignore_override=True)
+    def _refuse_change(self, changed: Mapping[str, Any]) -> str | None:
+        """What a run that is active must keep: the tasks, fingers, target and chambers."""
+        if not self.logic.running:
+            return None
+        structural = [n for n, v in changed.items()
+                      if 'structural' in SPECS[n].tags and v != self._values[n]]
+        if not structural:
+            return None
+        return (f'cannot change {", ".join(structural)} while {self.logic.phase.value} is '
+                'running; abort first')
 
-    def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        changed = {p.name: p.value for p in parameters if p.name in SPECS}
-        values = {**self._values, **changed}
-        if self.logic.running:
-            structural = [n for n, v in changed.items()
-                          if SPECS[n].structural and v != self._values[n]]
-            if structural:
-                return SetParametersResult(
-                    successful=False,
-                    reason=f'cannot change {", ".join(structural)} while '
-                           f'{self.logic.phase.value} is running; abort first')
-        # refuse what a change breaks, not what was broken before it (so a user can fix a
-        # bad start-up configuration one parameter at a time)
-        before = set(config_errors(self._values))
-        errors = [e for e in config_errors(values) if e not in before]
-        if errors:
-            return SetParametersResult(successful=False, reason='; '.join(errors))
-        return SetParametersResult(successful=True)
-
-    def _apply_parameters(self, parameters: list[Parameter]) -> None:
-        changed = {p.name: p.value for p in parameters if p.name in SPECS}
-        self._values.update(changed)
+    def _apply_parameters(self, changed: Mapping[str, Any]) -> None:
         self.logic.config = build_config(self._values)
-        if any(SPECS[n].structural for n in changed):
+        if any('structural' in SPECS[n].tags for n in changed):
             self._wire_objects()
         if {'tick_rate_hz', 'status_rate_hz'} & changed.keys():
             self._make_timers()

@@ -17,12 +17,9 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from grasp_common.chambers import CHAMBER_NAMES
-from grasp_supervisor.supervisor_node import (
-    PHASE_QOS,
-    SupervisorNode,
-    ns_to_stamp,
-    stamp_to_ns,
-)
+from grasp_common.stamps import stamp_to_ns
+from grasp_runtime.qos import LATCHED as PHASE_QOS
+from grasp_supervisor.supervisor_node import SupervisorNode, ns_to_stamp
 
 CONFIG_DIR = Path(get_package_share_directory('grasp_supervisor')) / 'config'
 FAST = {
@@ -227,11 +224,11 @@ def test_installed_supervisor_with_the_scenario_files(node_processes, ros_graph)
     process = node_processes.start(
         'grasp_supervisor', 'supervisor',
         params_files=[CONFIG_DIR / 'supervisor.yaml', CONFIG_DIR / 'grasp_extract.yaml'],
-        parameters={'autostart': False, 'contact_threshold_px': 1},  # 1: an int, a mistake
+        parameters={'autostart': False, 'contact_threshold_px': 2},  # an int for a float
     )
     process.wait_for_output('supervisor ready', timeout=20.0)
     assert phases.wait_for(1, timeout=20.0)[0].data == 'idle'
-    assert 'write floats with a decimal point' in process.output()
+    assert 'contact_threshold_px' not in process.output()  # accepted: 2 means 2.0
     started = ros_graph.call(Trigger, 'supervisor/start', Trigger.Request(), timeout=10.0)
     assert started.success and 'calibrate → grasp → extract' in started.message
     phases.wait_for(1, predicate=lambda m: m.data == 'calibrate')

@@ -9,46 +9,43 @@ stamped like the image. The logic is :class:`grasp_vision_snakes.algorithm.conta
 from __future__ import annotations
 
 from geometry_msgs.msg import PolygonStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from grasp_common.polygons import InvalidPolygonError
 from grasp_common.stamps import stamp_to_ns
-from grasp_runtime import run_node
+from grasp_runtime import qos, run_node
+from grasp_runtime.node_parameters import NodeParameters
+from grasp_runtime.parameter_spec import ParameterSpec
 from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.messages import contacts_message, polygon_points
 
-RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+PARAMETERS = (
+    ParameterSpec('objects', [], 'objects whose snakes to compare', kind='str_list',
+                  read_only=True),
+    ParameterSpec('pairs', [], 'pairs "a|b" to measure; empty: every pair of objects',
+                  kind='str_list', read_only=True),
+)
 
 
 class ContactMonitorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('contact_monitor', **kwargs)
-        objects = list(self.declare_parameter(
-            'objects', Parameter.Type.STRING_ARRAY,
-            ParameterDescriptor(description='objects whose snakes to compare', read_only=True),
-        ).value or [])
-        pair_names = list(self.declare_parameter(
-            'pairs', Parameter.Type.STRING_ARRAY,
-            ParameterDescriptor(description='pairs "a|b" to measure; empty: every pair of '
-                                'objects', read_only=True),
-        ).value or [])
+        parameters = NodeParameters(self, PARAMETERS)
+        objects, pair_names = list(parameters['objects']), list(parameters['pairs'])
         self.monitor: ContactMonitor | None = None
         try:
             self.monitor = ContactMonitor(parse_pairs(pair_names, objects))
         except ValueError as error:
             self.get_logger().error(f'not measuring contacts: {error}')
-        self.publisher = self.create_publisher(JointState, 'contacts', RELIABLE_10)
+        self.publisher = self.create_publisher(JointState, 'contacts', qos.DEFAULT)
         if self.monitor is not None:
             for name in self.monitor.objects:
                 self.create_subscription(
                     PolygonStamped, f'snakes/{name}',
-                    lambda message, name=name: self._on_snake(name, message), RELIABLE_10,
+                    lambda message, name=name: self._on_snake(name, message), qos.DEFAULT,
                 )
 
     def _on_snake(self, name: str, message: PolygonStamped) -> None:

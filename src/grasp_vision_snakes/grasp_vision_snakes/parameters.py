@@ -1,157 +1,158 @@
 """The tracker's tunable parameters: one table for the node, ``track_bag`` and the docs.
 
-Each entry names the ROS parameter, the field of :class:`TrackerParameters` it sets, its
-default, a description and its valid range. The node declares them with descriptors and
-checks run-time changes against the ranges; ``track_bag`` reads the same names from a
-``snake_tracker: ros__parameters:`` YAML file. No ROS here.
+Each entry names the ROS parameter, the field of :class:`TrackerParameters` it sets (whose
+default it takes), a description and its valid range. The node declares them, with its own
+and the per-object ones, through :mod:`grasp_runtime.node_parameters`; ``track_bag`` reads
+the same names from a ``snake_tracker: ros__parameters:`` YAML file. No ROS here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from grasp_common.contact_pairs import valid_object_name
 from grasp_common.polygons import as_polygon
+from grasp_runtime.parameter_spec import (
+    ParameterSpec,
+    build_config,
+    check_values,
+    config_values,
+    field_parameter,
+)
 from grasp_vision_snakes.algorithm.colour_model import HsvRange
-from grasp_vision_snakes.algorithm.greedy import GreedyParameters
-from grasp_vision_snakes.algorithm.track_status import LossThresholds
 from grasp_vision_snakes.algorithm.tracker import APPEARANCES, ObjectSpec, TrackerParameters
 
 #: What ``<object>.appearance`` may be.
 APPEARANCE_CHOICES = ('auto', *APPEARANCES)
 
+#: The node's own parameters (``objects`` first: it says which per-object ones exist).
+OBJECTS = ParameterSpec('objects', [], 'names of the objects to track, one snake each',
+                        kind='str_list', read_only=True)
+NODE_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('image_transport', 'raw', 'raw: sensor_msgs/Image on camera/image_raw; '
+                  'compressed: CompressedImage on camera/image_raw/compressed',
+                  read_only=True, choices=('raw', 'compressed')),
+    ParameterSpec('publish_debug_image', True, 'draw the snakes on the frame and publish it '
+                  'on snakes/debug_image (only while someone subscribes)'),
+)
 
-@dataclass(frozen=True)
-class ParameterSpec:
-    name: str  # ROS parameter name
-    group: str  # 'greedy', 'loss' or 'tracker': which dataclass holds it
-    description: str
-    low: float | None = None
-    high: float | None = None
 
-    @property
-    def default(self) -> Any:
-        holder = {'greedy': GreedyParameters, 'loss': LossThresholds,
-                  'tracker': TrackerParameters}[self.group]
-        return {f.name: f.default for f in fields(holder)}[self.field]
+def object_parameter_specs(name: str) -> tuple[ParameterSpec, ...]:
+    """``<name>.polygon``, ``<name>.color_range`` and ``<name>.appearance`` of one object."""
+    return (
+        ParameterSpec(f'{name}.polygon', None, 'initial polygon in pixels on the first frame, '
+                      'flat [x0, y0, ...]', kind='any'),
+        ParameterSpec(f'{name}.color_range', None, 'object colour, OpenCV HSV [h_lo, s_lo, '
+                      'v_lo, h_hi, s_hi, v_hi] (H 0..179, wraps when h_lo > h_hi); learned '
+                      'inside the polygon if not given', kind='any'),
+        ParameterSpec(f'{name}.appearance', 'auto', 'object model: histogram (colour '
+                      'histograms of the object and its surroundings, for real scenes), '
+                      "hsv_box (the paper's colour box), or auto (hsv_box when color_range "
+                      'is given, else histogram)', choices=APPEARANCE_CHOICES),
+    )
 
-    @property
-    def field(self) -> str:
-        return self.name.removeprefix('loss.')
 
-    def check(self, value: Any) -> str | None:
-        """Why ``value`` is not acceptable, or None when it is."""
-        default = self.default
-        if isinstance(default, bool):
-            return None if isinstance(value, bool) else f'{self.name} must be true or false'
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return f'{self.name} must be a number, got {value!r}'
-        if isinstance(default, int) and not float(value).is_integer():
-            return f'{self.name} must be an integer, got {value!r}'
-        if value != value:  # NaN
-            return f'{self.name} must not be NaN'
-        if self.low is not None and value < self.low:
-            return f'{self.name} must be at least {self.low}, got {value}'
-        if self.high is not None and value > self.high:
-            return f'{self.name} must be at most {self.high}, got {value}'
-        if self.name == 'window' and int(value) % 2 == 0:
-            return f'window must be odd (a window × window neighbourhood), got {value}'
-        return None
+def _tuning(name: str, group: str, description: str, low: float | None = None,
+            high: float | None = None) -> ParameterSpec:
+    """A tuning parameter: ``name`` sets field ``name`` (``loss.x``: field ``x`` of the loss
+    thresholds) of ``group`` in :class:`TrackerParameters`, whose default it takes."""
+    field = name.removeprefix('loss.')
+    path = field if group == 'tracker' else f'{group}.{field}'
+    return field_parameter(TrackerParameters, path, description, low, high, name=name)
 
 
 SPECS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('alpha', 'greedy', 'weight of E_cont, continuity (paper: 1.0)', 0.0, 100.0),
-    ParameterSpec('beta', 'greedy', 'weight of E_curv, curvature (paper: 1.0)', 0.0, 100.0),
-    ParameterSpec('gamma', 'greedy', 'weight of E_image, edge strength (paper: 1.1)', 0.0, 100.0),
-    ParameterSpec('delta', 'greedy', 'weight of E_balloon, colour balloon (paper: 1.0)',
+    _tuning('alpha', 'greedy', 'weight of E_cont, continuity (paper: 1.0)', 0.0, 100.0),
+    _tuning('beta', 'greedy', 'weight of E_curv, curvature (paper: 1.0)', 0.0, 100.0),
+    _tuning('gamma', 'greedy', 'weight of E_image, edge strength (paper: 1.1)', 0.0, 100.0),
+    _tuning('delta', 'greedy', 'weight of E_balloon, colour balloon (paper: 1.0)',
                   0.0, 100.0),
-    ParameterSpec('window', 'greedy', 'search window of each point, window × window pixels, '
+    _tuning('window', 'greedy', 'search window of each point, window × window pixels, '
                   'odd (paper: 5)', 3, 15),
-    ParameterSpec('balloon_threshold', 'greedy', 'ε: share of object-coloured pixels that '
+    _tuning('balloon_threshold', 'greedy', 'ε: share of object-coloured pixels that '
                   'makes a neighbourhood INSIDE (1 − ε: OUTSIDE) (paper: 0.9)', 0.5, 1.0),
-    ParameterSpec('max_iterations', 'greedy', 'greedy iterations per frame at most (paper: 20)',
+    _tuning('max_iterations', 'greedy', 'greedy iterations per frame at most (paper: 20)',
                   1, 200),
-    ParameterSpec('min_energy_gain', 'greedy', 'a point moves only when that lowers its '
+    _tuning('min_energy_gain', 'greedy', 'a point moves only when that lowers its '
                   'energy by more than this (stops noise-driven swinging)', 0.0, 2.0),
-    ParameterSpec('continuity_floor', 'greedy', 'floor (px) on max − min of E_cont over a '
+    _tuning('continuity_floor', 'greedy', 'floor (px) on max − min of E_cont over a '
                   'window when normalising', 1e-6, 100.0),
-    ParameterSpec('curvature_floor', 'greedy', 'floor on max − min of E_curv over a window '
+    _tuning('curvature_floor', 'greedy', 'floor on max − min of E_curv over a window '
                   'when normalising', 1e-6, 4.0),
-    ParameterSpec('image_floor', 'greedy', 'floor on max − min of the edge strength over a '
+    _tuning('image_floor', 'greedy', 'floor on max − min of the edge strength over a '
                   'window when normalising (edge units: Sobel |dx|+|dy| of 8-bit images)',
                   1e-6, 2040.0),
-    ParameterSpec('corner_relaxation', 'greedy', 'β = 0 at sharp corners on strong edges '
+    _tuning('corner_relaxation', 'greedy', 'β = 0 at sharp corners on strong edges '
                   '(Williams & Shah)'),
-    ParameterSpec('corner_curvature', 'greedy', 'E_curv above which a local maximum is a '
+    _tuning('corner_curvature', 'greedy', 'E_curv above which a local maximum is a '
                   'corner (1.0: a 60° turn)', 0.0, 4.0),
-    ParameterSpec('corner_edge', 'greedy', 'edge strength a corner must lie on', 0.0, 2040.0),
-    ParameterSpec('min_spacing', 'greedy', 'px: neighbouring points closer than this '
+    _tuning('corner_edge', 'greedy', 'edge strength a corner must lie on', 0.0, 2040.0),
+    _tuning('min_spacing', 'greedy', 'px: neighbouring points closer than this '
                   'coincide (the move is refused)', 0.0, 10.0),
-    ParameterSpec('max_turn_degrees', 'greedy', 'a move that makes the contour turn back by '
+    _tuning('max_turn_degrees', 'greedy', 'a move that makes the contour turn back by '
                   'more than this is refused (folds)', 90.0, 180.0),
-    ParameterSpec('search_margin_px', 'tracker', 'px around each snake in which image '
+    _tuning('search_margin_px', 'tracker', 'px around each snake in which image '
                   'features are computed', 4, 200),
-    ParameterSpec('edge_blur_sigma', 'tracker', 'Gaussian blur (px) before the Sobel gradient',
+    _tuning('edge_blur_sigma', 'tracker', 'Gaussian blur (px) before the Sobel gradient',
                   0.0, 5.0),
-    ParameterSpec('mask_closing_px', 'tracker', 'closes holes (specular spots) in the colour '
+    _tuning('mask_closing_px', 'tracker', 'closes holes (specular spots) in the colour '
                   'mask, px', 0, 20),
-    ParameterSpec('resample', 'tracker', 'insert and remove points to keep segment lengths '
+    _tuning('resample', 'tracker', 'insert and remove points to keep segment lengths '
                   'within [min_segment_px, max_segment_px]'),
-    ParameterSpec('min_segment_px', 'tracker', 'shortest segment kept by resampling, px',
+    _tuning('min_segment_px', 'tracker', 'shortest segment kept by resampling, px',
                   0.5, 100.0),
-    ParameterSpec('max_segment_px', 'tracker', 'longest segment kept by resampling, px '
+    _tuning('max_segment_px', 'tracker', 'longest segment kept by resampling, px '
                   '(at least 2 × min_segment_px)', 1.0, 200.0),
-    ParameterSpec('point_spacing_px', 'tracker', 'point spacing of snakes initialised from '
+    _tuning('point_spacing_px', 'tracker', 'point spacing of snakes initialised from '
                   'colour, px', 1.0, 100.0),
-    ParameterSpec('auto_reinitialize', 'tracker', 're-initialise a lost snake from its colour'),
-    ParameterSpec('motion_prediction', 'tracker', "start each frame's fit shifted by the "
+    _tuning('auto_reinitialize', 'tracker', 're-initialise a lost snake from its colour'),
+    _tuning('motion_prediction', 'tracker', "start each frame's fit shifted by the "
                   "object's velocity (beyond the paper)"),
-    ParameterSpec('velocity_smoothing', 'tracker', 'weight of the newest displacement in the '
+    _tuning('velocity_smoothing', 'tracker', 'weight of the newest displacement in the '
                   'velocity estimate', 0.0, 1.0),
-    ParameterSpec('subpixel_outline', 'tracker', 'publish each outline refined onto the edge '
+    _tuning('subpixel_outline', 'tracker', 'publish each outline refined onto the edge '
                   'to a fraction of a pixel (beyond the paper); tracking stays on whole pixels'),
-    ParameterSpec('outline_max_sagitta_px', 'tracker', 'points are added to the refined '
+    _tuning('outline_max_sagitta_px', 'tracker', 'points are added to the refined '
                   'outline where it bends, until no chord is further than this from the curve '
                   '(0 = none added), px', 0.0, 10.0),
-    ParameterSpec('reference_area_rate', 'tracker', 'how fast the reference area (for '
+    _tuning('reference_area_rate', 'tracker', 'how fast the reference area (for '
                   'collapse detection) follows a good track', 0.0, 1.0),
-    ParameterSpec('settling_frames', 'tracker', 'frames after an initialisation during which '
+    _tuning('settling_frames', 'tracker', 'frames after an initialisation during which '
                   'the reference area is the snake\'s own (it settles onto the outline)', 0, 1000),
-    ParameterSpec('image_motion', 'tracker', 'histogram objects: move each snake by the motion '
+    _tuning('image_motion', 'tracker', 'histogram objects: move each snake by the motion '
                   'measured in the image (Lucas-Kanade and a similarity, or mean shift on the '
                   'posterior) before the fit'),
-    ParameterSpec('appearance_update_rate', 'tracker', 'histogram objects: how fast the colour '
+    _tuning('appearance_update_rate', 'tracker', 'histogram objects: how fast the colour '
                   'histograms follow slow changes of light, per frame (0: never)', 0.0, 1.0),
-    ParameterSpec('appearance_update_interval', 'tracker', 'histogram objects: frames between '
+    _tuning('appearance_update_interval', 'tracker', 'histogram objects: frames between '
                   'two updates of the histograms', 1, 1000),
-    ParameterSpec('max_growth', 'tracker', 'histogram objects: an area beyond this × the '
+    _tuning('max_growth', 'tracker', 'histogram objects: an area beyond this × the '
                   'reference area (scaled by the measured motion) is a leak, pulled back',
                   1.0, 100.0),
-    ParameterSpec('max_deformation', 'tracker', 'histogram objects: a point moves at most this '
+    _tuning('max_deformation', 'tracker', 'histogram objects: a point moves at most this '
                   "× the object's size in one frame's fit (after the motion step)", 0.0, 10.0),
-    ParameterSpec('histogram_max_iterations', 'tracker', 'histogram objects: greedy iterations '
+    _tuning('histogram_max_iterations', 'tracker', 'histogram objects: greedy iterations '
                   'per frame at most, once settled', 1, 200),
-    ParameterSpec('max_snake_points', 'tracker', 'histogram objects: about this many points '
+    _tuning('max_snake_points', 'tracker', 'histogram objects: about this many points '
                   'at most (longer segments on large objects)', 8, 1000),
-    ParameterSpec('search_radius_factor', 'tracker', 'histogram objects: a lost object is '
+    _tuning('search_radius_factor', 'tracker', 'histogram objects: a lost object is '
                   'searched for within this × its size of where it was last seen', 0.0, 20.0),
-    ParameterSpec('loss.min_area_px', 'loss', 'a snake smaller than this (px²) is lost',
+    _tuning('loss.min_area_px', 'loss', 'a snake smaller than this (px²) is lost',
                   0.0, 1e7),
-    ParameterSpec('loss.collapse_ratio', 'loss', 'lost when the area falls below this share '
+    _tuning('loss.collapse_ratio', 'loss', 'lost when the area falls below this share '
                   'of the reference area', 0.0, 1.0),
-    ParameterSpec('loss.growth_warn_ratio', 'loss', 'degraded when the area changes by more '
+    _tuning('loss.growth_warn_ratio', 'loss', 'degraded when the area changes by more '
                   'than this factor', 1.0, 100.0),
-    ParameterSpec('loss.lost_colour_fraction', 'loss', 'lost when less than this share of '
+    _tuning('loss.lost_colour_fraction', 'loss', 'lost when less than this share of '
                   'the inside has the object colour', 0.0, 1.0),
-    ParameterSpec('loss.warn_colour_fraction', 'loss', 'degraded below this share', 0.0, 1.0),
-    ParameterSpec('loss.warn_edge_fraction', 'loss', 'degraded when less than this share of '
+    _tuning('loss.warn_colour_fraction', 'loss', 'degraded below this share', 0.0, 1.0),
+    _tuning('loss.warn_edge_fraction', 'loss', 'degraded when less than this share of '
                   'the points have a mixed (edge) neighbourhood', 0.0, 1.0),
-    ParameterSpec('loss.warn_band_fraction', 'loss', 'histogram objects: degraded when more '
+    _tuning('loss.warn_band_fraction', 'loss', 'histogram objects: degraded when more '
                   'than this share of the band just outside the snake looks like the object',
                   0.0, 1.0),
-    ParameterSpec('loss.lost_border_fraction', 'loss', 'lost when more than this share of the '
+    _tuning('loss.lost_border_fraction', 'loss', 'lost when more than this share of the '
                   'points lie on the image border', 0.0, 1.0),
 )
 SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
@@ -159,15 +160,12 @@ SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
 
 def validate(values: Mapping[str, Any]) -> list[str]:
     """Every problem with ``values`` (unknown names, bad types, out of range)."""
-    problems = []
-    for name, value in values.items():
-        spec = SPEC_BY_NAME.get(name)
-        if spec is None:
-            problems.append(f'unknown tracker parameter {name!r}')
-            continue
-        problem = spec.check(value)
-        if problem:
-            problems.append(problem)
+    problems = [p.replace('unknown parameter', 'unknown tracker parameter')
+                for p in check_values(SPECS, values, unknown=True)]
+    window = values.get('window')
+    if isinstance(window, (int, float)) and not isinstance(window, bool) \
+            and float(window).is_integer() and int(window) % 2 == 0:
+        problems.append(f'window must be odd (a window × window neighbourhood), got {window}')
     return problems
 
 
@@ -176,16 +174,9 @@ def tracker_parameters(
 ) -> TrackerParameters:
     """``base`` (defaults) with ``values`` applied; raises ValueError listing every problem."""
     problems = validate(values)
-    base = base or TrackerParameters()
-    changes: dict[str, dict[str, Any]] = {'greedy': {}, 'loss': {}, 'tracker': {}}
-    for name, value in values.items():
-        spec = SPEC_BY_NAME.get(name)
-        if spec is not None and not spec.check(value):
-            kind = type(spec.default)
-            changes[spec.group][spec.field] = kind(value)
-    greedy = replace(base.greedy, **changes['greedy'])
-    loss = replace(base.loss, **changes['loss'])
-    params = replace(base, greedy=greedy, loss=loss, **changes['tracker'])
+    if problems:
+        raise ValueError('; '.join(problems))
+    params = build_config(TrackerParameters, SPECS, values, base)
     if params.max_segment_px < 2 * params.min_segment_px:
         problems.append(
             f'max_segment_px ({params.max_segment_px}) must be at least 2 × min_segment_px '
@@ -203,8 +194,7 @@ def tracker_parameters(
 
 def parameter_values(params: TrackerParameters) -> dict[str, Any]:
     """The ROS parameter values of ``params`` (the inverse of :func:`tracker_parameters`)."""
-    holders = {'greedy': params.greedy, 'loss': params.loss, 'tracker': params}
-    return {spec.name: getattr(holders[spec.group], spec.field) for spec in SPECS}
+    return config_values(SPECS, params)
 
 
 def object_spec(name: str, polygon: Any = None, color_range: Any = None,

@@ -9,87 +9,46 @@ header. The algorithm is :class:`grasp_vision_snakes.pipeline.TrackingPipeline`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 import time
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PolygonStamped
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CompressedImage, Image
 from std_srvs.srv import Trigger
 
 from grasp_common.polygons import InvalidPolygonError
 from grasp_common.stamps import stamp_to_ns
-from grasp_runtime import run_node
+from grasp_runtime import qos, run_node
+from grasp_runtime.node_parameters import NodeParameters
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec
 from grasp_vision_snakes.image_codec import ImageDecodeError
 from grasp_vision_snakes.messages import polygon_points
 from grasp_vision_snakes.parameters import (
+    NODE_SPECS,
+    OBJECTS,
+    SPEC_BY_NAME,
     SPECS,
+    object_parameter_specs,
     object_spec,
     tracker_parameters,
 )
 from grasp_vision_snakes.pipeline import TrackingPipeline
 
-RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def _descriptor(description: str, low=None, high=None, integer=False, **kwargs):
-    descriptor = ParameterDescriptor(description=description, **kwargs)
-    if low is not None and high is not None:
-        if integer:
-            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high))]
-        else:
-            descriptor.floating_point_range = [
-                FloatingPointRange(from_value=float(low), to_value=float(high))
-            ]
-    return descriptor
-
 
 class SnakeTrackerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('snake_tracker', **kwargs)
-        self.objects: list[str] = list(self.declare_parameter(
-            'objects', Parameter.Type.STRING_ARRAY,
-            ParameterDescriptor(description='names of the objects to track, one snake each',
-                                read_only=True),
-        ).value or [])
-        self.image_transport = self.declare_parameter(
-            'image_transport', 'raw',
-            ParameterDescriptor(description='raw: sensor_msgs/Image on camera/image_raw; '
-                                'compressed: CompressedImage on camera/image_raw/compressed',
-                                read_only=True),
-        ).value
-        self.publish_debug = self.declare_parameter(
-            'publish_debug_image', True,
-            ParameterDescriptor(description='draw the snakes on the frame and publish it on '
-                                'snakes/debug_image (only while someone subscribes)'),
-        ).value
-        for spec in SPECS:
-            default = spec.default
-            self.declare_parameter(spec.name, default, _descriptor(
-                spec.description, spec.low, spec.high,
-                integer=isinstance(default, int) and not isinstance(default, bool)))
+        self.objects: list[str] = list(NodeParameters(self, (OBJECTS,))['objects'])
+        specs = [*NODE_SPECS, *SPECS]
         for name in self.objects:
-            for suffix, text in (
-                ('polygon', 'initial polygon in pixels on the first frame, flat [x0, y0, ...]'),
-                ('color_range', 'object colour, OpenCV HSV [h_lo, s_lo, v_lo, h_hi, s_hi, '
-                 'v_hi] (H 0..179, wraps when h_lo > h_hi); learned inside the polygon if '
-                 'not given'),
-            ):
-                self.declare_parameter(f'{name}.{suffix}', None,
-                                       ParameterDescriptor(description=text, dynamic_typing=True))
-            self.declare_parameter(f'{name}.appearance', 'auto', ParameterDescriptor(
-                description='object model: histogram (colour histograms of the object and its '
-                'surroundings, for real scenes), hsv_box (the paper\'s colour box), or auto '
-                '(hsv_box when color_range is given, else histogram)',
-                additional_constraints='one of: auto, histogram, hsv_box'))
+            specs += object_parameter_specs(name)
+        self.parameters = NodeParameters(self, specs, check=self._parameter_problems,
+                                         apply=self._apply_parameters)
+        self.image_transport = self.parameters['image_transport']
+        self.publish_debug = self.parameters['publish_debug_image']
 
         self.pipeline: TrackingPipeline | None = None
         self.configuration_error = ''
@@ -101,31 +60,25 @@ class SnakeTrackerNode(Node):
         except ValueError as error:
             self.configuration_error = str(error)
             self.get_logger().error(f'not tracking: {error}')
-        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.polygon_publishers = {
-            name: self.create_publisher(PolygonStamped, f'snakes/{name}', RELIABLE_10)
+            name: self.create_publisher(PolygonStamped, f'snakes/{name}', qos.DEFAULT)
             for name in self.objects
         }
-        self.status_publisher = self.create_publisher(DiagnosticArray, 'snakes/status', RELIABLE_10)
+        self.status_publisher = self.create_publisher(DiagnosticArray, 'snakes/status', qos.DEFAULT)
         self.debug_publisher = self.create_publisher(
-            Image, 'snakes/debug_image', QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+            Image, 'snakes/debug_image', qos.IMAGES
         )
         for name in self.objects:
             self.create_subscription(
                 PolygonStamped, f'snakes/{name}/init',
-                lambda message, name=name: self._on_init(name, message), RELIABLE_10,
+                lambda message, name=name: self._on_init(name, message), qos.DEFAULT,
             )
         if self.image_transport == 'compressed':
             self.create_subscription(CompressedImage, 'camera/image_raw/compressed',
-                                     self._on_image, qos_profile_sensor_data)
+                                     self._on_image, qos.SENSOR_DATA)
         else:
-            if self.image_transport != 'raw':
-                self.get_logger().error(
-                    f'image_transport {self.image_transport!r} is not raw or compressed; '
-                    'using raw')
-            self.create_subscription(Image, 'camera/image_raw', self._on_image,
-                                     qos_profile_sensor_data)
+            self.create_subscription(Image, 'camera/image_raw', self._on_image, qos.SENSOR_DATA)
         self.create_service(Trigger, 'snakes/reinitialize', self._on_reinitialize)
         self.frames = 0
         self.decode_errors = 0
@@ -133,46 +86,51 @@ class SnakeTrackerNode(Node):
         self._frame_times: list[float] = []
         self._image_ages: list[float] = []  # s from each image's stamp to its arrival here
 
-    def _object_parameters(self, name: str, overrides: dict | None = None):
-        overrides = overrides or {}
-        polygon = overrides.get(f'{name}.polygon', self.get_parameter(f'{name}.polygon').value)
-        colour = overrides.get(f'{name}.color_range',
-                               self.get_parameter(f'{name}.color_range').value)
-        appearance = overrides.get(f'{name}.appearance',
-                                   self.get_parameter(f'{name}.appearance').value)
-        return polygon, colour, appearance
+    def _object_spec(self, name: str, values: Mapping[str, Any]) -> ObjectSpec:
+        return object_spec(name, values[f'{name}.polygon'], values[f'{name}.color_range'],
+                           values[f'{name}.appearance'])
 
     def _build_pipeline(self) -> TrackingPipeline:
         if not self.objects:
             raise ValueError('no objects configured: set objects and <name>.polygon and/or '
                              '<name>.color_range (see config/snake_tracker.yaml)')
-        specs = [object_spec(name, *self._object_parameters(name)) for name in self.objects]
-        values = {spec.name: self.get_parameter(spec.name).value for spec in SPECS}
-        return TrackingPipeline(specs, tracker_parameters(values))
+        values = self.parameters.values
+        specs = [self._object_spec(name, values) for name in self.objects]
+        return TrackingPipeline(specs, tracker_parameters(
+            {spec.name: values[spec.name] for spec in SPECS}))
 
-    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        tuning = {p.name: p.value for p in parameters if p.name in {s.name for s in SPECS}}
-        objects = {p.name: p.value for p in parameters if '.' in p.name
-                   and p.name.split('.', 1)[0] in self.objects}
+    def _parameter_problems(self, values: Mapping[str, Any]) -> list[str]:
+        """What the tracker cannot run with: inconsistent tuning, an unusable object."""
+        problems = []
         try:
-            if self.pipeline is not None and tuning:
-                current = self.pipeline.tracker.params
-                self.pipeline.tracker.set_parameters(tracker_parameters(tuning, current))
-            for name in {key.split('.', 1)[0] for key in objects}:
-                spec = object_spec(name, *self._object_parameters(name, objects))
-                if self.pipeline is not None:
-                    if f'{name}.color_range' in objects:
-                        self.pipeline.tracker.set_colour(name, spec.colour)
-                    if f'{name}.appearance' in objects:
-                        self.pipeline.tracker.set_appearance(name, spec.appearance)
-                    if f'{name}.polygon' in objects and spec.polygon is not None:
-                        self.pipeline.tracker.set_polygon(name, spec.polygon)
-        except (ValueError, KeyError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        if 'publish_debug_image' in {p.name for p in parameters}:
-            self.publish_debug = bool(next(p.value for p in parameters
-                                           if p.name == 'publish_debug_image'))
-        return SetParametersResult(successful=True)
+            tracker_parameters({spec.name: values[spec.name] for spec in SPECS})
+        except ValueError as error:
+            problems.append(str(error))
+        for name in self.objects:
+            try:
+                self._object_spec(name, values)
+            except ValueError as error:
+                problems.append(str(error))
+        return problems
+
+    def _apply_parameters(self, changed: Mapping[str, Any]) -> None:
+        values = self.parameters.values
+        if 'publish_debug_image' in changed:
+            self.publish_debug = bool(changed['publish_debug_image'])
+        if self.pipeline is None:
+            return
+        tracker = self.pipeline.tracker
+        if SPEC_BY_NAME.keys() & changed.keys():
+            tracker.set_parameters(tracker_parameters(
+                {spec.name: values[spec.name] for spec in SPECS}))
+        for name in {key.split('.', 1)[0] for key in changed if '.' in key} & set(self.objects):
+            spec = self._object_spec(name, values)
+            if f'{name}.color_range' in changed:
+                tracker.set_colour(name, spec.colour)
+            if f'{name}.appearance' in changed:
+                tracker.set_appearance(name, spec.appearance)
+            if f'{name}.polygon' in changed and spec.polygon is not None:
+                tracker.set_polygon(name, spec.polygon)
 
     def _on_init(self, name: str, message: PolygonStamped) -> None:
         if self.pipeline is None:
