@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from grasp_common.dds import reserve_domain_id
+from grasp_common.dds import apply_dds_defaults, reserve_domain_id
 
 WORKSPACE = Path(__file__).resolve().parents[1]
 PROFILE = WORKSPACE / 'src' / 'grasp_bringup' / 'config' / 'fastdds_shm.xml'
@@ -113,7 +113,7 @@ def main() -> None:
         return
 
     base = dict(os.environ)
-    base.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    apply_dds_defaults(base)  # loopback discovery; the profile is set per mode below
     reservation = contextlib.ExitStack()  # held until the process exits
     if not base.get('ROS_DOMAIN_ID'):
         base['ROS_DOMAIN_ID'] = str(reservation.enter_context(reserve_domain_id()))

@@ -23,7 +23,7 @@ What is measured, in the listening window (by receipt time here):
   the camera when it made the frame): camera → tracker → contact monitor → supervisor.
 
 The simulated camera steps the world and renders each frame (median 1.5-3 ms, p95 3-6 ms a
-step, see ``src/fma_sim_camera/bench/world_step.py``; about half a core at 60 Hz with rclpy's
+step, see ``bench/world_step.py``; about half a core at 60 Hz with rclpy's
 executor) and may not keep 60 Hz on a busy machine. So the
 vision part of the loop is also measured on its own (``--source replay``, run after the
 ``sim`` rows by default): a publisher of this script's (a child process) sends 640×480 frames

@@ -19,14 +19,14 @@ setup(
     maintainer='Visual Grasping Maintainers',
     maintainer_email='grasp-maintainers@example.org',
     description=(
-        'Bring-up of the visual grasping graph: demo, bag play and record, run reports, '
+        'Bring-up of the visual grasping graph: launch file, demo, configs, run reports, '
         'the shared Fast DDS profile.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'demo = grasp_bringup.demo:main',
-            'report = grasp_bringup.report:main',
+            'report = grasp_bringup.reporting.report:main',
         ],
     },
 )

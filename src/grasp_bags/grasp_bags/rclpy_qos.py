@@ -23,8 +23,9 @@ from rosbags.interfaces import (
 )
 
 from grasp_bags.qos import INFINITE
+from grasp_common.stamps import NS_PER_S, ns_to_sec_nanosec
 
-_INFINITE_NS = INFINITE.sec * 10**9 + INFINITE.nsec
+_INFINITE_NS = INFINITE.sec * NS_PER_S + INFINITE.nsec
 
 
 def _by_name(value, target):
@@ -38,7 +39,8 @@ def _time(duration: Duration) -> QosTime:
     nanoseconds = duration.nanoseconds
     if nanoseconds <= 0 or nanoseconds >= _INFINITE_NS:
         return INFINITE  # rmw reports "default" as 0 and "infinite" as the maximum
-    return QosTime(sec=nanoseconds // 10**9, nsec=nanoseconds % 10**9)
+    sec, nsec = ns_to_sec_nanosec(nanoseconds)
+    return QosTime(sec=sec, nsec=nsec)
 
 
 def to_bag_qos(profile: QoSProfile) -> Qos:

@@ -23,7 +23,6 @@ import signal
 import sys
 import time
 
-from grasp_bringup.bag_data import PROBE_FILE
 from grasp_bringup.plan import (
     STOP_STAGES,
     TERMINAL_PHASES,
@@ -33,6 +32,7 @@ from grasp_bringup.plan import (
     scenario_names,
 )
 from grasp_bringup.processes import ExecutableNotFoundError, ProcessGroup, installed_executable
+from grasp_bringup.reporting.bag_data import PROBE_FILE
 from grasp_bringup.run_layout import new_run_directory, point_latest
 from grasp_common.dds import apply_dds_defaults, graph_domain
 from grasp_runtime import StopRequest, StopRequestedError
@@ -291,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
             status = 2
     if outcomes and not args.no_report and status != 130:
         try:
-            from grasp_bringup.report import write_reports
+            from grasp_bringup.reporting.report import write_reports
 
             summary = write_reports([run_dir / o['scenario'] / 'bag' for o in outcomes],
                                     run_dir, video=not args.no_video, say=say, joint=True)

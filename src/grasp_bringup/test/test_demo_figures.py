@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from grasp_bringup.bag_data import RunData, load_run
-from grasp_bringup.figures import (
+from grasp_bringup.reporting.bag_data import RunData, load_run
+from grasp_bringup.reporting.figures import (
     combine,
     compute,
     phase_table,

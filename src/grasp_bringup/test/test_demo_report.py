@@ -10,7 +10,7 @@ import subprocess
 import cv2
 import pytest
 
-from grasp_bringup.report import default_output, main
+from grasp_bringup.reporting.report import default_output, main
 from grasp_testing import sample_run
 
 SCHEMA = {'success', 'phases', 'tracking', 'contact_delay_frames', 'fps', 'dropped_frames',

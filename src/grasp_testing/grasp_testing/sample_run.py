@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from grasp_common.stamps import ns_to_sec_nanosec
+
 FRAMES = 60
 PERIOD_NS = 33_333_333
 T0 = 1_700_000_000_000_000_000
@@ -64,8 +66,9 @@ def write_sample_run(path: Path, probe_ms: float | None = None) -> Path:
     types = store.types
 
     def header(ns: int):
+        sec, nanosec = ns_to_sec_nanosec(ns)
         return types['std_msgs/msg/Header'](
-            stamp=types['builtin_interfaces/msg/Time'](sec=ns // 10**9, nanosec=ns % 10**9),
+            stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
             frame_id='camera_optical_frame')
 
     def polygon(ns: int, points: np.ndarray):

@@ -19,7 +19,7 @@ import numpy as np
 
 from grasp_bags.reader import BagReader
 from grasp_common.qos import IMAGE_TYPES
-from grasp_common.stamps import stamp_to_ns
+from grasp_common.stamps import NS_PER_S, stamp_to_ns
 from grasp_vision_snakes.image_codec import ImageDecodeError, image_to_rgb
 
 SNAKE_PREFIX = '/snakes/'
@@ -35,10 +35,6 @@ def _typestore():
     from rosbags.typesys import Stores, get_typestore
 
     return get_typestore(Stores.ROS2_JAZZY)
-
-
-def stamp_ns(header) -> int:
-    return stamp_to_ns(header.stamp)
 
 
 @dataclass
@@ -126,7 +122,7 @@ def _joint(samples: JointSamples, log_ns: int, message, field_name: str) -> None
     if len(values) != len(message.name):
         return
     samples.log_ns.append(log_ns)
-    samples.stamp_ns.append(stamp_ns(message.header))
+    samples.stamp_ns.append(stamp_to_ns(message.header.stamp))
     samples.values.append({n: float(v) for n, v in zip(message.name, values, strict=True)})
     velocity = list(message.velocity)
     samples.rates.append({n: float(v) for n, v in zip(message.name, velocity, strict=True)}
@@ -184,7 +180,7 @@ def _image_stamp(cdr: bytes) -> int:
     order = 'little' if cdr[1] == 1 else 'big'
     sec = int.from_bytes(cdr[4:8], order, signed=True)
     nanosec = int.from_bytes(cdr[8:12], order)
-    return sec * 1_000_000_000 + nanosec
+    return sec * NS_PER_S + nanosec
 
 
 def _sort_samples(samples: JointSamples) -> None:
@@ -205,17 +201,17 @@ def _add(data: RunData, topic: str, msgtype: str, log_ns: int, message) -> None:
     elif topic == '/snakes/status':
         levels = {s.hardware_id: int(s.level) for s in message.status
                   if s.name.startswith('snake_tracker/')}
-        data.tracker_levels[stamp_ns(message.header)] = levels
-        data.tracker_log_ns[stamp_ns(message.header)] = log_ns
+        data.tracker_levels[stamp_to_ns(message.header.stamp)] = levels
+        data.tracker_log_ns[stamp_to_ns(message.header.stamp)] = log_ns
     elif msgtype == POLYGON_TYPE and topic.startswith(TRUTH_PREFIX):
         name = topic[len(TRUTH_PREFIX):]
         track = data.truth.setdefault(name, PolygonTrack())
-        track.by_stamp[stamp_ns(message.header)] = (log_ns, _points(message.polygon))
+        track.by_stamp[stamp_to_ns(message.header.stamp)] = (log_ns, _points(message.polygon))
     elif (msgtype == POLYGON_TYPE and topic.startswith(SNAKE_PREFIX)
           and topic.count('/') == 2 and topic not in NON_OBJECT_SNAKE_TOPICS):
         name = topic[len(SNAKE_PREFIX):]
         track = data.snakes.setdefault(name, PolygonTrack())
-        track.by_stamp[stamp_ns(message.header)] = (log_ns, _points(message.polygon))
+        track.by_stamp[stamp_to_ns(message.header.stamp)] = (log_ns, _points(message.polygon))
     elif topic == '/contacts':
         _joint(data.contacts, log_ns, message, 'position')
     elif topic == '/fma/command':
@@ -253,4 +249,4 @@ def iter_images(path: str | Path, topic: str,
                                message.data.tobytes(), message.is_bigendian)
         except ImageDecodeError:
             continue
-        yield stamp_ns(message.header), raw.log_time_ns, rgb
+        yield stamp_to_ns(message.header.stamp), raw.log_time_ns, rgb

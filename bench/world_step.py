@@ -1,6 +1,6 @@
 """How long one World.step takes at 640×480 (physics + rendering), per scenario, and its parts.
 
-    python src/fma_sim_camera/bench/world_step.py [--rounds 3] [--json out.json]
+    python bench/world_step.py [--rounds 3] [--json out.json]
 
 Each scenario runs a scripted experiment through its phases (the pressures and arm
 commands a supervisor would send, 1/30 s a step), ``--rounds`` times from a fresh world,

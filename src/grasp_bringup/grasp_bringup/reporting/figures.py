@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_bringup.bag_data import RunData
+from grasp_bringup.reporting.bag_data import RunData
 from grasp_common.collision import outline_distance
 from grasp_common.polygons import points_in_polygon
 from grasp_vision_snakes.algorithm.segmentation_scores import boundary_distances, iou

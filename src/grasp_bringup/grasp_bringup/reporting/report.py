@@ -28,10 +28,10 @@ import sys
 import numpy as np
 
 from grasp_bags.records import BagError
-from grasp_bringup import plots
-from grasp_bringup.bag_data import RunData, iter_images, load_run
-from grasp_bringup.figures import CONTACT_THRESHOLD_PX, combine, compute
-from grasp_bringup.report_text import scenario_markdown, summary_markdown
+from grasp_bringup.reporting import plots
+from grasp_bringup.reporting.bag_data import RunData, iter_images, load_run
+from grasp_bringup.reporting.figures import CONTACT_THRESHOLD_PX, combine, compute
+from grasp_bringup.reporting.text import scenario_markdown, summary_markdown
 
 DEBUG_IMAGE_TOPIC = '/snakes/debug_image'
 CAMERA_TOPIC = '/camera/image_raw'

@@ -12,8 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from grasp_bringup.bag_data import RunData
-from grasp_bringup.figures import Segment, true_distances
+from grasp_bringup.reporting.bag_data import RunData
+from grasp_bringup.reporting.figures import Segment, true_distances
 from grasp_vision_snakes.algorithm.track_status import TrackLevel
 from grasp_vision_snakes.algorithm.tracker import ObjectResult
 from grasp_vision_snakes.debug_image import draw_snakes
