@@ -1,6 +1,6 @@
 # One-command set-up for the visual grasping workspace.
 #   make demo    bootstrap, build, run the paper's experiments on the simulator
-#   make test    bootstrap, build, lint and run the whole test suite
+#   make test    bootstrap, build, lint, type-check and run the whole test suite
 #   make build   bootstrap and colcon build
 #   make bench   bootstrap, build, run the benchmarks under bench/
 #   make clean   remove build/, install/, log/ (make distclean also removes .venv/)
@@ -31,7 +31,7 @@ endif
 ENV := source tools/env.sh
 COLCON_BUILD := env -u PYTHONDONTWRITEBYTECODE colcon build --event-handlers console_cohesion- summary+
 
-.PHONY: help venv build test lint pytest demo bench clean distclean
+.PHONY: help venv build test lint typecheck pytest demo bench clean distclean
 
 help:
 	@sed -n '2,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -51,10 +51,14 @@ build: venv
 lint: venv
 	@$(ENV) && ruff check .
 
+# mypy on the pure core (the modules listed in mypy.ini; strict options for the shared ones).
+typecheck: venv
+	@$(ENV) && mypy
+
 pytest: build
 	@$(ENV) && python -m pytest $(PYTEST_ARGS)
 
-test: lint pytest
+test: lint typecheck pytest
 
 # DEMO_ARGS: e.g. --scenario slip, --seed 3, --timeout 90 (see grasp_bringup/README.md).
 demo: build

@@ -20,7 +20,6 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>domain_coordinator</exec_depend>
   <exec_depend>fma_sim_camera</exec_depend>
   <exec_depend>fma_gripper_driver</exec_depend>
   <exec_depend>grasp_supervisor</exec_depend>

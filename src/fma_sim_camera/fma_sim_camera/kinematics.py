@@ -30,7 +30,9 @@ CHAMBER_ANGLES = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 _CHAMBER_DIRECTIONS = np.array([[math.cos(a), math.sin(a)] for a in CHAMBER_ANGLES])
 
 #: The eight on/off states of the three valves of a finger (a, b, c), as in the paper.
-BINARY_STATES: tuple[tuple[int, int, int], ...] = tuple(itertools.product((0, 1), repeat=3))
+BINARY_STATES: tuple[tuple[int, int, int], ...] = tuple(
+    (a, b, c) for a, b, c in itertools.product((0, 1), repeat=3)
+)
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,7 @@ class FingerGeometry:
         return 2.0 * self.rest_length / (3.0 * self.chamber_offset)
 
 
-def forward(strains: Sequence[float], geometry: FingerGeometry) -> FingerPose:
+def forward(strains: Sequence[float] | np.ndarray, geometry: FingerGeometry) -> FingerPose:
     """Pose of a finger from its three chamber strains (ε_a, ε_b, ε_c)."""
     e1, e2, e3 = (float(e) for e in strains)
     cx = e1 - 0.5 * (e2 + e3)

@@ -151,6 +151,7 @@ def solve_finger(
     if lo is None:
         # Pushed into something at rest: it cannot bend.
         pose_0, polygon_0, hit_0 = shape(0)
+        assert hit_0 is not None  # lo is None only when the shape at rest overlaps
         force, normal = _contact_force(scene, finger, free_pose, pose_0, polygon_0,
                                        obstacles[hit_0], z)
         return FingerState(pose_0, free_pose, _triple(strains), polygon_0,

@@ -154,7 +154,7 @@ def _edge_coverages(polygons: list[np.ndarray], windows: list[Window]) -> list[n
     col = u_mid.astype(np.intp)  # floor: u_mid ≥ 0
     fraction = u_mid - col
     cell = (base_of[e] + row) * stride + col
-    acc = np.bincount(np.concatenate((cell, cell + 1)),
+    acc: np.ndarray = np.bincount(np.concatenate((cell, cell + 1)),
                       weights=np.concatenate((rise * (1.0 - fraction), rise * fraction)),
                       minlength=int(row_base[-1]) * stride)
     acc = acc.astype(np.float64, copy=False).reshape(-1, stride)  # no pieces: int64 zeros
@@ -340,7 +340,8 @@ class Renderer:
                 shade = cv2.merge([gain * np.float32(c) for c in color])
                 difference = cv2.subtract(shade, region)
             else:
-                difference = cv2.subtract((*color, 0.0), region)
+                # OpenCV takes a scalar as a 4-tuple; its stubs only know arrays.
+                difference = cv2.subtract((*color, 0.0), region)  # type: ignore[call-overload]
             # region += alpha · (shade − region)
             cv2.multiply(difference, alpha, dst=difference)
             cv2.add(region, difference, dst=region)

@@ -160,7 +160,8 @@ class Scenario:
     @property
     def colors(self) -> dict[str, Color]:
         """RGB colour of every tracked part (for the tracker's colour ranges)."""
-        return {p.name: p.color for p in (*self.fingers, *self.objects)}
+        parts: tuple[FingerSpec | ObjectSpec, ...] = (*self.fingers, *self.objects)
+        return {p.name: p.color for p in parts}
 
     def color_ranges(self, hue_tolerance: int = 10, min_saturation: int = 90,
                      min_value: int = 60) -> dict[str, list[int]]:

@@ -62,7 +62,8 @@ class _StorageFile:
         self.schemas: dict[str, int] = {}
         self.channels: dict[str, int] = {}
         self.count = 0
-        self.start = self.end = None
+        self.start: int | None = None  # log times (ns) of the first and last message
+        self.end: int | None = None
 
     def channel(self, topic: _Topic) -> int:
         channel = self.channels.get(topic.topic)
@@ -206,7 +207,7 @@ class BagWriter:
             'files': [
                 {'path': f.path.name,
                  'starting_time': {'nanoseconds_since_epoch': f.start or 0},
-                 'duration': {'nanoseconds': (f.end - f.start) if f.count else 0},
+                 'duration': {'nanoseconds': _span(f.start, f.end)},
                  'message_count': f.count}
                 for f in files
             ],
@@ -249,3 +250,8 @@ class BagWriter:
             self.close()
         else:
             self.abort()
+
+
+def _span(start: int | None, end: int | None) -> int:
+    """Nanoseconds from the first to the last message of a file (0 when it has none)."""
+    return end - start if start is not None and end is not None else 0

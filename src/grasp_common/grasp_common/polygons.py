@@ -12,6 +12,7 @@ segment pairs.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 Points = np.ndarray  # (N, 2) float64, (x, y)
 
@@ -34,7 +35,7 @@ class InvalidPolygonError(ValueError):
     """A polygon that cannot be a snake: too few points, NaN, or no area."""
 
 
-def as_polygon(points, min_points: int = 3) -> Points:
+def as_polygon(points: ArrayLike, min_points: int = 3) -> Points:
     """Validate and copy ``points`` (any (N, 2) or flat [x0, y0, x1, y1, ...] sequence).
 
     Repeated consecutive points (and a repeated first point at the end) are dropped.
@@ -108,7 +109,7 @@ def boxes_apart(a: tuple[float, ...], b: tuple[float, ...], margin: float = 0.0)
             or a[3] + margin < b[1] or b[3] + margin < a[1])
 
 
-def _cross(ax, ay, bx, by):
+def _cross(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray) -> np.ndarray:
     return ax * by - ay * bx
 
 
@@ -166,6 +167,7 @@ def supersampled_mask(polygon: Points, fine_shape: tuple[int, int],
     crossing = x0[edge] + (row - y0[edge]) * (x1[edge] - x0[edge]) / (y1[edge] - y0[edge])
     # Each crossing toggles inside/outside for every cell whose centre lies right of it.
     first_right = np.clip(np.floor(crossing).astype(np.intp) + 1, 0, width)
-    toggles = np.bincount(row * (width + 1) + first_right, minlength=height * (width + 1))
+    toggles: np.ndarray = np.bincount(row * (width + 1) + first_right,
+                                      minlength=height * (width + 1))
     toggles = (toggles % 2).astype(np.uint8).reshape(height, width + 1)
     return np.bitwise_xor.accumulate(toggles, axis=1)[:, :width].astype(bool)

@@ -11,8 +11,13 @@ in the handler and looks at it between spins, where stopping is safe.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import signal
 from types import FrameType
+from typing import Any
+
+# What signal.signal returns and accepts: a handler, SIG_DFL / SIG_IGN, or None.
+_Handler = Callable[[int, FrameType | None], Any] | int | None
 
 
 class StopRequestedError(Exception):
@@ -30,7 +35,7 @@ class StopRequest:
     def __init__(self, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)):
         self.signals = signals
         self.signal_name: str | None = None
-        self._previous: dict[signal.Signals, object] = {}
+        self._previous: dict[signal.Signals, _Handler] = {}
 
     def _record(self, signum: int, frame: FrameType | None) -> None:
         if self.signal_name is None:

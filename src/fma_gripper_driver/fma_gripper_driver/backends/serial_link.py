@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import contextlib
+from functools import partial
 import threading
 import time
 from typing import Any
@@ -314,7 +315,7 @@ class SerialBackend(Backend):
                         self._work.notify_all()
                 elif job == 'set':
                     pressures = tuple(int(p) for p in wanted)
-                    self._transact(lambda seq, p=pressures: SetPoints(seq, p))
+                    self._transact(partial(SetPoints, pressures=pressures))
                     with self._work:
                         self._sent = wanted
                 else:

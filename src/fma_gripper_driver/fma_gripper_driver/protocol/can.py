@@ -91,7 +91,7 @@ def _check_finger(finger: int) -> None:
         raise ValueError(f'finger {finger} outside 1..{FINGER_COUNT}')
 
 
-def encode_setpoints(pressures_pa: Sequence[float], seq: int) -> list[CanFrame]:
+def encode_setpoints(pressures_pa: Sequence[float] | np.ndarray, seq: int) -> list[CanFrame]:
     """Three frames ``0x101..0x103`` carrying all nine set-points and the same seq."""
     if len(pressures_pa) != CHAMBER_COUNT:
         raise ValueError(f'need {CHAMBER_COUNT} set-points, got {len(pressures_pa)}')
@@ -113,7 +113,7 @@ def encode_host_heartbeat(seq: int) -> CanFrame:
     return CanFrame(HOST_HEARTBEAT_ID, bytes([seq % SEQ_MODULO]))
 
 
-def encode_state(finger: int, pressures_pa: Sequence[float], flags: int) -> CanFrame:
+def encode_state(finger: int, pressures_pa: Sequence[float] | np.ndarray, flags: int) -> CanFrame:
     """Board → host: measured pressures of one finger (saturated to the uint16 range)."""
     _check_finger(finger)
     units = [saturate_units(p) for p in pressures_pa]

@@ -320,7 +320,9 @@ def parse_host_body(body: str, max_pa: int = 2**31 - 1) -> HostMessage:
     if kind == 'SET':
         _expect_fields(fields, 2 + CHAMBER_COUNT, seq)
         return SetPoints(seq, _pressures(fields[2:], 0, max_pa, seq))
-    simple = {'VENT': Vent, 'PING': Ping, 'INFO': InfoRequest}
+    simple: dict[str, type[Vent | Ping | InfoRequest]] = {
+        'VENT': Vent, 'PING': Ping, 'INFO': InfoRequest,
+    }
     if kind in simple:
         _expect_fields(fields, 2, seq)
         return simple[kind](seq)

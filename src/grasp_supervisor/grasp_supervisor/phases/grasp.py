@@ -34,7 +34,7 @@ class GraspPhase(PhaseLogic):
     def enter(self, stage: Stage | None = None) -> None:
         fingers = self.sup.config.grasp.fingers
         self.pressure: dict[str, float] = {f: 0.0 for f in fingers}
-        self.start_distance: dict[str, float | None] = {f: None for f in fingers}
+        self.start_distance: dict[str, float] = {}  # per finger, from its first distance
         self.contact_pressure: dict[str, float] = {}  # when both fingers first touched
         self.held_pressure: dict[str, float] = {}  # before the perturbation
         self.baseline: dict[str, np.ndarray] = {}  # centroids before the perturbation
@@ -79,8 +79,7 @@ class GraspPhase(PhaseLogic):
         cfg = sup.config
         threshold = cfg.contact_threshold_px
         for f, d in distances.items():
-            if self.start_distance[f] is None:
-                self.start_distance[f] = max(d, threshold)
+            self.start_distance.setdefault(f, max(d, threshold))
         remaining = max(d / self.start_distance[f] for f, d in distances.items())
         sup.progress = self.progress(1.0 - min(1.0, remaining))
         if all(d < threshold for d in distances.values()):
