@@ -25,6 +25,21 @@ def _field(path: str, description: str, low: float | None = None, high: float | 
     return field_parameter(SupervisorConfig, path, description, low, high, **options)
 
 
+def _ramp_fields(phase: str, moving: str) -> tuple[ParameterSpec, ...]:
+    """The three parameters of a phase's pressure ramp (``<phase>.ramp_pa_per_frame``, ...)."""
+    return (
+        _field(f'{phase}.ramp.ramp_pa_per_frame',
+               f'Set-point increase per frame while {moving} (Pa)',
+               0.001, 1.0e5, name=f'{phase}.ramp_pa_per_frame'),
+        _field(f'{phase}.ramp.slow_zone_px',
+               'Within this distance (px) the ramp slows down linearly; 0 disables',
+               0.0, 1000.0, name=f'{phase}.slow_zone_px'),
+        _field(f'{phase}.ramp.slow_fraction',
+               'Slowest ramp, as a fraction of the full ramp',
+               0.01, 1.0, name=f'{phase}.slow_fraction'),
+    )
+
+
 PARAMETERS: tuple[ParameterSpec, ...] = (
     _field('tasks',
        'Phases to run in order: calibrate (optional, first), touch, grasp, extract (after grasp)',
@@ -78,15 +93,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _field('touch.chambers',
        'Chambers to inflate when calibration is skipped or inconclusive',
        tags=STRUCTURAL),
-    _field('touch.ramp.ramp_pa_per_frame',
-       'Set-point increase per frame while approaching (Pa)',
-       0.001, 1.0e5, name='touch.ramp_pa_per_frame'),
-    _field('touch.ramp.slow_zone_px',
-       'Within this distance (px) the ramp slows down linearly; 0 disables',
-       0.0, 1000.0, name='touch.slow_zone_px'),
-    _field('touch.ramp.slow_fraction',
-       'Slowest ramp, as a fraction of the full ramp',
-       0.01, 1.0, name='touch.slow_fraction'),
+    *_ramp_fields('touch', 'approaching'),
     _field('touch.timeout_s', 'Touch gives up after this (s)', 0.1, 3600.0),
     # grasp
     _field('grasp.fingers', 'The two fingers that close on the target', tags=STRUCTURAL),
@@ -94,15 +101,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _field('grasp.chambers',
        'Chambers to inflate when calibration is skipped or inconclusive',
        tags=STRUCTURAL),
-    _field('grasp.ramp.ramp_pa_per_frame',
-       'Set-point increase per frame while closing (Pa)',
-       0.001, 1.0e5, name='grasp.ramp_pa_per_frame'),
-    _field('grasp.ramp.slow_zone_px',
-       'Within this distance (px) the ramp slows down linearly; 0 disables',
-       0.0, 1000.0, name='grasp.slow_zone_px'),
-    _field('grasp.ramp.slow_fraction',
-       'Slowest ramp, as a fraction of the full ramp',
-       0.01, 1.0, name='grasp.slow_fraction'),
+    *_ramp_fields('grasp', 'closing'),
     _field('grasp.margin_fraction',
        'Extra pressure after both contacts, as a fraction of the contact pressure',
        0.0, 10.0),
