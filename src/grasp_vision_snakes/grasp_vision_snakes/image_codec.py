@@ -6,6 +6,8 @@ tools. No cv_bridge: it is not on PyPI, and these few encodings are all a tracke
 
 from __future__ import annotations
 
+from typing import Literal
+
 import cv2
 import numpy as np
 
@@ -57,9 +59,9 @@ def image_to_rgb(
             f'got {len(data)}'
         )
     buffer = np.frombuffer(data, dtype=np.uint8, count=step * height).reshape(height, step)
-    pixels = buffer[:, :row]
+    pixels: np.ndarray = buffer[:, :row]
     if item == 2:
-        order = '>' if is_bigendian else '<'
+        order: Literal['>', '<'] = '>' if is_bigendian else '<'
         pixels = pixels.copy().view(np.dtype(dtype).newbyteorder(order))
         pixels = (pixels >> 8).astype(np.uint8)
     shape = (height, width, channels) if channels > 1 else (height, width)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import cast
 
 import cv2
 import numpy as np
@@ -68,7 +69,7 @@ class AppearanceSamples:
 
 
 def sample_masks(
-    shape: tuple[int, int], polygon: Points, offset: tuple[int, int],
+    shape: tuple[int, int], polygon: Points, offset: tuple[float, float],
     inner_px: int, band_px: int, exclude: np.ndarray | None = None,
 ) -> AppearanceSamples:
     """Masks of a region of ``shape`` (h, w) at ``offset`` in the image: the contour's
@@ -81,12 +82,13 @@ def sample_masks(
     # whatever the band's width; a dilation by a large disc did not: 80 ms a frame).
     outside_distance = cv2.distanceTransform(cv2.bitwise_not(inside), cv2.DIST_L2, 3)
     inside_distance = cv2.distanceTransform(inside, cv2.DIST_L2, 3)
-    inside_core = np.where(inside_distance > inner_px, 255, 0).astype(np.uint8)
+    inside_core: np.ndarray = np.where(inside_distance > inner_px, 255, 0).astype(np.uint8)
     if cv2.countNonZero(inside_core) < 20:  # a thin object: keep what there is
         inside_core = inside
-    band = np.where((outside_distance > inner_px) & (outside_distance <= inner_px + band_px),
-                    255, 0).astype(np.uint8)
-    rest = np.where(outside_distance > inner_px + band_px, 255, 0).astype(np.uint8)
+    band: np.ndarray = np.where(
+        (outside_distance > inner_px) & (outside_distance <= inner_px + band_px), 255, 0
+    ).astype(np.uint8)
+    rest: np.ndarray = np.where(outside_distance > inner_px + band_px, 255, 0).astype(np.uint8)
     if exclude is not None:
         keep = cv2.bitwise_not(exclude)
         inside_core, band, rest = (cv2.bitwise_and(m, keep) for m in (inside_core, band, rest))
@@ -181,7 +183,8 @@ def posterior_map(model_image: np.ndarray, table: np.ndarray) -> np.ndarray:
     channels = cv2.split(model_image)
     flat = cv2.add(cv2.LUT(channels[0], steps[0]), cv2.LUT(channels[1], steps[1]))
     flat = cv2.add(flat, cv2.LUT(channels[2], steps[2]), dst=flat)
-    return _scaled(table).take(flat)
+    # flat is uint16; OpenCV's stubs type every result as an integer-or-floating array.
+    return _scaled(table).take(flat)  # type: ignore[arg-type]
 
 
 def _bin_tables() -> list[np.ndarray]:
@@ -239,4 +242,5 @@ def _background(image: np.ndarray, samples: AppearanceSamples,
              if cv2.countNonZero(m) > 0]
     if not parts:
         return np.full_like(inside, 1.0 / inside.size)
-    return (sum(parts) / len(parts)).astype(np.float32)
+    # parts is not empty: sum() gives an array, not its start value 0.
+    return (cast(np.ndarray, sum(parts)) / len(parts)).astype(np.float32)

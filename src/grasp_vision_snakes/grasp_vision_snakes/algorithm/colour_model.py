@@ -45,7 +45,7 @@ class HsvRange:
                 )
             if name != 'h' and lo > hi:
                 raise ValueError(f'colour range {name} low {lo} is above high {hi}')
-        return cls(tuple(lower), tuple(upper))
+        return cls((lower[0], lower[1], lower[2]), (upper[0], upper[1], upper[2]))
 
     def as_list(self) -> list[int]:
         return [*self.lower, *self.upper]

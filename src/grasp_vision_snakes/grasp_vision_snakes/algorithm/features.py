@@ -97,8 +97,9 @@ def _edge_strength_in(image: np.ndarray, inner: tuple[slice, slice] | None,
     # In place (dst=): every fresh 16-bit array is memory the cache has not seen (5-7 % of
     # this function's time). The results are still taken: on a one-channel 4×1 image OpenCV
     # reads the 0 as an array and answers with a new float64 array instead.
-    gx = cv2.absdiff(gx, 0, dst=gx)
-    gy = cv2.absdiff(gy, 0, dst=gy)
+    # OpenCV takes the scalar 0; its stubs want an array.
+    gx = cv2.absdiff(gx, 0, dst=gx)  # type: ignore[call-overload]
+    gy = cv2.absdiff(gy, 0, dst=gy)  # type: ignore[call-overload]
     strongest = cv2.add(gx, gy, dst=gx)
     if strongest.ndim == 3:
         channels = cv2.split(strongest)
@@ -148,7 +149,7 @@ class FeatureMaps:
     x0: np.ndarray  # (S,)
     y0: np.ndarray  # (S,)
 
-    def flat_index(self, snake: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    def flat_index(self, snake: int | np.ndarray, xy: np.ndarray) -> np.ndarray:
         """Buffer index of pixel ``xy`` (..., 2) of snake ``snake`` (broadcast), clamped."""
         width, height = self.widths[snake], self.heights[snake]
         x = np.minimum(np.maximum(np.rint(xy[..., 0]).astype(np.intp) - self.x0[snake], 0),
@@ -176,15 +177,17 @@ def compute_feature_maps(
     """
     pad = window // 2 + 2 + int(np.ceil(2 * blur_sigma))
     h, w = rgb.shape[:2]
-    edges, fractions, masks = [], [], []
+    edges: list[np.ndarray] = []
+    fractions: list[np.ndarray] = []
+    masks: list[np.ndarray] = []
     for region, colour in zip(regions, colours, strict=True):
         px0, py0 = max(region.x0 - pad, 0), max(region.y0 - pad, 0)
         px1, py1 = min(region.x1 + pad, w), min(region.y1 + pad, h)
         patch = np.ascontiguousarray(rgb[py0:py1, px0:px1])
         inner = (slice(region.y0 - py0, region.y1 - py0), slice(region.x0 - px0, region.x1 - px0))
         if isinstance(colour, HistogramAppearance):
-            cut = None if exclude is None or exclude[len(masks)] is None else \
-                exclude[len(masks)][py0:py1, px0:px1]
+            claimed = None if exclude is None else exclude[len(masks)]
+            cut = None if claimed is None else claimed[py0:py1, px0:px1]
             mask, posterior_edge = posterior_mask(patch, colour, closing_px, cut, inner)
             # The posterior carries the colour: the image's own edge on its brightness is
             # enough (a third of the colour Sobel's cost).

@@ -8,6 +8,7 @@ holds what only a snake needs: keeping its points spaced, refusing folds, findin
 from __future__ import annotations
 
 import functools
+from typing import cast
 
 import numpy as np
 
@@ -212,6 +213,7 @@ def self_intersecting_segments(points: Points) -> np.ndarray:
     gap = np.abs(index[:, None] - index[None])
     adjacent = (gap <= 1) | (gap == n - 1)
     hits &= ~adjacent
-    return hits.any(axis=1)
+    # (N, N) reduced along an axis: an array, not the scalar numpy's stubs also allow.
+    return cast(np.ndarray, hits.any(axis=1))
 
 

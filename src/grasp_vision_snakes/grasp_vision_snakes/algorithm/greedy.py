@@ -395,7 +395,8 @@ def _valid_positions(
     turns = _cosines(chain[:-1], chain[1:], length[:-1] * length[1:])  # at prev, c, next
     ok &= (turns >= min_cosine).all(axis=0)
     # Its two new segments, prev → c and c → next, against the snake's others.
-    seg_start, seg_end = np.empty((2, count, 2)), np.empty((2, count, 2))
+    seg_start: np.ndarray = np.empty((2, count, 2))  # (2·K, 2) further down
+    seg_end: np.ndarray = np.empty((2, count, 2))
     seg_start[0], seg_start[1] = at_prev, candidates
     seg_end[0], seg_end[1] = candidates, at_next
     seg_start, seg_end = seg_start.reshape(-1, 2), seg_end.reshape(-1, 2)
@@ -518,7 +519,7 @@ def fit_snakes(
         if progressing.any():
             progressing &= _rows_differ(new, before_last)
         if len(snakes) == 1:
-            moved = np.count_nonzero(progressing)
+            moved: np.integer | np.bool = np.count_nonzero(progressing)
             if moved:
                 iterations[0] = iteration
                 moved_total[0] += moved

@@ -97,7 +97,7 @@ def iou(polygon_a: np.ndarray, b: np.ndarray, shape: tuple[int, int],
     """
     b = np.asarray(b)
     if b.shape == tuple(shape) and b.dtype in (np.bool_, np.uint8):
-        first = supersampled_mask(polygon_a, tuple(shape), 1)
+        first = supersampled_mask(polygon_a, shape, 1)
         second = b > 0
     else:
         fine = (shape[0] * supersample, shape[1] * supersample)

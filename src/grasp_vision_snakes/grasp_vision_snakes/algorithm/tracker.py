@@ -158,7 +158,9 @@ class _ObjectState:
 
     def appearance(self) -> Appearance:
         """What the feature maps test pixels against."""
-        return self.model if self.uses_histogram and self.model is not None else self.colour
+        appearance = self.model if self.uses_histogram and self.model is not None else self.colour
+        assert appearance is not None, 'a tracked object has a colour range or a model'
+        return appearance
 
     def start(self, polygon: Points) -> None:
         """A fresh snake: its own reference area, no motion yet.
@@ -176,6 +178,7 @@ class _ObjectState:
     def snake_centroid(self) -> np.ndarray:
         """centroid(snake), computed once per snake (the previous frame's judge has it)."""
         if self.snake_centre is None:
+            assert self.snake is not None, 'only a tracked object has a centroid'
             self.snake_centre = centroid(self.snake)
         return self.snake_centre
 
@@ -360,6 +363,7 @@ class SnakeTracker:
         return None
 
     def _from_colour(self, state: _ObjectState, rgb: np.ndarray) -> bool:
+        assert state.colour is not None, 'only an object with a colour range is found by it'
         polygon = polygon_from_colour(
             rgb, state.colour, self.params.point_spacing_px, self.params.loss.min_area_px
         )
@@ -378,6 +382,8 @@ class SnakeTracker:
 
     def _search(self, state: _ObjectState, rgb: np.ndarray) -> bool:
         """Look for a lost histogram object near where it was last seen, on its posterior."""
+        assert state.model is not None and state.last_seen is not None, \
+            'searched for only with a model and where it was last seen'
         polygon = polygon_from_posterior(
             rgb, state.model, state.last_seen, self.params.search_radius_factor,
             self.params.point_spacing_px, self.params.loss.min_area_px, state.reference_area)
@@ -403,13 +409,15 @@ class SnakeTracker:
             return None
         claimed = np.zeros(rgb.shape[:2], np.uint8)
         for other in others:
+            assert other.snake is not None, 'others are the objects with a snake'
             region = Region.around(other.snake, 1, rgb.shape)
             crop = np.ascontiguousarray(rgb[region.y0:region.y1, region.x0:region.x1])
             inside = polygon_mask(crop.shape[:2], other.snake, (region.x0, region.y0))
             other_claim = other.model.posterior(crop) if other.model is not None else \
                 object_mask(crop, other.colour) if other.colour is not None else inside
             own_claim = state.model.posterior(crop) if state.model is not None else 127
-            stronger = cv2.compare(other_claim, own_claim, cv2.CMP_GT)
+            # OpenCV takes the scalar 127; its stubs want an array.
+            stronger = cv2.compare(other_claim, own_claim, cv2.CMP_GT)  # type: ignore[arg-type]
             target = claimed[region.y0:region.y1, region.x0:region.x1]
             cv2.bitwise_or(target, cv2.bitwise_and(inside, stronger), dst=target)
         return claimed
@@ -435,6 +443,7 @@ class SnakeTracker:
         (``gray`` given: Lucas–Kanade, else mean shift on the posterior), or by its velocity
         (a prediction), or where it was."""
         params = self.params
+        assert state.snake is not None, 'only a tracked object starts a fit'
         if gray is not None and self._previous_gray is not None and not just_started:
             estimate = estimate_motion(self._previous_gray, gray, state.snake, params.motion,
                                        others)
@@ -463,6 +472,7 @@ class SnakeTracker:
                          others: np.ndarray | None) -> np.ndarray | None:
         """Mean shift of the snake's bounding box on its posterior (image_motion.mean_shift),
         where Lucas–Kanade found nothing to follow."""
+        assert state.model is not None, 'called for an object with a histogram model'
         low, high = predicted.min(axis=0), predicted.max(axis=0)
         reach = int(self.params.search_margin_px + (high - low).max() / 2)
         region = Region.around(predicted, reach, rgb.shape)
@@ -524,6 +534,7 @@ class SnakeTracker:
                 if state.uses_histogram and state.snake is not None \
                         and results[state.spec.name].level == TrackLevel.OK \
                         and state.frames_since_start % interval == 0:
+                    assert state.model is not None, 'a tracked histogram object has its model'
                     state.model = state.model.updated(
                         rgb, state.snake, min(1.0, self.params.appearance_update_rate * interval),
                         self.params.search_margin_px, claimed)
@@ -537,14 +548,15 @@ class SnakeTracker:
                 maps: FeatureMaps) -> None:
         """Give every tracked object its sub-pixel outline (all in one batch)."""
         sagitta = self.params.outline_max_sagitta_px
-        chosen = [(i, n) for i, n in enumerate(names) if results[n].polygon is not None]
-        outlines = [results[n].polygon for _, n in chosen]
+        chosen = [(i, n, polygon) for i, n in enumerate(names)
+                  if (polygon := results[n].polygon) is not None]
+        outlines = [polygon for _, _, polygon in chosen]
         if sagitta > 0:
             outlines = [split_curved_segments(outline, sagitta) for outline in outlines]
         refined = refine_outlines(
-            rgb, outlines, [maps.masks[i] for i, _ in chosen],
-            [(maps.regions[i].x0, maps.regions[i].y0) for i, _ in chosen])
-        for (_, name), outline in zip(chosen, refined, strict=True):
+            rgb, outlines, [maps.masks[i] for i, _, _ in chosen],
+            [(maps.regions[i].x0, maps.regions[i].y0) for i, _, _ in chosen])
+        for (_, name, _), outline in zip(chosen, refined, strict=True):
             results[name] = replace(results[name], polygon=outline)
 
     def _judge(
@@ -553,6 +565,7 @@ class SnakeTracker:
         start: Points,
     ) -> ObjectResult:
         params = self.params
+        assert state.snake is not None, 'only a tracked object is judged'
         if state.uses_histogram and state.frames_since_start >= params.settling_frames:
             snake = _bounded_deformation(snake, start, params.max_deformation)
         snake = remove_folds(snake, params.greedy.max_turn_degrees)
