@@ -264,6 +264,24 @@ def test_tracker_initialises_from_colour_and_reports_when_it_is_absent():
     assert iou(result.polygon, disc_outline((70, 55), 25), (H, W)) >= 0.9
 
 
+
+def test_clearing_the_colour_of_an_auto_object_switches_it_to_histograms_and_keeps_tracking():
+    """``auto`` follows the colour range: without one the object is tracked by histograms
+    learned around its current snake (this used to fail on the missing histogram model)."""
+    tracker = SnakeTracker([ObjectSpec('bolt', colour=RED_RANGE)])
+    frame = scene([((70, 55), 25, RED)])
+    for _ in range(3):
+        tracker.process(frame)
+    assert tracker.appearance_of('bolt') == 'hsv_box'
+    tracker.set_colour('bolt', None)
+    assert tracker.appearance_of('bolt') == 'histogram'
+    for _ in range(8):
+        result = tracker.process(frame)[0]
+    assert result.level == TrackLevel.OK, result.message
+    assert iou(result.polygon, disc_outline((70, 55), 25), (H, W)) >= 0.9
+    tracker.posterior('bolt', frame)  # the histogram model exists
+
+
 # --- learning the colour model --------------------------------------------------------------
 
 def masks_of(frame, colour_range, outline):

@@ -290,9 +290,12 @@ class SnakeTracker:
         if name not in self._states:
             raise KeyError(f'unknown object {name!r}; tracking {self.names}')
         state = self._states[name]
+        kind = state.spec.model_kind
         state.spec = replace(state.spec, colour=colour)
         if colour is not None:
             state.colour = colour
+        if state.spec.model_kind != kind:  # 'auto' follows the colour: learn the new model
+            self._relearn(state)
 
     def set_appearance(self, name: str, appearance: str) -> None:
         """Track ``name`` with another object model from the next frame on: it is learned
@@ -301,6 +304,11 @@ class SnakeTracker:
             raise KeyError(f'unknown object {name!r}; tracking {self.names}')
         state = self._states[name]
         state.spec = replace(state.spec, appearance=appearance)  # validated by ObjectSpec
+        self._relearn(state)
+
+    @staticmethod
+    def _relearn(state: _ObjectState) -> None:
+        """Learn the object model anew around the current snake (or the pending polygon)."""
         state.model = None
         if state.pending_polygon is None and state.snake is not None:
             state.pending_polygon = state.snake
