@@ -45,6 +45,21 @@ def _drive(publisher, message, until: Callable[[], object], timeout: float = 8.0
     raise TimeoutError(f'condition not met within {timeout} s')
 
 
+def _wait_until_steady(read: Callable[[], object], quiet_s: float = 0.3,
+                       timeout: float = 5.0) -> None:
+    """Wait until ``read()`` has not changed for ``quiet_s`` seconds."""
+    deadline = time.monotonic() + timeout
+    last, since = read(), time.monotonic()
+    while time.monotonic() < deadline:
+        time.sleep(0.02)
+        value = read()
+        if value != last:
+            last, since = value, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+    raise TimeoutError(f'still changing after {timeout} s')
+
+
 def _values(array: DiagnosticArray) -> dict[str, str]:
     return {kv.key: kv.value for kv in array.status[0].values}
 
@@ -296,6 +311,9 @@ def test_a_stalled_executor_lets_the_board_vent_and_the_driver_then_holds_vented
     ros_graph.wait_for_subscribers(publisher)
     core = board.emulator.core
     _drive(publisher, _command({'finger1_a': 50_000.0}), lambda: core.setpoints[0] == 50_000.0)
+    # A command still in flight would be taken after the stall and re-inflate, as a fresh
+    # command should: let the last ones arrive before stalling.
+    _wait_until_steady(lambda: node.core.counts['accepted_commands'])
 
     def stall() -> None:
         timer.cancel()
@@ -303,8 +321,10 @@ def test_a_stalled_executor_lets_the_board_vent_and_the_driver_then_holds_vented
 
     timer = ros_graph.helper.create_timer(0.01, stall)
     wait_until(lambda: core.watchdog_tripped, timeout=3.0)
-    wait_until(lambda: node.core.counts['board_watchdog_trips'] == 1, timeout=3.0)
-    assert node.core.holding_vented == 'board watchdog'
+    # The trip is counted before the driver vents: wait for the vent too (the loop's thread).
+    wait_until(lambda: node.core.counts['board_watchdog_trips'] == 1
+               and node.core.holding_vented == 'board watchdog', timeout=3.0)
+    assert node.core.counts['board_watchdog_trips'] == 1
     assert not node.core.target.any()
     assert core.vented and not core.setpoints.any()
 
