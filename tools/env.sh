@@ -17,6 +17,15 @@ if [ -f "$_grasp_ws/.venv/bin/activate" ]; then
   # shellcheck disable=SC1091
   source "$_grasp_ws/.venv/bin/activate"
 fi
+# The ROS wheels install their packages' share/ (interfaces, ament index) into the venv:
+# put it on the ament prefix path, as /opt/ros/jazzy is on a ROS install, so that
+# `ros2 interface show std_srvs/srv/Trigger` and get_package_share_directory find them.
+if [ -d "$_grasp_ws/.venv/share/ament_index/resource_index/packages" ]; then
+  case ":${AMENT_PREFIX_PATH:-}:" in
+    *":$_grasp_ws/.venv:"*) ;;
+    *) export AMENT_PREFIX_PATH="$_grasp_ws/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;
+  esac
+fi
 if [ -f "$_grasp_ws/install/setup.bash" ]; then
   # shellcheck disable=SC1091
   source "$_grasp_ws/install/setup.bash"
