@@ -23,7 +23,9 @@ One implementation for every node of the workspace:
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
+import functools
 from typing import Any
+import weakref
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -55,6 +57,11 @@ _RCLPY_TYPES = {
     'int_list': Parameter.Type.INTEGER_ARRAY,
     'float_list': Parameter.Type.DOUBLE_ARRAY,
 }
+
+
+# The float specs of every table declared on a node, for its one pre-set callback.
+_FLOAT_SPECS: weakref.WeakKeyDictionary[Node, dict[str, ParameterSpec]] = \
+    weakref.WeakKeyDictionary()
 
 
 class ParameterError(ValueError):
@@ -109,7 +116,7 @@ class NodeParameters:
         self.values: dict[str, Any] = {}
         for spec in self.specs.values():
             self.values[spec.name] = self._declare(spec, strict)
-        node.add_pre_set_parameters_callback(self._coerce)
+        _register_floats(node, self.specs.values())
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._applied)
 
@@ -145,18 +152,6 @@ class NodeParameters:
 
     # -- run time ---------------------------------------------------------------------
 
-    def _coerce(self, parameters: list[Parameter]) -> list[Parameter]:
-        """Pre-set: an integer (or integer array) for a float parameter becomes a double."""
-        result = []
-        for parameter in parameters:
-            spec = self.specs.get(parameter.name)
-            if spec is not None and spec.is_float and parameter.type_ in (
-                    Parameter.Type.INTEGER, Parameter.Type.INTEGER_ARRAY):
-                parameter = Parameter(parameter.name, _RCLPY_TYPES[spec.kind],
-                                      spec.coerce(parameter.value))
-            result.append(parameter)
-        return result
-
     def _validate(self, parameters: list[Parameter]) -> SetParametersResult:
         changed = {p.name: p.value for p in parameters if p.name in self.specs}
         problems = []
@@ -181,3 +176,30 @@ class NodeParameters:
         self.values.update(changed)
         if self._apply is not None:
             self._apply(changed)
+
+
+def _register_floats(node: Node, specs: Iterable[ParameterSpec]) -> None:
+    """Add the float ``specs`` to ``node``'s coercion; the first table installs it."""
+    floats = {spec.name: spec for spec in specs if spec.is_float}
+    known = _FLOAT_SPECS.get(node)
+    if known is not None:
+        known.update(floats)
+        return
+    _FLOAT_SPECS[node] = floats
+    node.add_pre_set_parameters_callback(functools.partial(_coerce, weakref.ref(node)))
+
+
+def _coerce(node_ref: weakref.ref[Node], parameters: list[Parameter]) -> list[Parameter]:
+    """Pre-set: an integer (or integer array) for a float parameter becomes a double; every
+    other parameter passes unchanged (``use_sim_time``, another table's)."""
+    node = node_ref()
+    floats = {} if node is None else _FLOAT_SPECS.get(node, {})
+    result = []
+    for parameter in parameters:
+        spec = floats.get(parameter.name)
+        if spec is not None and parameter.type_ in (
+                Parameter.Type.INTEGER, Parameter.Type.INTEGER_ARRAY):
+            parameter = Parameter(parameter.name, _RCLPY_TYPES[spec.kind],
+                                  spec.coerce(parameter.value))
+        result.append(parameter)
+    return result

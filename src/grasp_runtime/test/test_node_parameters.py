@@ -158,3 +158,33 @@ def test_the_nodes_checks_refusals_and_apply(context):
         assert result.successful and parameters['polygon'] == [1, 2, 3, 4, 5, 6]
     finally:
         node.destroy_node()
+
+
+def test_integers_for_floats_when_a_node_declares_two_tables(context):
+    """The tracker declares ``objects`` first, then the rest: one coercion for both tables.
+
+    With a pre-set callback per table, rclpy joined their lists and handed every parameter
+    over twice, once still an integer, and refused it ('expected Type.DOUBLE got
+    Type.INTEGER'); ``use_sim_time`` (in no table) must pass untouched.
+    """
+    node = Node('two_tables', context=context)
+    try:
+        first = NodeParameters(node, (ParameterSpec('objects', ['a'], 'names'),
+                                      ParameterSpec('scale', 1.5, 'scale', 0.0, 10.0)))
+        second = NodeParameters(node, SPECS)
+        results = node.set_parameters([Parameter('max_pa', Parameter.Type.INTEGER, 120000),
+                                       Parameter('scale', Parameter.Type.INTEGER, 2),
+                                       Parameter('gains', Parameter.Type.INTEGER_ARRAY, [1, 7])])
+        assert [r.reason for r in results] == ['', '', '']
+        assert all(r.successful for r in results)
+        assert second['max_pa'] == 120000.0 and first['scale'] == 2.0
+        assert second['gains'] == [1.0, 7.0]
+        result = node.set_parameters_atomically([
+            Parameter('zone', Parameter.Type.INTEGER, 4),
+            Parameter('scale', Parameter.Type.INTEGER, 3),
+            Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        assert result.successful, result.reason
+        assert node.get_parameter('zone').type_ == Parameter.Type.DOUBLE
+        assert node.get_parameter('scale').value == 3.0 and second['zone'] == 4.0
+    finally:
+        node.destroy_node()
