@@ -126,6 +126,7 @@ class DriverDiagnostics:
     link_state: str
     enabled: bool
     holding_vented: str | None
+    activity: str  # DriverCore.activity()
     firmware: str
     board_max_pa: float
     effective_max_pa: float
@@ -304,8 +305,10 @@ class DriverCore:
 
     def set_enabled(self, enabled: bool, now: float) -> bool:
         """Enable accepts commands; disable vents and holds vented. Returns vent success."""
-        self.enabled = enabled
+        was_enabled, self.enabled = self.enabled, enabled
         if enabled:
+            if not was_enabled and self.holding_vented == 'disabled':
+                self.holding_vented = 're-enabled'  # still vented, but no longer disabled
             self.log.info('enabled: accepting commands')
             return True
         self.log.info('disabled: venting and holding vented')
@@ -395,6 +398,16 @@ class DriverCore:
             return None
         return state
 
+    def activity(self) -> str:
+        """What the driver does with commands now, in words (for /diagnostics)."""
+        if not self.enabled:
+            return 'disabled: holding vented, commands ignored until fma/enable true'
+        if self.link is not LinkState.READY:
+            return 'vented, commands dropped until the link is back'
+        if self.holding_vented:
+            return f'vented ({self.holding_vented}), accepting commands: waiting for one'
+        return 'accepting commands'
+
     def diagnostics(self, now: float) -> DriverDiagnostics:
         state = self.backend.read_state() if self.link is LinkState.READY else None
         counts = dict(self.counts)
@@ -408,6 +421,7 @@ class DriverCore:
             link_state=self.link.value,
             enabled=self.enabled,
             holding_vented=self.holding_vented,
+            activity=self.activity(),
             firmware=self.info.firmware if self.info else '',
             board_max_pa=self.info.max_pa if self.info else float('nan'),
             effective_max_pa=self.effective_max_pa,

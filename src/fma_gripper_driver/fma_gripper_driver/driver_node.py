@@ -280,15 +280,16 @@ def diagnostic_status(snapshot: DriverDiagnostics, name: str) -> DiagnosticStatu
     else:
         status.level = DiagnosticStatus.OK
         status.message = 'link ready'
-    if snapshot.link_state == LinkState.READY.value and snapshot.holding_vented:
-        status.message += f'; holding vented ({snapshot.holding_vented})'
-    if not snapshot.enabled:
+    if snapshot.link_state == LinkState.READY.value:
+        status.message += f'; {snapshot.activity}'
+    elif not snapshot.enabled:
         status.message += '; disabled'
     values = {
         'backend': snapshot.backend,
         'link_state': snapshot.link_state,
         'enabled': snapshot.enabled,
         'holding_vented': snapshot.holding_vented or '',
+        'activity': snapshot.activity,
         'firmware': snapshot.firmware,
         'board_max_pa': snapshot.board_max_pa,
         'effective_max_pa': snapshot.effective_max_pa,

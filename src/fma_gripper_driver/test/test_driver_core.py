@@ -162,6 +162,24 @@ def test_disable_vents_and_holds_vented():
     assert core.handle_command(ALL, [50_000.0] * 9, clock.now)
 
 
+def test_activity_says_what_happens_to_commands():
+    """Enabled again but not yet commanded is vented and accepting, not 'disabled'."""
+    clock = Clock()
+    core, _, _ = _core(clock)
+    assert core.activity() == 'vented (start-up), accepting commands: waiting for one'
+    core.handle_command(ALL, [50_000.0] * 9, clock.now)
+    assert core.activity() == 'accepting commands'
+    core.set_enabled(False, clock.now)
+    assert core.activity() == 'disabled: holding vented, commands ignored until fma/enable true'
+    core.set_enabled(True, clock.now)
+    assert core.activity() == 'vented (re-enabled), accepting commands: waiting for one'
+    assert core.diagnostics(clock.now).activity == core.activity()
+    core.set_enabled(True, clock.now)  # enabling twice changes nothing
+    assert core.holding_vented == 're-enabled'
+    core.vent('vent service', clock.now)
+    assert core.activity() == 'vented (vent service), accepting commands: waiting for one'
+
+
 def test_a_stalled_loop_trips_the_sim_board_watchdog_and_the_core_holds_vented():
     clock = Clock()
     core, backend, _ = _core(clock, max_rate_pa_per_s=1e9, command_timeout_s=5.0)

@@ -145,6 +145,41 @@ def test_vent_and_enable_services(ros_graph):
     _drive(publisher, command, lambda: (s := _latest(states)) and s.effort[4] > 70_000.0)
 
 
+def test_diagnostics_say_accepting_commands_once_enabled_again(ros_graph):
+    """After ``fma/enable true`` the driver is vented and accepts commands: /diagnostics said
+    ``holding vented (disabled)`` until a command arrived (issue 15)."""
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    _start(ros_graph, backend='sim', start_enabled=False)
+
+    def message(m):
+        return m.status[0].message
+
+    first = diagnostics.wait_for(1, timeout=10.0)[0]
+    assert message(first) == ('link ready; disabled: holding vented, commands ignored until '
+                              'fma/enable true')
+    assert _values(first)['enabled'] == 'False'
+    response = ros_graph.call(SetBool, '/fma/enable', SetBool.Request(data=True))
+    assert response.success and response.message == 'enabled: accepting commands'
+    seen = len(diagnostics.messages)
+    after = diagnostics.wait_for(seen + 2, timeout=5.0)[-1]  # certainly published after it
+    assert message(after) == 'link ready; vented (start-up), accepting commands: waiting for one'
+    assert _values(after)['enabled'] == 'True'
+
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher)
+    _drive(publisher, _command({'finger1_a': 20_000.0}),
+           lambda: message(diagnostics.messages[-1]) == 'link ready; accepting commands')
+    ros_graph.call(SetBool, '/fma/enable', SetBool.Request(data=False))
+    seen = len(diagnostics.messages)
+    after = diagnostics.wait_for(seen + 2, timeout=5.0)[-1]
+    assert message(after).startswith('link ready; disabled: holding vented')
+    ros_graph.call(SetBool, '/fma/enable', SetBool.Request(data=True))
+    seen = len(diagnostics.messages)
+    after = diagnostics.wait_for(seen + 2, timeout=5.0)[-1]
+    assert message(after) == 'link ready; vented (re-enabled), accepting commands: waiting for one'
+    assert _values(after)['activity'] == 'vented (re-enabled), accepting commands: waiting for one'
+
+
 def test_command_timeout_vents(ros_graph):
     states = ros_graph.record(JointState, '/fma/state')
     node = _start(ros_graph, backend='sim', command_timeout=0.3, time_constant=0.05)
