@@ -15,7 +15,16 @@ from grasp_common.chambers import CHAMBER_INDEX, CHAMBER_NAMES
 
 
 class CommandError(ValueError):
-    """A command that cannot be applied; the message says what is wrong with it."""
+    """A command that cannot be applied; the message says what is wrong with it.
+
+    ``kind`` names the rule it breaks (``unknown name``, ``not finite``, ...), the same for
+    every command that breaks it whatever the names and values: the driver throttles its log
+    lines per kind.
+    """
+
+    def __init__(self, message: str, kind: str) -> None:
+        super().__init__(message)
+        self.kind = kind
 
 
 def chamber_index(name: str) -> int:
@@ -24,8 +33,8 @@ def chamber_index(name: str) -> int:
         return CHAMBER_INDEX[name]
     except KeyError:
         raise CommandError(
-            f'unknown chamber name {name!r} (expected some of {", ".join(CHAMBER_NAMES)})'
-        ) from None
+            f'unknown chamber name {name!r} (expected some of {", ".join(CHAMBER_NAMES)})',
+            'unknown name') from None
 
 
 def validate_command(
@@ -41,18 +50,18 @@ def validate_command(
     values = list(values)
     if not names:
         raise CommandError(
-            'command names no chamber: set name to chamber names and effort to pressures in Pa'
-        )
+            'command names no chamber: set name to chamber names and effort to pressures in Pa',
+            'no names')
     if len(values) != len(names):
         raise CommandError(
             f'command has {len(names)} names but {len(values)} effort values '
-            '(effort holds one pressure in Pa per name)'
-        )
+            '(effort holds one pressure in Pa per name)', 'length mismatch')
     seen: set[str] = set()
     indices = np.empty(len(names), dtype=np.intp)
     for i, name in enumerate(names):
         if name in seen:
-            raise CommandError(f'chamber {name!r} appears more than once in the command')
+            raise CommandError(f'chamber {name!r} appears more than once in the command',
+                               'repeated name')
         seen.add(name)
         indices[i] = chamber_index(name)
     pressures = np.empty(len(values), dtype=float)
@@ -60,9 +69,11 @@ def validate_command(
         try:
             pressure = float(value)
         except (TypeError, ValueError):
-            raise CommandError(f'pressure for {names[i]!r} is not a number: {value!r}') from None
+            raise CommandError(f'pressure for {names[i]!r} is not a number: {value!r}',
+                               'not a number') from None
         if not math.isfinite(pressure):
-            raise CommandError(f'pressure for {names[i]!r} is {pressure} (must be finite)')
+            raise CommandError(f'pressure for {names[i]!r} is {pressure} (must be finite)',
+                               'not finite')
         pressures[i] = pressure
     return indices, pressures
 

@@ -6,7 +6,8 @@ that matters for safety:
 * vent at start-up, on shutdown, on a lost link, on a command timeout, when disabled, when
   the board reports a watchdog or over-pressure trip, and when the shell reports an exception;
 * clamp every set-point to ``[0, min(max_pressure_pa, board max)]`` and rate-limit it;
-* reject malformed commands (one log line, one count) without ever raising;
+* reject malformed commands (a count each; a log line per kind of rejection at most every
+  5 s, saying how many were not logged) without ever raising;
 * on a lost link: best-effort vent, close, reconnect with exponential back-off, vent first,
   and only then accept commands again (commands that arrive meanwhile are dropped, not
   replayed).
@@ -33,6 +34,7 @@ from fma_gripper_driver.backends.base import (
     LinkLostError,
 )
 from fma_gripper_driver.chambers import CommandError, apply_command
+from fma_gripper_driver.log_throttle import LogThrottle
 from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
     FLAG_SUPPLY_LOW,
@@ -100,23 +102,6 @@ class Backoff:
         return value
 
 
-class _RepeatFilter:
-    """Lets a message through when it differs from the last one or ``period`` has passed."""
-
-    def __init__(self, period: float = 5.0) -> None:
-        self.period = period
-        self._last: tuple[str, float] | None = None
-        self.suppressed = 0
-
-    def allow(self, message: str, now: float) -> bool:
-        last = self._last
-        if last is not None and last[0] == message and now - last[1] < self.period:
-            self.suppressed += 1
-            return False
-        self._last = (message, now)
-        return True
-
-
 @dataclass
 class DriverDiagnostics:
     """A snapshot for /diagnostics."""
@@ -168,10 +153,10 @@ class DriverCore:
         self._last_step: float | None = None
         self._loop_rate = 0.0
         self._previous_flags: int | None = None
-        self._rejections = _RepeatFilter()
-        self._ignored = _RepeatFilter()
-        self._connect_failures = _RepeatFilter(period=30.0)
-        self._faults = _RepeatFilter()
+        self._rejections = LogThrottle()  # per kind of rejection, not per message text
+        self._ignored = LogThrottle()
+        self._connect_failures = LogThrottle(period=30.0)
+        self._faults = LogThrottle()
 
     # ---- configuration -------------------------------------------------------------------
 
@@ -246,8 +231,9 @@ class DriverCore:
         self.last_error = reason
         if failure:
             self.counts['connect_failures'] += 1
-            if self._connect_failures.allow(reason, now):
-                self.log.error(f'{reason}; retrying in {delay:.1f} s')
+            line = self._connect_failures.line(reason, f'{reason}; retrying in {delay:.1f} s', now)
+            if line is not None:
+                self.log.error(line)
 
     def _reset_outputs(self) -> None:
         self.target = np.zeros(CHAMBER_COUNT)
@@ -273,14 +259,16 @@ class DriverCore:
         except CommandError as error:
             self.counts['rejected_commands'] += 1
             self.last_rejection = str(error)
-            if self._rejections.allow(str(error), now):
-                self.log.warning(f'rejected command: {error}')
+            line = self._rejections.line(error.kind, f'rejected command: {error}', now)
+            if line is not None:
+                self.log.warning(line)
             return False
         if self.link is not LinkState.READY or not self.enabled:
             self.counts['ignored_commands'] += 1
             why = 'link not ready' if self.link is not LinkState.READY else 'disabled (/fma/enable)'
-            if self._ignored.allow(why, now):
-                self.log.warning(f'command ignored: {why}; holding vented')
+            line = self._ignored.line(why, f'command ignored: {why}; holding vented', now)
+            if line is not None:
+                self.log.warning(line)
             return False
         clamped, outside = clamp_setpoints(updated, self.effective_max_pa)
         if outside:
@@ -318,8 +306,10 @@ class DriverCore:
         """An unexpected exception in the shell or the core: vent, never propagate."""
         self.counts['exceptions'] += 1
         self.last_error = f'{type(error).__name__}: {error}'
-        if self._faults.allow(self.last_error, now):
-            self.log.error(f'unexpected error, venting: {self.last_error}')
+        line = self._faults.line(type(error).__name__,
+                                 f'unexpected error, venting: {self.last_error}', now)
+        if line is not None:
+            self.log.error(line)
         try:
             if not self.vent('exception', now):
                 self.backend.emergency_vent()

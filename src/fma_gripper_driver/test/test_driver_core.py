@@ -131,6 +131,28 @@ def test_bad_commands_are_counted_and_logged_once_without_raising():
     assert core.target[0] == 10_000.0  # the last good command still stands
 
 
+def test_alternating_bad_commands_are_logged_once_per_kind_per_5_s():
+    """Issue 15: two bad names and a NaN taking turns every 0.28 s were each logged (the
+    filter kept only the last message text); now one line per kind of rejection per 5 s."""
+    clock = Clock()
+    core, _, log = _core(clock)
+    bad = [(['finger4_a'], [1000.0]), (['finger5_b'], [1000.0]), (['finger1_a'], [math.nan])]
+    sent = 0
+    while clock.now < 6.0:
+        core.handle_command(*bad[sent % len(bad)], clock.now)
+        sent += 1
+        clock.now += 0.28
+    assert core.counts['rejected_commands'] == sent == 22
+    warnings = [m for level, m in log.lines if level == 'warning']
+    assert [w.split(':')[1].strip().split(' ')[0] for w in warnings] == [
+        'unknown', 'pressure', 'unknown', 'pressure']
+    assert warnings[0].startswith("rejected command: unknown chamber name 'finger4_a'")
+    assert warnings[2].startswith("rejected command: unknown chamber name 'finger4_a'")  # 5.04 s
+    assert warnings[2].endswith('(and 11 more like it in the last 5.0 s, not logged)')
+    assert warnings[3].endswith('(and 5 more like it in the last 5.0 s, not logged)')
+    assert core.diagnostics(clock.now).counts['suppressed_log_lines'] == 18
+
+
 def test_command_timeout_vents_until_the_next_command():
     clock = Clock()
     core, backend, _ = _core(clock, command_timeout_s=0.5, max_rate_pa_per_s=1e9)

@@ -174,6 +174,47 @@ def test_a_killed_driver_is_caught_by_the_board_watchdog(pty_board, node_process
     assert isinstance(board.emulator.received[0], InfoRequest)
 
 
+def test_alternating_bad_commands_are_logged_once_per_kind_per_5_s(node_processes, ros_graph):
+    """Issue 15: bad commands of three kinds taking turns every 50 ms (two unknown names, a
+    NaN, a length mismatch) were each logged; now the first of each kind is, and 5 s later
+    one line per kind with the number not logged."""
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    driver = node_processes.start('fma_gripper_driver', 'driver',
+                                  parameters={'backend': 'sim', 'diagnostics_rate': 10.0})
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+    bad = [_command('finger4_a', 1000.0), _command('finger1_a', float('nan')),
+           _command('finger5_b', 1000.0), JointState(name=['finger1_a'], effort=[])]
+    started = time.monotonic()
+    sent = 0
+    while time.monotonic() - started < 3.0:
+        publisher.publish(bad[sent % len(bad)])
+        sent += 1
+        time.sleep(0.05)
+
+    def rejections() -> list[str]:
+        return [line for line in driver.output().splitlines() if 'rejected command:' in line]
+
+    diagnostics.wait_for(1, timeout=5.0,
+                         predicate=lambda m: _values(m).get('rejected_commands') == str(sent))
+    lines = rejections()
+    assert len(lines) == 3, lines  # one per kind, not one per command or per text
+    assert "unknown chamber name 'finger4_a'" in lines[0]
+    assert 'is nan (must be finite)' in lines[1]
+    assert 'command has 1 names but 0 effort values' in lines[2]
+    while time.monotonic() - started < 5.3:  # past the 5 s of the first lines
+        time.sleep(0.05)
+    publisher.publish(bad[2])
+    deadline = time.monotonic() + 5.0
+    while len(rejections()) < 4 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    lines = rejections()
+    assert len(lines) == 4, lines
+    held = sum(1 for i in range(sent) if i % 4 in (0, 2)) - 1  # unknown names after the first
+    assert "unknown chamber name 'finger5_b'" in lines[3]
+    assert f'(and {held} more like it in the last ' in lines[3]
+
+
 def test_a_wrong_parameter_stops_the_driver_with_one_clear_error(node_processes):
     driver = node_processes.start('fma_gripper_driver', 'driver', parameters={'backend': 'seral'})
     assert driver.process.wait(timeout=20.0) == 2
