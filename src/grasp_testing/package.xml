@@ -11,6 +11,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-pytest</exec_depend>
   <!-- synthetic_images and sample_run: test images and a recorded run of known answers -->
   <exec_depend>python3-numpy</exec_depend>

@@ -13,12 +13,21 @@ that matters for safety:
   replayed).
 
 The ROS node calls :meth:`step` from a timer and translates messages; time is passed in.
+
+Two clocks. ``now`` (every method's argument) is steady time: the link to the board, its
+heartbeat, the link time-out, the reconnection back-off and the rate limiter are about the
+physical board and run on it whatever ROS time does. The command time-out ("no command for
+``command_timeout_s`` → vent") is about the publisher of the commands, which lives in ROS
+time: it runs on ``command_clock`` (the node gives its ROS clock, which follows
+``use_sim_time``; without one, on ``now``). A command clock that does not run yet (None:
+``use_sim_time`` before the first ``/clock``) makes commands be ignored; one that jumps back
+vents, as a time-out does.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 import enum
 import logging
@@ -132,10 +141,13 @@ class DriverCore:
         backend: Backend,
         config: DriverConfig,
         logger: Logger | None = None,
+        command_clock: Callable[[], float | None] | None = None,
     ) -> None:
         config.validate()
         self.backend = backend
         self.config = config
+        # seconds the command time-out runs on; None: that clock does not run yet
+        self._command_clock = command_clock
         self.log: Logger = logger or logging.getLogger('fma_gripper_driver')
         self.link = LinkState.DISCONNECTED
         self.enabled = config.start_enabled
@@ -263,9 +275,12 @@ class DriverCore:
             if line is not None:
                 self.log.warning(line)
             return False
-        if self.link is not LinkState.READY or not self.enabled:
+        command_now = self._command_now(now)
+        if self.link is not LinkState.READY or not self.enabled or command_now is None:
             self.counts['ignored_commands'] += 1
-            why = 'link not ready' if self.link is not LinkState.READY else 'disabled (/fma/enable)'
+            why = ('link not ready' if self.link is not LinkState.READY
+                   else 'disabled (/fma/enable)' if not self.enabled
+                   else 'no ROS time yet (use_sim_time: waiting for /clock)')
             line = self._ignored.line(why, f'command ignored: {why}; holding vented', now)
             if line is not None:
                 self.log.warning(line)
@@ -274,7 +289,7 @@ class DriverCore:
         if outside:
             self.counts['clamped_values'] += outside
         self.target = clamped
-        self.timeout.feed(now)
+        self.timeout.feed(command_now)
         self.holding_vented = None
         self.counts['accepted_commands'] += 1
         return True
@@ -345,11 +360,10 @@ class DriverCore:
                 return
         else:
             self._check_flags(state, now)
-        if self.timeout.expired(now):
+        expired = self._command_timeout(now)
+        if expired is not None:
             self.counts['command_timeouts'] += 1
-            self.log.warning(
-                f'no command for {self.config.command_timeout_s} s: venting until the next one'
-            )
+            self.log.warning(f'{expired}: venting until the next one')
             self.vent('command timeout', now)
         output = self.limiter.step(self.target, dt)
         if self.limiter.limiting(self.target):
@@ -358,6 +372,24 @@ class DriverCore:
             self.backend.send_setpoints(output)
         except LinkLostError as error:
             self._link_lost(now, str(error))
+
+    def _command_now(self, now: float) -> float | None:
+        return now if self._command_clock is None else self._command_clock()
+
+    def _command_timeout(self, now: float) -> str | None:
+        """Why the pending command has run out (on the command clock), or None."""
+        if self.timeout.last_command is None:
+            return None
+        command_now = self._command_now(now)
+        if command_now is None:
+            return 'the ROS clock stopped running (use_sim_time: /clock reads 0)'
+        age = self.timeout.age(command_now)
+        assert age is not None
+        if age < 0.0:
+            return f'ROS time jumped back by {-age:.3f} s since the last command'
+        if self.timeout.expired(command_now):
+            return f'no command for {self.config.command_timeout_s} s'
+        return None
 
     def _check_flags(self, state: BoardState, now: float) -> None:
         previous = self._previous_flags

@@ -5,6 +5,12 @@ and ``fma/enable``. Every callback is guarded: an exception vents the board and 
 it never reaches the executor. Destroying the node (also after SIGINT/SIGTERM, which rclpy
 turns into a context shutdown) vents and waits for the board's confirmation before the
 process exits.
+
+Time: the control loop, ``fma/state`` and ``/diagnostics`` run on a steady-clock timer and
+the core's ``now`` is ``time.monotonic()``, because they serve the physical board (its
+heartbeat, the link time-out) and a paused ``/clock`` must not stop them. The command
+time-out runs on the node's ROS clock, which follows ``use_sim_time``: a bag replayed on its
+own clock, slower or paused, holds its commands as long as they are fresh in ROS time.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -114,7 +121,9 @@ class DriverNode(Node):
             raise ConfigurationError(str(error)) from None
         values = self.parameters.values
         self.backend = create_backend(settings)
-        self.core = DriverCore(self.backend, config, logger=self.get_logger())
+        self.core = DriverCore(self.backend, config, logger=self.get_logger(),
+                               command_clock=self._command_seconds)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.state_publisher = self.create_publisher(JointState, 'fma/state', 10)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -129,14 +138,24 @@ class DriverNode(Node):
         )
         self.core.start(time.monotonic())
         self.control_timer = self.create_timer(
-            1.0 / values['loop_rate'], self._guarded(self._on_control)
+            1.0 / values['loop_rate'], self._guarded(self._on_control), clock=self._steady
         )
         self.state_timer = self.create_timer(
-            1.0 / values['state_rate'], self._guarded(self._on_state)
+            1.0 / values['state_rate'], self._guarded(self._on_state), clock=self._steady
         )
         self.diagnostics_timer = self.create_timer(
-            1.0 / values['diagnostics_rate'], self._guarded(self._on_diagnostics)
+            1.0 / values['diagnostics_rate'], self._guarded(self._on_diagnostics),
+            clock=self._steady
         )
+
+    def _command_seconds(self) -> float | None:
+        """The clock of the command time-out: ROS time with ``use_sim_time`` (None until the
+        first ``/clock``), else the steady clock the rest of the driver runs on."""
+        clock = self.get_clock()
+        if not clock.ros_time_is_active:
+            return time.monotonic()
+        nanoseconds = clock.now().nanoseconds
+        return None if nanoseconds == 0 else nanoseconds / 1e9
 
     # ---- parameters ----------------------------------------------------------------------
 
@@ -240,7 +259,11 @@ class DriverNode(Node):
         snapshot = self.core.diagnostics(time.monotonic())
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [diagnostic_status(snapshot, f'{self.get_name()}: valve board')]
+        status = diagnostic_status(snapshot, f'{self.get_name()}: valve board')
+        sim_time = self.get_clock().ros_time_is_active
+        status.values.append(KeyValue(key='command_clock',
+                                      value='ROS time (use_sim_time)' if sim_time else 'steady'))
+        array.status = [status]
         self.diagnostics_publisher.publish(array)
 
     # ---- shutdown ------------------------------------------------------------------------

@@ -170,6 +170,48 @@ def test_command_timeout_vents_until_the_next_command():
     assert backend.board.setpoints[0] == 30_000.0
 
 
+def test_the_command_timeout_runs_on_the_command_clock_and_the_link_on_steady_time():
+    """use_sim_time: a paused /clock holds a fresh command however long (the board link is
+    kept alive on steady time meanwhile); sim time moving on trips the timeout."""
+    clock, ros = Clock(), Clock()
+    ros.now = 100.0
+    board = BoardConfig(pneumatics=PneumaticConfig(time_constant_s=0.05))
+    backend = SimBackend(board, clock=clock)
+    core = DriverCore(backend, DriverConfig(command_timeout_s=0.5, max_rate_pa_per_s=1e9),
+                      command_clock=ros)
+    assert core.start(clock.now)
+    assert core.handle_command(ALL, [70_000.0] * 9, clock.now)
+    _run(core, clock, 5.0)  # ten timeouts of steady time, sim time paused
+    assert core.counts['command_timeouts'] == 0 and core.link is LinkState.READY
+    assert backend.board.setpoints[0] == 70_000.0 and backend.board.watchdog_trips == 0
+    ros.now += 0.4
+    _run(core, clock, 0.1)
+    assert core.counts['command_timeouts'] == 0
+    ros.now += 0.2  # 0.6 s of sim time since the command
+    _run(core, clock, 0.04)
+    assert core.counts['command_timeouts'] == 1 and core.holding_vented == 'command timeout'
+    assert not backend.board.setpoints.any()
+
+
+def test_no_command_clock_yet_ignores_commands_and_a_jump_back_vents():
+    clock, log = Clock(), Recorder()
+    ros: list[float | None] = [None]
+    core = DriverCore(SimBackend(BoardConfig(), clock=clock), DriverConfig(), logger=log,
+                      command_clock=lambda: ros[0])
+    core.start(clock.now)
+    assert not core.handle_command(ALL, [50_000.0] * 9, clock.now)  # no /clock yet
+    assert core.counts['ignored_commands'] == 1 and not core.target.any()
+    assert ('warning', 'command ignored: no ROS time yet (use_sim_time: waiting for /clock); '
+            'holding vented') in log.lines
+    ros[0] = 30.0
+    assert core.handle_command(ALL, [50_000.0] * 9, clock.now)
+    ros[0] = 2.0  # the bag started again
+    _run(core, clock, 0.04)
+    assert core.counts['command_timeouts'] == 1 and not core.target.any()
+    assert ('warning', 'ROS time jumped back by 28.000 s since the last command: venting until '
+            'the next one') in log.lines
+
+
 def test_disable_vents_and_holds_vented():
     clock = Clock()
     core, backend, _ = _core(clock, max_rate_pa_per_s=1e9)

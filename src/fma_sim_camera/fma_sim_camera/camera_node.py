@@ -15,13 +15,17 @@ simulator's exact projection, or for a device or file the calibration of ``camer
 (without one an approximate K, which ``/diagnostics`` says).
 This module only declares the parameters, publishes what the source yields and serves the
 simulator's subscriptions and service; the sources hold the logic, without ROS.
+
+Time: the frame timer, the stamps, ``/diagnostics`` and the achieved rate it reports all run
+on the node's ROS clock, which follows ``use_sim_time`` (a replay at half speed is 30 fps of
+sim time, not a camera that is too slow). A device's reconnection back-off runs on steady
+time in its capture thread: it is about the hardware.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 import math
-import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -175,6 +179,10 @@ class CameraNode(Node):
     def _value(self, name: str) -> Any:
         return self.parameters[name]
 
+    def _seconds(self) -> float:
+        """Now on the node's ROS clock (sim time with ``use_sim_time``), in seconds."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def _image_size(self) -> tuple[int, int]:
         return (int(self._value('image_width')), int(self._value('image_height')))
 
@@ -197,7 +205,7 @@ class CameraNode(Node):
         self.image_pub.publish(self._image_msg)
         self.info_pub.publish(calibration_message(frame.calibration, header))
         self._published += 1
-        self._publish_rate.tick(time.monotonic())
+        self._publish_rate.tick(self._seconds())
         if frame.truth and self._value('publish_ground_truth'):
             for name, polygon in frame.truth.items():
                 self._truth_pubs[name].publish(polygon_message(polygon, header))
@@ -262,7 +270,7 @@ class CameraNode(Node):
         self._diagnostic_ticks += 1
         source = self._value('source')
         requested = float(self._value('framerate'))
-        achieved = self._publish_rate.rate(time.monotonic())
+        achieved = self._publish_rate.rate(self._seconds())
         snapshot = self._source.status()
         level, message = summarize(snapshot, self._published, achieved, requested)
         values = {'source': source, 'frames_published': self._published,

@@ -1,4 +1,8 @@
-"""The rate frames really arrive at, measured rather than assumed (cameras round, drop, stall)."""
+"""The rate frames really arrive at, measured rather than assumed (cameras round, drop, stall).
+
+Times are seconds on the caller's clock: the node's ROS clock, which with ``use_sim_time``
+can stand still (a paused replay) or jump back (a replay started again).
+"""
 
 from __future__ import annotations
 
@@ -13,11 +17,15 @@ class RateMeter:
         self._stamps: deque[float] = deque()
 
     def tick(self, now: float) -> None:
+        if self._stamps and now < self._stamps[-1]:  # the clock jumped back: start again
+            self._stamps.clear()
         self._stamps.append(now)
         while self._stamps and now - self._stamps[0] > self.window:
             self._stamps.popleft()
 
     def rate(self, now: float | None = None) -> float:
+        if now is not None and self._stamps and now < self._stamps[-1]:
+            self._stamps.clear()  # the clock jumped back: nothing measured since
         if now is not None:
             while self._stamps and now - self._stamps[0] > self.window:
                 self._stamps.popleft()

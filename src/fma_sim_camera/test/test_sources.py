@@ -174,6 +174,19 @@ def test_rate_meter():
     assert meter.rate(now=20.0) == 0.0  # nothing recent
 
 
+def test_rate_meter_on_a_clock_that_pauses_and_jumps_back():
+    """The camera measures on its ROS clock: a paused replay keeps the last rate, a replay
+    started again measures afresh instead of reporting 0 fps for the length of the jump."""
+    meter = RateMeter(window=1.0)
+    for i in range(31):
+        meter.tick(100.0 + i / 30.0)
+    assert meter.rate(now=101.0) == pytest.approx(30.0)  # paused at 101 s: still 30 fps
+    for i in range(16):
+        meter.tick(5.0 + i / 15.0)  # started again at 5 s, now at 15 fps
+    assert meter.rate(now=6.0) == pytest.approx(15.0)
+    assert meter.rate(now=2.0) == 0.0  # back again, nothing since
+
+
 def test_parse_device():
     assert parse_device('0') == 0
     assert parse_device(' 2 ') == 2

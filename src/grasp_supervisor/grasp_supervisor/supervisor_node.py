@@ -5,6 +5,11 @@ It turns ``/snakes/<object>``, ``/contacts``, ``/snakes/status``, ``/fma/state``
 publishes what it decides: ``/fma/command`` and ``/arm/z_command`` stamped with the causing
 frame, ``/supervisor/phase`` (latched) and ``/supervisor/status``; it serves
 ``/supervisor/start`` and ``/supervisor/abort`` and calls the driver's ``/fma/vent``.
+
+Time: every time-out, the keep-alive and the timers run on the node's ROS clock, which
+follows ``use_sim_time`` (a paused replay trips nothing). With ``use_sim_time`` and no
+``/clock`` yet that clock reads 0: a run started then would see its first ``/clock`` as a
+jump of decades and time out at once, so start (and frames, for autostart) wait for it.
 """
 
 from __future__ import annotations
@@ -146,6 +151,11 @@ class SupervisorNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds / NS_PER_S
 
+    def _waiting_for_clock(self) -> bool:
+        """``use_sim_time`` before the first ``/clock``: ROS time does not run yet."""
+        clock = self.get_clock()
+        return clock.ros_time_is_active and clock.now().nanoseconds == 0
+
     def _warn_once(self, key: str, text: str) -> None:
         """Bad input is reported once per kind (then throttled), never raised."""
         if key not in self._warned:
@@ -233,6 +243,10 @@ class SupervisorNode(Node):
 
     def _on_frame(self, frame: Frame) -> None:
         self._last_stamp_ns = frame.stamp_ns
+        if self._waiting_for_clock():
+            self._warn_once('clock', 'ignoring frames: use_sim_time is set and no /clock has '
+                                     'arrived yet')
+            return
         now = self._now()
         if (self._values['autostart'] and not self._autostarted
                 and self.logic.phase is Phase.IDLE and self._inputs_live()):
@@ -266,6 +280,11 @@ class SupervisorNode(Node):
             self.get_clock().now().nanoseconds
 
     def _on_start(self, request: Trigger.Request, response: Trigger.Response):
+        if self._waiting_for_clock():
+            response.success = False
+            response.message = 'use_sim_time is set and no /clock has arrived yet: start refused'
+            self.get_logger().warning(response.message)
+            return response
         ok, message, command = self.logic.start(self._now(), self._stamp_for_request())
         self._apply(command)
         if not ok:

@@ -1,0 +1,81 @@
+"""The installed driver with ``use_sim_time``: the command time-out runs on /clock (issue 15).
+
+A bag replayed on its own clock, slower or paused, stops the commands in wall time but not in
+sim time: the driver must not vent a command that is fresh in ROS time, while its link to the
+board (heartbeat, state, link time-out) keeps running on steady time.
+"""
+
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import pytest
+from sensor_msgs.msg import JointState
+
+from grasp_testing.sim_clock import SimClock
+
+pytestmark = pytest.mark.integration
+
+TIMEOUT_S = 0.5
+
+
+@pytest.fixture
+def sim_clock(ros_graph):
+    clock = SimClock(ros_graph, start_s=100.0, rate=0.0)
+    yield clock
+    clock.close()
+
+
+def _values(array: DiagnosticArray) -> dict[str, str]:
+    return {kv.key: kv.value for kv in array.status[0].values}
+
+
+def test_a_paused_clock_holds_the_command_and_sim_time_trips_the_timeout(
+        node_processes, ros_graph, sim_clock):
+    states = ros_graph.record(JointState, '/fma/state')
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    node_processes.start('fma_gripper_driver', 'driver', parameters={
+        'backend': 'sim', 'use_sim_time': True, 'command_timeout': TIMEOUT_S,
+        'time_constant': 0.05, 'max_rate_pa_per_s': 1e7, 'diagnostics_rate': 10.0})
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+    command = JointState(name=['finger1_a'], effort=[60_000.0])
+
+    # no /clock yet: ROS time does not run, a command would never time out: it is ignored
+    publisher.publish(command)
+    first = diagnostics.wait_for(1, timeout=10.0, predicate=lambda m: _values(m).get(
+        'ignored_commands') == '1')[-1]
+    assert _values(first)['command_clock'] == 'ROS time (use_sim_time)'
+
+    sim_clock.start()
+    ros_graph.wait_for_subscribers(sim_clock.publisher, timeout=10.0)
+    deadline = time.monotonic() + 10.0
+    while not (states.messages and states.messages[-1].effort[0] > 55_000.0):
+        assert time.monotonic() < deadline, 'the command did not take once /clock ran'
+        publisher.publish(command)  # the first ones may come before the driver's first /clock
+        time.sleep(0.05)
+    # paused: the last command is TIMEOUT_S old in sim time only after sim time moves on
+    states_before = len(states.messages)
+    time.sleep(4 * TIMEOUT_S)
+    count = len(diagnostics.messages)
+    latest = diagnostics.wait_for(count + 1, timeout=5.0)[-1]
+    values = _values(latest)
+    assert values.get('command_timeouts', '0') == '0', values
+    assert values['link_state'] == 'ready' and values['activity'] == 'accepting commands'
+    assert values.get('board_watchdog_trips', '0') == '0'
+    assert states.messages[-1].effort[0] > 55_000.0  # still inflated
+    # fma/state (50 Hz) runs on steady time while /clock is paused
+    assert len(states.messages) - states_before > 20
+
+    sim_clock.advance(0.6 * TIMEOUT_S)  # not yet
+    time.sleep(0.5)
+    count = len(diagnostics.messages)
+    assert _values(diagnostics.wait_for(count + 1, timeout=5.0)[-1]).get(
+        'command_timeouts', '0') == '0'
+    sim_clock.set_rate(0.25)  # a slow replay: 0.2 s of sim time take 0.8 s
+    tripped = diagnostics.wait_for(1, timeout=10.0, predicate=lambda m: _values(m).get(
+        'command_timeouts') == '1')[-1]
+    assert _values(tripped)['holding_vented'] == 'command timeout'
+    count = len(states.messages)
+    states.wait_for(count + 1, timeout=5.0, predicate=lambda m: m.effort[0] < 1000.0)
