@@ -1,7 +1,8 @@
 # Defaults of every parameter of the supervisor node (grasp_supervisor/parameters.py;
 # a test checks that this file repeats them). Scenario files (touch.yaml,
 # grasp_extract.yaml, slip.yaml) override only what differs.
-# Floats keep their decimal point: ROS refuses 1 for a float parameter.
+# Floats are written with a decimal point here, but an integer is accepted for any of them
+# (1 is taken as 1.0, here, with -p and with ros2 param set).
 supervisor:
   ros__parameters:
     # ---- general
