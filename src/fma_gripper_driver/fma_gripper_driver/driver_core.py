@@ -6,18 +6,28 @@ that matters for safety:
 * vent at start-up, on shutdown, on a lost link, on a command timeout, when disabled, when
   the board reports a watchdog or over-pressure trip, and when the shell reports an exception;
 * clamp every set-point to ``[0, min(max_pressure_pa, board max)]`` and rate-limit it;
-* reject malformed commands (one log line, one count) without ever raising;
+* reject malformed commands (a count each; a log line per kind of rejection at most every
+  5 s, saying how many were not logged) without ever raising;
 * on a lost link: best-effort vent, close, reconnect with exponential back-off, vent first,
   and only then accept commands again (commands that arrive meanwhile are dropped, not
   replayed).
 
 The ROS node calls :meth:`step` from a timer and translates messages; time is passed in.
+
+Two clocks. ``now`` (every method's argument) is steady time: the link to the board, its
+heartbeat, the link time-out, the reconnection back-off and the rate limiter are about the
+physical board and run on it whatever ROS time does. The command time-out ("no command for
+``command_timeout_s`` → vent") is about the publisher of the commands, which lives in ROS
+time: it runs on ``command_clock`` (the node gives its ROS clock, which follows
+``use_sim_time``; without one, on ``now``). A command clock that does not run yet (None:
+``use_sim_time`` before the first ``/clock``) makes commands be ignored; one that jumps back
+vents, as a time-out does.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 import enum
 import logging
@@ -33,6 +43,7 @@ from fma_gripper_driver.backends.base import (
     LinkLostError,
 )
 from fma_gripper_driver.chambers import CommandError, apply_command
+from fma_gripper_driver.log_throttle import LogThrottle
 from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
     FLAG_SUPPLY_LOW,
@@ -100,23 +111,6 @@ class Backoff:
         return value
 
 
-class _RepeatFilter:
-    """Lets a message through when it differs from the last one or ``period`` has passed."""
-
-    def __init__(self, period: float = 5.0) -> None:
-        self.period = period
-        self._last: tuple[str, float] | None = None
-        self.suppressed = 0
-
-    def allow(self, message: str, now: float) -> bool:
-        last = self._last
-        if last is not None and last[0] == message and now - last[1] < self.period:
-            self.suppressed += 1
-            return False
-        self._last = (message, now)
-        return True
-
-
 @dataclass
 class DriverDiagnostics:
     """A snapshot for /diagnostics."""
@@ -126,6 +120,7 @@ class DriverDiagnostics:
     link_state: str
     enabled: bool
     holding_vented: str | None
+    activity: str  # DriverCore.activity()
     firmware: str
     board_max_pa: float
     effective_max_pa: float
@@ -146,10 +141,13 @@ class DriverCore:
         backend: Backend,
         config: DriverConfig,
         logger: Logger | None = None,
+        command_clock: Callable[[], float | None] | None = None,
     ) -> None:
         config.validate()
         self.backend = backend
         self.config = config
+        # seconds the command time-out runs on; None: that clock does not run yet
+        self._command_clock = command_clock
         self.log: Logger = logger or logging.getLogger('fma_gripper_driver')
         self.link = LinkState.DISCONNECTED
         self.enabled = config.start_enabled
@@ -167,10 +165,10 @@ class DriverCore:
         self._last_step: float | None = None
         self._loop_rate = 0.0
         self._previous_flags: int | None = None
-        self._rejections = _RepeatFilter()
-        self._ignored = _RepeatFilter()
-        self._connect_failures = _RepeatFilter(period=30.0)
-        self._faults = _RepeatFilter()
+        self._rejections = LogThrottle()  # per kind of rejection, not per message text
+        self._ignored = LogThrottle()
+        self._connect_failures = LogThrottle(period=30.0)
+        self._faults = LogThrottle()
 
     # ---- configuration -------------------------------------------------------------------
 
@@ -245,8 +243,9 @@ class DriverCore:
         self.last_error = reason
         if failure:
             self.counts['connect_failures'] += 1
-            if self._connect_failures.allow(reason, now):
-                self.log.error(f'{reason}; retrying in {delay:.1f} s')
+            line = self._connect_failures.line(reason, f'{reason}; retrying in {delay:.1f} s', now)
+            if line is not None:
+                self.log.error(line)
 
     def _reset_outputs(self) -> None:
         self.target = np.zeros(CHAMBER_COUNT)
@@ -272,20 +271,25 @@ class DriverCore:
         except CommandError as error:
             self.counts['rejected_commands'] += 1
             self.last_rejection = str(error)
-            if self._rejections.allow(str(error), now):
-                self.log.warning(f'rejected command: {error}')
+            line = self._rejections.line(error.kind, f'rejected command: {error}', now)
+            if line is not None:
+                self.log.warning(line)
             return False
-        if self.link is not LinkState.READY or not self.enabled:
+        command_now = self._command_now(now)
+        if self.link is not LinkState.READY or not self.enabled or command_now is None:
             self.counts['ignored_commands'] += 1
-            why = 'link not ready' if self.link is not LinkState.READY else 'disabled (/fma/enable)'
-            if self._ignored.allow(why, now):
-                self.log.warning(f'command ignored: {why}; holding vented')
+            why = ('link not ready' if self.link is not LinkState.READY
+                   else 'disabled (/fma/enable)' if not self.enabled
+                   else 'no ROS time yet (use_sim_time: waiting for /clock)')
+            line = self._ignored.line(why, f'command ignored: {why}; holding vented', now)
+            if line is not None:
+                self.log.warning(line)
             return False
         clamped, outside = clamp_setpoints(updated, self.effective_max_pa)
         if outside:
             self.counts['clamped_values'] += outside
         self.target = clamped
-        self.timeout.feed(now)
+        self.timeout.feed(command_now)
         self.holding_vented = None
         self.counts['accepted_commands'] += 1
         return True
@@ -304,8 +308,10 @@ class DriverCore:
 
     def set_enabled(self, enabled: bool, now: float) -> bool:
         """Enable accepts commands; disable vents and holds vented. Returns vent success."""
-        self.enabled = enabled
+        was_enabled, self.enabled = self.enabled, enabled
         if enabled:
+            if not was_enabled and self.holding_vented == 'disabled':
+                self.holding_vented = 're-enabled'  # still vented, but no longer disabled
             self.log.info('enabled: accepting commands')
             return True
         self.log.info('disabled: venting and holding vented')
@@ -315,8 +321,10 @@ class DriverCore:
         """An unexpected exception in the shell or the core: vent, never propagate."""
         self.counts['exceptions'] += 1
         self.last_error = f'{type(error).__name__}: {error}'
-        if self._faults.allow(self.last_error, now):
-            self.log.error(f'unexpected error, venting: {self.last_error}')
+        line = self._faults.line(type(error).__name__,
+                                 f'unexpected error, venting: {self.last_error}', now)
+        if line is not None:
+            self.log.error(line)
         try:
             if not self.vent('exception', now):
                 self.backend.emergency_vent()
@@ -352,11 +360,10 @@ class DriverCore:
                 return
         else:
             self._check_flags(state, now)
-        if self.timeout.expired(now):
+        expired = self._command_timeout(now)
+        if expired is not None:
             self.counts['command_timeouts'] += 1
-            self.log.warning(
-                f'no command for {self.config.command_timeout_s} s: venting until the next one'
-            )
+            self.log.warning(f'{expired}: venting until the next one')
             self.vent('command timeout', now)
         output = self.limiter.step(self.target, dt)
         if self.limiter.limiting(self.target):
@@ -365,6 +372,24 @@ class DriverCore:
             self.backend.send_setpoints(output)
         except LinkLostError as error:
             self._link_lost(now, str(error))
+
+    def _command_now(self, now: float) -> float | None:
+        return now if self._command_clock is None else self._command_clock()
+
+    def _command_timeout(self, now: float) -> str | None:
+        """Why the pending command has run out (on the command clock), or None."""
+        if self.timeout.last_command is None:
+            return None
+        command_now = self._command_now(now)
+        if command_now is None:
+            return 'the ROS clock stopped running (use_sim_time: /clock reads 0)'
+        age = self.timeout.age(command_now)
+        assert age is not None
+        if age < 0.0:
+            return f'ROS time jumped back by {-age:.3f} s since the last command'
+        if self.timeout.expired(command_now):
+            return f'no command for {self.config.command_timeout_s} s'
+        return None
 
     def _check_flags(self, state: BoardState, now: float) -> None:
         previous = self._previous_flags
@@ -395,6 +420,16 @@ class DriverCore:
             return None
         return state
 
+    def activity(self) -> str:
+        """What the driver does with commands now, in words (for /diagnostics)."""
+        if not self.enabled:
+            return 'disabled: holding vented, commands ignored until fma/enable true'
+        if self.link is not LinkState.READY:
+            return 'vented, commands dropped until the link is back'
+        if self.holding_vented:
+            return f'vented ({self.holding_vented}), accepting commands: waiting for one'
+        return 'accepting commands'
+
     def diagnostics(self, now: float) -> DriverDiagnostics:
         state = self.backend.read_state() if self.link is LinkState.READY else None
         counts = dict(self.counts)
@@ -408,6 +443,7 @@ class DriverCore:
             link_state=self.link.value,
             enabled=self.enabled,
             holding_vented=self.holding_vented,
+            activity=self.activity(),
             firmware=self.info.firmware if self.info else '',
             board_max_pa=self.info.max_pa if self.info else float('nan'),
             effective_max_pa=self.effective_max_pa,

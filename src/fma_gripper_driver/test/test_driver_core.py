@@ -131,6 +131,28 @@ def test_bad_commands_are_counted_and_logged_once_without_raising():
     assert core.target[0] == 10_000.0  # the last good command still stands
 
 
+def test_alternating_bad_commands_are_logged_once_per_kind_per_5_s():
+    """Issue 15: two bad names and a NaN taking turns every 0.28 s were each logged (the
+    filter kept only the last message text); now one line per kind of rejection per 5 s."""
+    clock = Clock()
+    core, _, log = _core(clock)
+    bad = [(['finger4_a'], [1000.0]), (['finger5_b'], [1000.0]), (['finger1_a'], [math.nan])]
+    sent = 0
+    while clock.now < 6.0:
+        core.handle_command(*bad[sent % len(bad)], clock.now)
+        sent += 1
+        clock.now += 0.28
+    assert core.counts['rejected_commands'] == sent == 22
+    warnings = [m for level, m in log.lines if level == 'warning']
+    assert [w.split(':')[1].strip().split(' ')[0] for w in warnings] == [
+        'unknown', 'pressure', 'unknown', 'pressure']
+    assert warnings[0].startswith("rejected command: unknown chamber name 'finger4_a'")
+    assert warnings[2].startswith("rejected command: unknown chamber name 'finger4_a'")  # 5.04 s
+    assert warnings[2].endswith('(and 11 more like it in the last 5.0 s, not logged)')
+    assert warnings[3].endswith('(and 5 more like it in the last 5.0 s, not logged)')
+    assert core.diagnostics(clock.now).counts['suppressed_log_lines'] == 18
+
+
 def test_command_timeout_vents_until_the_next_command():
     clock = Clock()
     core, backend, _ = _core(clock, command_timeout_s=0.5, max_rate_pa_per_s=1e9)
@@ -148,6 +170,48 @@ def test_command_timeout_vents_until_the_next_command():
     assert backend.board.setpoints[0] == 30_000.0
 
 
+def test_the_command_timeout_runs_on_the_command_clock_and_the_link_on_steady_time():
+    """use_sim_time: a paused /clock holds a fresh command however long (the board link is
+    kept alive on steady time meanwhile); sim time moving on trips the timeout."""
+    clock, ros = Clock(), Clock()
+    ros.now = 100.0
+    board = BoardConfig(pneumatics=PneumaticConfig(time_constant_s=0.05))
+    backend = SimBackend(board, clock=clock)
+    core = DriverCore(backend, DriverConfig(command_timeout_s=0.5, max_rate_pa_per_s=1e9),
+                      command_clock=ros)
+    assert core.start(clock.now)
+    assert core.handle_command(ALL, [70_000.0] * 9, clock.now)
+    _run(core, clock, 5.0)  # ten timeouts of steady time, sim time paused
+    assert core.counts['command_timeouts'] == 0 and core.link is LinkState.READY
+    assert backend.board.setpoints[0] == 70_000.0 and backend.board.watchdog_trips == 0
+    ros.now += 0.4
+    _run(core, clock, 0.1)
+    assert core.counts['command_timeouts'] == 0
+    ros.now += 0.2  # 0.6 s of sim time since the command
+    _run(core, clock, 0.04)
+    assert core.counts['command_timeouts'] == 1 and core.holding_vented == 'command timeout'
+    assert not backend.board.setpoints.any()
+
+
+def test_no_command_clock_yet_ignores_commands_and_a_jump_back_vents():
+    clock, log = Clock(), Recorder()
+    ros: list[float | None] = [None]
+    core = DriverCore(SimBackend(BoardConfig(), clock=clock), DriverConfig(), logger=log,
+                      command_clock=lambda: ros[0])
+    core.start(clock.now)
+    assert not core.handle_command(ALL, [50_000.0] * 9, clock.now)  # no /clock yet
+    assert core.counts['ignored_commands'] == 1 and not core.target.any()
+    assert ('warning', 'command ignored: no ROS time yet (use_sim_time: waiting for /clock); '
+            'holding vented') in log.lines
+    ros[0] = 30.0
+    assert core.handle_command(ALL, [50_000.0] * 9, clock.now)
+    ros[0] = 2.0  # the bag started again
+    _run(core, clock, 0.04)
+    assert core.counts['command_timeouts'] == 1 and not core.target.any()
+    assert ('warning', 'ROS time jumped back by 28.000 s since the last command: venting until '
+            'the next one') in log.lines
+
+
 def test_disable_vents_and_holds_vented():
     clock = Clock()
     core, backend, _ = _core(clock, max_rate_pa_per_s=1e9)
@@ -160,6 +224,24 @@ def test_disable_vents_and_holds_vented():
     assert not backend.board.setpoints.any()
     core.set_enabled(True, clock.now)
     assert core.handle_command(ALL, [50_000.0] * 9, clock.now)
+
+
+def test_activity_says_what_happens_to_commands():
+    """Enabled again but not yet commanded is vented and accepting, not 'disabled'."""
+    clock = Clock()
+    core, _, _ = _core(clock)
+    assert core.activity() == 'vented (start-up), accepting commands: waiting for one'
+    core.handle_command(ALL, [50_000.0] * 9, clock.now)
+    assert core.activity() == 'accepting commands'
+    core.set_enabled(False, clock.now)
+    assert core.activity() == 'disabled: holding vented, commands ignored until fma/enable true'
+    core.set_enabled(True, clock.now)
+    assert core.activity() == 'vented (re-enabled), accepting commands: waiting for one'
+    assert core.diagnostics(clock.now).activity == core.activity()
+    core.set_enabled(True, clock.now)  # enabling twice changes nothing
+    assert core.holding_vented == 're-enabled'
+    core.vent('vent service', clock.now)
+    assert core.activity() == 'vented (vent service), accepting commands: waiting for one'
 
 
 def test_a_stalled_loop_trips_the_sim_board_watchdog_and_the_core_holds_vented():
