@@ -13,6 +13,7 @@ camera:
     image_height: 480
     frame_id: camera_optical_frame
     publish_ground_truth: true     # sim: /sim/ground_truth/<object>
+    jpeg_quality: 90               # camera/image_raw/compressed (JPEG, only while subscribed)
     fourcc: ''                     # device: e.g. MJPG or YUYV; '' = driver default
     retry_initial: 0.5             # device: first retry delay (s), doubles after each failure
     retry_max: 8.0                 # device: longest retry delay (s)

@@ -12,7 +12,9 @@
 
 Every image goes out with a CameraInfo of the same stamp (and, in sim, the truth too): the
 simulator's exact projection, or for a device or file the calibration of ``camera_info_url``
-(without one an approximate K, which ``/diagnostics`` says).
+(without one an approximate K, which ``/diagnostics`` says). While anyone subscribes to
+``camera/image_raw/compressed`` (the demo's recorder) each frame also goes out there as JPEG,
+after the raw frame, its info and truth, as image_transport's ``compressed`` transport does.
 This module only declares the parameters, publishes what the source yields and serves the
 simulator's subscriptions and service; the sources hold the logic, without ROS.
 """
@@ -24,11 +26,12 @@ import math
 import time
 from typing import Any
 
+import cv2
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PolygonStamped
 from rclpy.node import Node
 from rclpy.time import Time
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from std_msgs.msg import Float64, Header
 from std_srvs.srv import Trigger
 
@@ -44,6 +47,7 @@ from fma_sim_camera.frame_source import (
 )
 from fma_sim_camera.messages import (
     calibration_message,
+    compressed_image_message,
     image_message,
     polygon_message,
 )
@@ -85,6 +89,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('frame_id', 'camera_optical_frame', 'frame_id of images, camera info and '
                   'polygons', rule=lambda v: None if v.strip() else 'must not be empty'),
     ParameterSpec('publish_ground_truth', True, 'sim: publish /sim/ground_truth/<object>'),
+    ParameterSpec('jpeg_quality', 90, 'JPEG quality of camera/image_raw/compressed (encoded '
+                  'only while someone subscribes)', 1, 100),
     ParameterSpec('fourcc', '', 'device: pixel format to request, such as MJPG or YUYV '
                   '("" = default)', read_only=True, rule=_fourcc_rule),
     ParameterSpec('retry_initial', 0.5, 'device: first retry delay after a failure (s), '
@@ -104,6 +110,9 @@ class CameraNode(Node):
         self.parameters = NodeParameters(self, PARAMETERS, refuse=self._refuse,
                                          apply=self._apply_parameters)
         self.image_pub = self.create_publisher(Image, 'camera/image_raw', qos.IMAGES)
+        self.compressed_pub = self.create_publisher(CompressedImage,
+                                                    'camera/image_raw/compressed', qos.IMAGES)
+        self._compress_failed = False
         self.info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._truth_pubs: dict[str, Any] = {}
@@ -201,6 +210,21 @@ class CameraNode(Node):
         if frame.truth and self._value('publish_ground_truth'):
             for name, polygon in frame.truth.items():
                 self._truth_pubs[name].publish(polygon_message(polygon, header))
+        if self.compressed_pub.get_subscription_count() > 0:
+            self._publish_compressed(frame, header)
+
+    def _publish_compressed(self, frame: SourceFrame, header: Header) -> None:
+        """The frame as JPEG; a frame OpenCV cannot encode is skipped with one error."""
+        try:
+            message = compressed_image_message(frame.image, header,
+                                               int(self._value('jpeg_quality')))
+        except (ValueError, cv2.error) as error:
+            if not self._compress_failed:
+                self.get_logger().error(f'camera/image_raw/compressed: {error}; skipping '
+                                        'the frames it cannot encode')
+            self._compress_failed = True
+            return
+        self.compressed_pub.publish(message)
 
     def _log(self, event: SourceEvent) -> None:
         # rclpy wants one severity per call site: one call per level.

@@ -1,4 +1,5 @@
-"""ROS messages of what a source yields: Image, CameraInfo, PolygonStamped (no rclpy).
+"""ROS messages of what a source yields: Image, CompressedImage, CameraInfo, PolygonStamped
+(no rclpy).
 
 Without cv_bridge (not on PyPI); shared by the camera node, the benchmarks and the tools
 that write sample bags.
@@ -8,9 +9,10 @@ from __future__ import annotations
 
 import array
 
+import cv2
 from geometry_msgs.msg import Point32, PolygonStamped
 import numpy as np
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 
 from fma_sim_camera.camera_calibration import CameraCalibration
@@ -43,6 +45,28 @@ def image_message(frame: np.ndarray, header: Header, reuse: Image | None = None)
     data.frombytes(pixels.data)
     msg.data = data
     return msg
+
+
+# What image_transport's compressed plugin writes for an rgb8 frame encoded as JPEG.
+JPEG_FORMAT = 'rgb8; jpeg compressed bgr8'
+
+
+def compressed_image_message(frame: np.ndarray, header: Header,
+                             quality: int) -> CompressedImage:
+    """A JPEG CompressedImage of an (H, W, 3) uint8 RGB array, as image_transport's
+    ``compressed`` transport sends it (``camera/image_raw/compressed``).
+
+    About 1 ms and 25 KB for a 640×480 simulator frame at quality 90, against 900 KB raw:
+    what the demo records. Raises ``ValueError`` if OpenCV cannot encode the frame.
+    """
+    ok, encoded = cv2.imencode('.jpg', cv2.cvtColor(np.ascontiguousarray(frame, np.uint8),
+                                                    cv2.COLOR_RGB2BGR),
+                               [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise ValueError(f'OpenCV could not encode a {frame.shape} frame as JPEG')
+    data = array.array('B')
+    data.frombytes(encoded.data)
+    return CompressedImage(header=header, format=JPEG_FORMAT, data=data)
 
 
 def calibration_message(calibration: CameraCalibration, header: Header) -> CameraInfo:

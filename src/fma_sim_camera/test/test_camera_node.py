@@ -13,11 +13,12 @@ from geometry_msgs.msg import PolygonStamped
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 import yaml
 
+from fma_sim_camera import camera_node
 from fma_sim_camera.camera_node import CameraNode
 from fma_sim_camera.scenario import load_scenario
 from grasp_common.polygons import signed_area
@@ -78,6 +79,33 @@ def test_installed_sim_publishes_images_info_and_truth_with_one_stamp(node_proce
     pixel = as_array(image)[int(bolt[1]), int(bolt[0])].astype(int)
     expected = np.array(load_scenario('grasp_extract').object('bolt').color)
     assert np.abs(pixel - expected).max() < 60
+
+
+def test_frames_go_out_as_jpeg_too_while_someone_subscribes(ros_graph, monkeypatch):
+    """camera/image_raw/compressed, as image_transport's compressed transport: what the demo
+    records (25 KB a frame instead of 900 KB), encoded only while subscribed."""
+    encoded = []
+    original = camera_node.compressed_image_message
+
+    def counting(*args, **kwargs):
+        encoded.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(camera_node, 'compressed_image_message', counting)
+    start_sim(ros_graph, scenario='touch', framerate=30.0)
+    raw = ros_graph.record(Image, 'camera/image_raw')
+    raw.wait_for(5, timeout=TIMEOUT)
+    assert encoded == []  # nobody asked for it: no JPEG work
+    compressed = ros_graph.record(CompressedImage, 'camera/image_raw/compressed')
+    jpeg = compressed.wait_for(3, timeout=TIMEOUT)[-1]
+    same = raw.wait_for(1, timeout=5.0, predicate=lambda m: stamp(m) == stamp(jpeg))[0]
+    assert jpeg.format == 'rgb8; jpeg compressed bgr8'
+    assert jpeg.header.frame_id == same.header.frame_id == 'camera_optical_frame'
+    assert len(jpeg.data) < len(same.data) / 10
+    decoded = cv2.cvtColor(cv2.imdecode(np.frombuffer(bytes(jpeg.data), np.uint8),
+                                        cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    assert decoded.shape == (480, 640, 3)
+    assert np.abs(decoded.astype(int) - as_array(same)).mean() < 3.0
 
 
 def test_pressures_and_arm_commands_drive_the_world(ros_graph):
