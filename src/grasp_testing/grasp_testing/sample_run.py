@@ -7,7 +7,9 @@ frame 20 on). The snakes are the true outlines grown by exactly 0.5 px on every 
 ``/contacts`` lags the truth by one frame (so the contact is detected one frame late);
 frame 30 is never processed (no status, snakes or contacts: one dropped frame); every
 command arrives 15 ms after its frame (plus keep-alive re-sends with an old stamp). The
-supervisor goes idle → calibrate (frame 5) → touch (frame 20) → done (frame 50).
+supervisor goes idle → calibrate (frame 5) → touch (frame 20) → done (frame 50). The frames
+are raw (``/camera/image_raw``) or, as the demo records them, the camera's compressed stream
+(``/camera/image_raw/compressed``, PNG or JPEG).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from grasp_common.stamps import ns_to_sec_nanosec
@@ -25,6 +28,7 @@ T0 = 1_700_000_000_000_000_000
 DROPPED = 30
 PHASES = ((0, 'idle'), (5, 'calibrate'), (20, 'touch'), (50, 'done'))
 COMMAND_DELAY_NS = 15_000_000
+CAMERA_FORMATS = ('raw', 'png', 'jpeg')
 EDGE_POINTS = 9  # points inside each edge of a snake, besides the corners
 
 
@@ -54,9 +58,25 @@ def true_distance(i: int) -> float:
     return float(max(20 - i, 0))
 
 
-def write_sample_run(path: Path, probe_ms: float | None = None) -> Path:
+def frame(i: int) -> np.ndarray:
+    """Camera frame ``i``: the finger red, the block green on a dark background (RGB)."""
+    rgb = np.full((120, 160, 3), 40, np.uint8)
+    x0, y0, x1, y1 = (int(v) for v in finger_truth(i))
+    rgb[y0:y1, x0:x1] = (220, 30, 30)
+    bx0, by0, bx1, by1 = (int(v) for v in BLOCK)
+    rgb[by0:by1, bx0:bx1] = (30, 200, 30)
+    return rgb
+
+
+def write_sample_run(path: Path, probe_ms: float | None = None, camera: str = 'raw',
+                     load: dict | None = None) -> Path:
     """Write the run as a rosbag2 directory ``path`` (and, with ``probe_ms``, a latency
-    probe beside it saying each command arrived that many ms after its frame)."""
+    probe beside it saying each command arrived that many ms after its frame). ``camera``:
+    the frames as ``raw`` Images, or the compressed stream in ``png`` or ``jpeg``. With
+    ``load`` (``{"start": [3 load averages], "end": [...], "cpus": n}``), a ``run.json``
+    beside the bag says the machine's load, as the demo's does."""
+    if camera not in CAMERA_FORMATS:
+        raise ValueError(f'camera={camera!r}: one of {", ".join(CAMERA_FORMATS)}')
     # rosbags' own writer, not grasp_bags': the run is test data for the readers and the
     # report, and grasp_bags' tests depend on this package.
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -92,14 +112,17 @@ def write_sample_run(path: Path, probe_ms: float | None = None) -> Path:
         return types['diagnostic_msgs/msg/DiagnosticArray'](header=header(ns), status=statuses)
 
     def image(ns: int, i: int):
-        rgb = np.full((120, 160, 3), 40, np.uint8)
-        x0, y0, x1, y1 = (int(v) for v in finger_truth(i))
-        rgb[y0:y1, x0:x1] = (220, 30, 30)
-        bx0, by0, bx1, by1 = (int(v) for v in BLOCK)
-        rgb[by0:by1, bx0:bx1] = (30, 200, 30)
-        return types['sensor_msgs/msg/Image'](header=header(ns), height=120, width=160,
-                                              encoding='rgb8', is_bigendian=0, step=480,
-                                              data=rgb.reshape(-1))
+        rgb = frame(i)
+        if camera == 'raw':
+            return types['sensor_msgs/msg/Image'](header=header(ns), height=120, width=160,
+                                                  encoding='rgb8', is_bigendian=0, step=480,
+                                                  data=rgb.reshape(-1))
+        ok, encoded = cv2.imencode('.jpg' if camera == 'jpeg' else '.png',
+                                   cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        assert ok
+        return types['sensor_msgs/msg/CompressedImage'](
+            header=header(ns), format=f'rgb8; {camera} compressed bgr8',
+            data=encoded.reshape(-1))
 
     path = Path(path)
     messages: list[tuple[str, str, int, object]] = []
@@ -114,7 +137,11 @@ def write_sample_run(path: Path, probe_ms: float | None = None) -> Path:
         phase_of[i] = current
     for i in range(FRAMES):
         ns = stamp(i)
-        add('/camera/image_raw', 'sensor_msgs/msg/Image', ns + 2_000_000, image(ns, i))
+        if camera == 'raw':
+            add('/camera/image_raw', 'sensor_msgs/msg/Image', ns + 2_000_000, image(ns, i))
+        else:
+            add('/camera/image_raw/compressed', 'sensor_msgs/msg/CompressedImage',
+                ns + 2_000_000, image(ns, i))
         finger = rectangle(*finger_truth(i), inner=EDGE_POINTS)
         add('/sim/ground_truth/finger1', 'geometry_msgs/msg/PolygonStamped',
             ns + 1_000_000, polygon(ns, finger))
@@ -171,4 +198,6 @@ def write_sample_run(path: Path, probe_ms: float | None = None) -> Path:
                 if i != DROPPED]
         (path.parent / 'latency_probe.json').write_text(
             json.dumps({'topics': {'/fma/command': rows}}))
+    if load is not None:
+        (path.parent / 'run.json').write_text(json.dumps({'scenario': 'touch', 'load': load}))
     return path
