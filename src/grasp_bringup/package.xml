@@ -26,6 +26,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- report: its ffmpeg binary encodes debug.mp4 as H.264 (PyPI imageio-ffmpeg, pinned in
+       requirements.txt). Optional at run time: without it (nor an ffmpeg on PATH) the report
+       is written without the video and says so. -->
+  <exec_depend>python3-imageio-ffmpeg</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
@@ -34,6 +38,7 @@
   <test_depend>python3-catkin-pkg</test_depend>
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-opencv</test_depend>
+  <test_depend>python3-imageio-ffmpeg</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

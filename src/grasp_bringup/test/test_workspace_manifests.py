@@ -40,6 +40,7 @@ ROSDEP_KEYS = {
     'lz4': 'python3-lz4',
     'skimage': 'python3-skimage',
     'matplotlib': 'python3-matplotlib',
+    'imageio_ffmpeg': 'python3-imageio-ffmpeg',
     'launch': 'launch',
     'launch_ros': 'launch_ros',
 }
