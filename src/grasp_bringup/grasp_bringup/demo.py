@@ -1,7 +1,8 @@
 """demo: the paper's experiments closed-loop on the simulator, each node its own process.
 
     demo [--scenario touch|grasp_extract|slip|all|a,b] [--seed N] [--timeout S]
-         [--output runs/] [--headless] [--record-debug-image] [--no-report]
+         [--output runs/] [--keep-runs 5] [--headless] [--record-raw] [--record-debug-image]
+         [--compression lz4|zstd|none] [--recorder-nice N] [--no-report] [--no-video]
 
 For each scenario (default: touch, then grasp_extract) it starts bag_record, camera (sim),
 driver (sim), snake_tracker, contact_monitor and supervisor from their installed executables
@@ -9,8 +10,9 @@ with the YAML files of their packages and ``grasp_bringup/config/<scenario>.yaml
 ``/supervisor/phase`` until the supervisor ends (done, failed, aborted) or the time-out, and
 stops every process (SIGINT, then SIGTERM, then SIGKILL), on failure and Ctrl-C too. Then it
 writes the report of every scenario (``report``) into ``runs/<timestamp>/``; ``runs/latest``
-points at it. Exit status: 0 when the supervisor reported ``done`` in every scenario, 1 when
-not, 2 bad arguments or a missing installation, 130 interrupted.
+points at it, and runs beyond the newest ``--keep-runs`` are removed. Exit status: 0 when
+the supervisor reported ``done`` in every scenario, 1 when not, 2 bad arguments or a missing
+installation, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -23,18 +25,36 @@ import signal
 import sys
 import time
 
+from grasp_bringup.graph_options import OptionError, add_arguments, from_arguments
 from grasp_bringup.plan import (
+    SIGINT_TIMEOUT_S,
     STOP_STAGES,
     TERMINAL_PHASES,
     PlanError,
     ScenarioPlan,
     build_plan,
+    graph_environment,
     scenario_names,
 )
 from grasp_bringup.processes import ExecutableNotFoundError, ProcessGroup, installed_executable
 from grasp_bringup.reporting.bag_data import PROBE_FILE
-from grasp_bringup.run_layout import new_run_directory, point_latest
-from grasp_common.dds import apply_dds_defaults, graph_domain
+from grasp_bringup.reporting.machine_load import (
+    RUN_FILE,
+    cpu_count,
+    describe,
+    load_average,
+    load_record,
+)
+from grasp_bringup.run_layout import (
+    DEFAULT_KEEP_RUNS,
+    demo_runs,
+    directory_size,
+    megabytes,
+    new_run_directory,
+    point_latest,
+    prune_runs,
+)
+from grasp_common.dds import graph_domain
 from grasp_runtime import StopRequest, StopRequestedError
 from grasp_runtime.cli_args import positive_number
 
@@ -91,17 +111,13 @@ def parser() -> argparse.ArgumentParser:
                    help='seconds a scenario may take before it counts as failed (default 120)')
     p.add_argument('--output', type=Path, default=Path('runs'),
                    help='where run directories go (default runs/); runs/latest is the newest')
+    p.add_argument('--keep-runs', type=_non_negative_int, default=DEFAULT_KEEP_RUNS,
+                   help='keep the newest N runs under --output, this one included, and remove '
+                        'older ones (only directories the demo made); 0 keeps every run '
+                        f'(default {DEFAULT_KEEP_RUNS})')
     p.add_argument('--headless', action='store_true', default=True,
                    help='no windows (the default and, here, the only mode): watch the report')
-    p.add_argument('--record-debug-image', action='store_true',
-                   help='also record /snakes/debug_image live (costs the loop frames on a '
-                        'small machine; the report draws the same picture from the bag)')
-    p.add_argument('--recorder-nice', type=int, default=0,
-                   help='run bag_record this much nicer (lower CPU priority) than the loop')
-    p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='lz4',
-                   help="the bag's MCAP chunk compression (default lz4: a third less of the "
-                        "recorder's CPU than zstd for a 1.5 times larger bag, which keeps the "
-                        'loop at 30 Hz on a 2-core machine)')
+    add_arguments(p)
     p.add_argument('--no-report', action='store_true', help='record only, write no report')
     p.add_argument('--no-video', action='store_true', help='a report without debug.mp4 (faster)')
     p.add_argument('--linger', type=float, default=1.0,
@@ -138,11 +154,13 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(watch)
     started = time.monotonic()
+    load_at_start = load_average()
     outcome = {'scenario': plan.scenario, 'seed': plan.seed, 'phase': None, 'reason': '',
                'seconds': None, 'problems': [], 'phases': [],
                'commands': {}, 'pids': {}, 'exit_codes': {}, 'objects': list(plan.objects)}
     reported = 0
     crashed: set[str] = set()
+    commands = plan.commands(installed_executable)  # what the launch file starts, too
 
     def report_changes(force: bool = False) -> None:
         """Print each phase change once its reason is known (a status of that phase)."""
@@ -162,17 +180,16 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
             if spec.name == 'supervisor':
                 # Every input of the loop is live and recorded before the run starts.
                 ready = _wait(executor, lambda: (
-                    watch.subscribed('/camera/image_raw', 'bag_record')
+                    watch.subscribed(plan.camera_topic, 'bag_record')
                     and watch.published('/snakes/status')
                     and watch.subscribed('/snakes/status', 'bag_record')), 30.0, stop)
                 if not ready:
                     outcome['problems'].append('the tracker or the recorder was not up after '
                                                '30 s; starting the supervisor anyway')
                     say(f'{tag} warning: {outcome["problems"][-1]}')
-            command = [installed_executable(spec.package, spec.executable),
-                       *spec.arguments, *spec.ros_arguments()]
-            outcome['commands'][spec.name] = [str(c) for c in command]
-            child = group.start(spec.name, command, spec.niceness)
+            command = commands[spec.name]
+            outcome['commands'][spec.name] = command
+            child = group.start(spec.name, command)
             outcome['pids'][spec.name] = child.pid
         say(f'{tag} graph started ({", ".join(s.name for s in plan.nodes)}), '
             f'objects {", ".join(plan.objects)}, seed {plan.seed}')
@@ -199,10 +216,11 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
             _wait(executor, lambda: False, linger, stop)  # the final frames into the bag
             report_changes()
     finally:  # a second Ctrl-C here changes nothing (``stop`` records the first): still stop
+        outcome['load'] = load_record(load_at_start, load_average(), cpu_count())
         running_for = time.monotonic() - started
         outcome['cpu_percent'] = {c.name: round(100 * c.cpu_seconds() / running_for, 1)
                                   for c in group.children if c.cpu_seconds() is not None}
-        outcome['exit_codes'] = group.stop_all(STOP_STAGES)
+        outcome['exit_codes'] = group.stop_all(STOP_STAGES, SIGINT_TIMEOUT_S)
         report_changes(force=True)
         executor.remove_node(watch)
         watch.destroy_node()
@@ -212,7 +230,8 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
         outcome['seconds'] = round(time.monotonic() - started, 2)
         outcome['phases'] = [{'phase': c.phase, 'seconds': round(c.seconds, 3),
                               'reason': c.reason} for c in watch.changes]
-        (out_dir / 'run.json').write_text(json.dumps(outcome, indent=2) + '\n')
+        (out_dir / RUN_FILE).write_text(json.dumps(outcome, indent=2) + '\n')
+        say(f'{tag} {describe(outcome["load"])}')
         probe = {'about': 'header stamp and middleware receipt time (ns) of the first message '
                           'of each stamp, received by the demo process',
                  'topics': {t: sorted([s, r] for s, r in received.items())
@@ -248,17 +267,30 @@ def _run_scenarios(args: argparse.Namespace, scenarios: list[str], share_of: dic
             for scenario in scenarios:
                 out_dir = run_dir / scenario
                 plan = build_plan(scenario, args.seed, share_of.__getitem__,
-                                  out_dir / 'bag', args.record_debug_image,
-                                  args.recorder_nice, args.compression)
+                                  out_dir / 'bag', from_arguments(args))
                 outcomes.append(run_scenario(plan, out_dir, context, args.timeout,
                                              args.linger, stop))
         finally:
             rclpy.try_shutdown(context=context)
 
 
+def _say_sizes(run_dir: Path, scenarios: list[str], root: Path) -> None:
+    """What this run and the runs kept beside it take on disk."""
+    parts = ', '.join(f'{name} {megabytes(directory_size(run_dir / name))} (bag '
+                      f'{megabytes(directory_size(run_dir / name / "bag"))})'
+                      for name in scenarios)
+    say(f'demo: this run takes {megabytes(directory_size(run_dir))}'
+        + (f': {parts}' if parts else ''))
+    kept = demo_runs(root)
+    sizes = [(path.name, directory_size(path)) for path in kept]
+    say(f'demo: {root} holds {len(kept)} runs, {megabytes(sum(s for _, s in sizes))}: '
+        + ', '.join(f'{name} {megabytes(size)}' for name, size in sizes))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
+        from_arguments(args)  # a bad choice is an error before anything starts
         scenarios = scenario_names(args.scenario)
         share_of = {p: _share_of(p) for p in ('grasp_bringup', 'fma_sim_camera',
                                               'fma_gripper_driver', 'grasp_vision_snakes',
@@ -269,13 +301,18 @@ def main(argv: list[str] | None = None) -> int:
                              ('grasp_vision_snakes', 'contact_monitor'),
                              ('grasp_supervisor', 'supervisor')):
             installed_executable(package, exe)
-    except (PlanError, ExecutableNotFoundError) as error:
+    except (PlanError, OptionError, ExecutableNotFoundError) as error:
         print(f'demo: error: {error}', file=sys.stderr)
         return 2
-    apply_dds_defaults(os.environ, share_of['grasp_bringup'] / 'config' / 'fastdds_shm.xml')
+    os.environ.update(graph_environment(share_of.__getitem__, os.environ))
     run_dir = new_run_directory(args.output)
     point_latest(args.output, run_dir)
     say.open(run_dir / 'demo.log')
+    removed = prune_runs(args.output, args.keep_runs, run_dir)
+    if removed:
+        say(f'demo: removed {len(removed)} older runs beyond --keep-runs {args.keep_runs} '
+            f'({megabytes(sum(size for _, size in removed))}: '
+            f'{", ".join(path.name for path, _ in removed)})')
     outcomes: list[dict] = []
     status = 1
     with StopRequest() as stop:
@@ -307,6 +344,7 @@ def main(argv: list[str] | None = None) -> int:
     for o in outcomes:
         say(f'demo: {o["scenario"]}: {o["phase"] or "no phase"} after {o["seconds"]} s'
             + (f' ({"; ".join(o["problems"])})' if o['problems'] else ''))
+    _say_sizes(run_dir, [o['scenario'] for o in outcomes], args.output)
     say(f'demo: {"success" if status == 0 else "FAILED"} ({run_dir})')
     say.close()
     return status

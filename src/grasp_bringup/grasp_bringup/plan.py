@@ -5,7 +5,9 @@ supervisor and bag_record, each its own process started from its installed execu
 the YAML files of the packages (``share/<package>/config``). The scenario's own file,
 ``grasp_bringup/config/<scenario>.yaml``, has a section for each node that differs per
 scenario and is given to every node after its defaults. The launch file
-(``launch/demo.launch.py``) builds the same graph from the same plan.
+(``launch/demo.launch.py``) starts the same graph from the same plan: the same command lines
+(:meth:`ScenarioPlan.commands`), the same choices (:mod:`grasp_bringup.graph_options`) and the
+same DDS environment (:func:`graph_environment`).
 """
 
 from __future__ import annotations
@@ -15,20 +17,31 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from grasp_bringup.graph_options import DEFAULTS, GraphOptions
+from grasp_common.dds import apply_dds_defaults
+
 SCENARIOS = ('touch', 'grasp_extract', 'slip')
 DEFAULT_SCENARIOS = ('touch', 'grasp_extract')
 TERMINAL_PHASES = ('done', 'failed', 'aborted')
 
-# The topics of the experiment (ARCHITECTURE.md), recorded by bag_record. The tracker's
-# debug image is not among them: it is the camera frame with the snakes drawn, both of which
-# are recorded, and publishing it (900 KB a frame) costs the loop frames on a small machine.
-# The report draws the same picture from the bag (``--record-debug-image`` records it live).
+# The topics of the experiment (ARCHITECTURE.md), recorded by bag_record, besides the camera
+# frames. The tracker's debug image is not among them: it is the camera frame with the snakes
+# drawn, both of which are recorded, and publishing it (900 KB a frame) costs the loop frames
+# on a small machine. The report draws the same picture from the bag (``record_debug_image``
+# records it live).
 BASE_TOPICS = (
-    '/camera/image_raw', '/camera/camera_info', '/snakes/status', '/contacts',
+    '/camera/camera_info', '/snakes/status', '/contacts',
     '/fma/command', '/fma/state', '/diagnostics', '/arm/z_command',
     '/supervisor/phase', '/supervisor/status', '/rosout',
 )
+# The camera frames are recorded as the camera's JPEG stream (about 25 KB a frame, published
+# only while someone subscribes): the raw frames (900 KB) made 800 MB a demo run. The loop
+# itself (the tracker) takes the raw frames; ``record_raw`` records those instead.
+RAW_CAMERA_TOPIC = '/camera/image_raw'
+COMPRESSED_CAMERA_TOPIC = '/camera/image_raw/compressed'
 DEBUG_IMAGE_TOPIC = '/snakes/debug_image'
+# Seconds a stopping node has between SIGINT and SIGTERM, in the demo and in the launch file.
+SIGINT_TIMEOUT_S = 8.0
 
 # The graph is stopped in stages: the supervisor first (it sends zero set-points when it
 # shuts down holding pressure), then the vision side and the camera, then the driver (it
@@ -37,6 +50,7 @@ STOP_STAGES = (('supervisor',), ('snake_tracker', 'contact_monitor', 'camera'), 
                ('bag_record',))
 
 ShareOf = Callable[[str], Path]
+ExecutableOf = Callable[[str, str], Path]
 
 
 class PlanError(ValueError):
@@ -58,6 +72,12 @@ class NodeSpec:
     def ros_arguments(self) -> list[str]:
         return ros_arguments(self.parameters, self.params_files)
 
+    def command(self, executable: Path) -> list[str]:
+        """The command line that starts this node from ``executable`` (``nice -n N`` first
+        when it runs nicer), as the demo and the launch file both start it."""
+        nice = ['nice', '-n', str(self.niceness)] if self.niceness else []
+        return [*nice, str(executable), *self.arguments, *self.ros_arguments()]
+
 
 @dataclass(frozen=True)
 class ScenarioPlan:
@@ -66,12 +86,30 @@ class ScenarioPlan:
     objects: tuple[str, ...]
     nodes: tuple[NodeSpec, ...]
     record_topics: tuple[str, ...]
+    camera_topic: str  # the camera frames as recorded
+    options: GraphOptions = DEFAULTS
 
     def node(self, name: str) -> NodeSpec:
         for spec in self.nodes:
             if spec.name == name:
                 return spec
         raise KeyError(name)
+
+    def commands(self, executable_of: ExecutableOf) -> dict[str, list[str]]:
+        """Every node's command line by name, in start order; ``executable_of(package,
+        executable)`` is the installed file (``grasp_runtime.processes.installed_executable``)."""
+        return {spec.name: spec.command(executable_of(spec.package, spec.executable))
+                for spec in self.nodes}
+
+
+def graph_environment(share_of: ShareOf, env: Mapping[str, str]) -> dict[str, str]:
+    """The variables the graph's processes get on top of ``env``: discovery on this machine,
+    Fast DDS and the workspace's shared-memory profile for camera frames, each unless ``env``
+    sets it already (docs/dds.md)."""
+    profile = share_of('grasp_bringup') / 'config' / 'fastdds_shm.xml'
+    merged = dict(env)
+    apply_dds_defaults(merged, profile)
+    return {name: value for name, value in merged.items() if env.get(name) != value}
 
 
 def parameter_value(value: Any) -> str:
@@ -123,8 +161,7 @@ def tracked_objects(scenario: str, seed: int = 0) -> tuple[tuple[str, ...], dict
 
 
 def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
-               record_debug_image: bool = False, recorder_niceness: int = 0,
-               compression: str | None = None) -> ScenarioPlan:
+               options: GraphOptions = DEFAULTS) -> ScenarioPlan:
     """The graph of one scenario; ``share_of(package)`` is its ``share/<package>`` dir."""
     if scenario not in SCENARIOS:
         raise PlanError(f'unknown scenario {scenario!r}: choose from {", ".join(SCENARIOS)}')
@@ -140,20 +177,21 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
     scenario_file = config('grasp_bringup', f'{scenario}.yaml')
     objects, colour_ranges = tracked_objects(scenario, seed)
     camera_parameters: dict[str, Any] = {'seed': seed}
-    tracker_parameters: dict[str, Any] = {'publish_debug_image': record_debug_image}
+    tracker_parameters: dict[str, Any] = {'publish_debug_image': options.record_debug_image}
     if seed:
         tracker_parameters.update(
             {f'{name}.color_range': list(colour_ranges[name]) for name in objects})
-    topics = [*BASE_TOPICS,
+    camera_topic = RAW_CAMERA_TOPIC if options.record_raw else COMPRESSED_CAMERA_TOPIC
+    topics = [camera_topic, *BASE_TOPICS,
               *(f'/snakes/{name}' for name in objects),
               *(f'/sim/ground_truth/{name}' for name in objects)]
-    if record_debug_image:
+    if options.record_debug_image:
         topics.append(DEBUG_IMAGE_TOPIC)
     nodes = (
         NodeSpec('bag_record', 'grasp_bags', 'bag_record',
                  arguments=(*topics, '--output', str(bag_dir),
-                            *(('--compression', compression) if compression else ())),
-                 niceness=recorder_niceness),
+                            '--compression', options.compression),
+                 niceness=options.recorder_nice),
         NodeSpec('camera', 'fma_sim_camera', 'camera',
                  params_files=(config('fma_sim_camera', 'camera.yaml'), scenario_file),
                  parameters=camera_parameters),
@@ -172,4 +210,4 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
                                config('grasp_supervisor', f'{scenario}.yaml'),
                                scenario_file)),
     )
-    return ScenarioPlan(scenario, seed, objects, nodes, tuple(topics))
+    return ScenarioPlan(scenario, seed, objects, nodes, tuple(topics), camera_topic, options)

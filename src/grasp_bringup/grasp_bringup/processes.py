@@ -39,7 +39,8 @@ class ProcessGroup:
         """Children that ended on their own."""
         return [c for c in self.children if not c.running()]
 
-    def stop_all(self, stages: Sequence[Sequence[str]] = ()) -> dict[str, int]:
+    def stop_all(self, stages: Sequence[Sequence[str]] = (),
+                 sigint_timeout: float = 8.0) -> dict[str, int]:
         """Stop the children stage by stage (those of one stage together), then any not
         named in a stage; their exit codes by name."""
         codes: dict[str, int] = {}
@@ -48,7 +49,7 @@ class ProcessGroup:
         groups.insert(len(groups) - 1 if groups else 0,
                       [c for c in self.children if c.name not in named])
         for group in groups:
-            codes.update(stop_together(group))
+            codes.update(stop_together(group, sigint_timeout))
         return codes
 
 

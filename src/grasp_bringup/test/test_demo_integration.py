@@ -22,6 +22,7 @@ import pytest
 
 from grasp_bringup.plan import build_plan
 from grasp_bringup.processes import installed_executable
+from grasp_bringup.run_layout import directory_size
 
 pytestmark = pytest.mark.integration
 
@@ -59,10 +60,20 @@ def assert_nothing_left(run_dir: Path, scenario: str) -> dict:
 
 
 def test_demo_runs_touch_then_grasp_extract_to_done(tmp_path):
+    runs = tmp_path / 'runs'
+    for day in range(1, 7):  # six earlier runs: with this one, two too many
+        (runs / f'2020010{day}-120000').mkdir(parents=True)
+        (runs / f'2020010{day}-120000' / 'demo.log').write_text('demo: run\n')
+    (runs / 'mine').mkdir()  # not the demo's: stays
     result = run_demo(tmp_path, '--timeout', '90')
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-4000:]
-    run_dir = (tmp_path / 'runs' / 'latest').resolve()
-    assert run_dir.parent == tmp_path / 'runs'
+    run_dir = (runs / 'latest').resolve()
+    assert run_dir.parent == runs
+    assert 'demo: removed 2 older runs beyond --keep-runs 5' in result.stdout
+    assert sorted(p.name for p in runs.iterdir()) == [
+        *(f'2020010{day}-120000' for day in range(3, 7)), run_dir.name, 'latest', 'mine']
+    assert f'demo: {runs} holds 5 runs' in result.stdout
+    assert 'demo: this run takes' in result.stdout
     figures = json.loads((run_dir / 'figures.json').read_text())
     assert figures['success'] is True
     assert set(figures['scenarios']) == {'touch', 'grasp_extract'}
@@ -79,7 +90,15 @@ def test_demo_runs_touch_then_grasp_extract_to_done(tmp_path):
             assert tracked['boundary_px_mean'] <= 1.0, (scenario, obj, tracked)
         assert own['contact_delay_frames'], 'no true contact in the recording'
         assert own['fps'] > 0 and own['latency_ms']['median'] > 0
-        assert (run_dir / scenario / 'bag' / 'metadata.yaml').is_file()
+        metadata = (run_dir / scenario / 'bag' / 'metadata.yaml').read_text()
+        # the camera as JPEG (25 KB a frame), not raw (900 KB): a few MB, not hundreds
+        assert 'name: /camera/image_raw/compressed' in metadata
+        assert 'name: /camera/image_raw\n' not in metadata
+        assert directory_size(run_dir / scenario / 'bag') < 60e6
+        # the machine's load beside the figures
+        load = json.loads((run_dir / scenario / 'run.json').read_text())['load']
+        assert len(load['start']) == len(load['end']) == 3 and load['cpus'] >= 1
+        assert own['load'] == load
         for picture in ('report.md', 'timeline.png', 'distances.png', 'tracking.png',
                         'snapshots.png', 'debug.mp4'):
             assert (run_dir / scenario / picture).stat().st_size > 0, picture

@@ -9,11 +9,15 @@ import pytest
 import yaml
 
 from fma_sim_camera.world import scenario_variant
+from grasp_bringup.graph_options import DEFAULTS, OptionError, parse_options
 from grasp_bringup.plan import (
+    COMPRESSED_CAMERA_TOPIC,
     DEBUG_IMAGE_TOPIC,
+    RAW_CAMERA_TOPIC,
     SCENARIOS,
     PlanError,
     build_plan,
+    graph_environment,
     ros_arguments,
     scenario_names,
 )
@@ -83,22 +87,80 @@ def test_a_randomised_variant_gets_its_own_colours(tmp_path):
 
 
 def test_the_recorder_records_the_experiment_into_the_bag(tmp_path):
-    plan = build_plan('touch', 0, share_of, tmp_path / 'bag', compression='lz4',
-                      recorder_niceness=5)
+    plan = build_plan('touch', 0, share_of, tmp_path / 'bag')
     recorder = plan.node('bag_record')
     arguments = list(recorder.arguments)
     assert arguments[-4:] == ['--output', str(tmp_path / 'bag'), '--compression', 'lz4']
     topics = arguments[:-4]
-    for topic in ('/camera/image_raw', '/snakes/finger1', '/snakes/block', '/snakes/status',
+    for topic in ('/snakes/finger1', '/snakes/block', '/snakes/status',
                   '/sim/ground_truth/finger1', '/sim/ground_truth/block', '/contacts',
                   '/fma/command', '/fma/state', '/supervisor/phase', '/supervisor/status'):
         assert topic in topics
     assert DEBUG_IMAGE_TOPIC not in topics
     assert plan.node('snake_tracker').parameters['publish_debug_image'] is False
-    assert recorder.niceness == 5
-    with_debug = build_plan('touch', 0, share_of, tmp_path / 'bag', record_debug_image=True)
+    assert recorder.niceness == 0
+    with_debug = build_plan('touch', 0, share_of, tmp_path / 'bag',
+                            parse_options({'record_debug_image': 'true'}))
     assert DEBUG_IMAGE_TOPIC in with_debug.record_topics
     assert with_debug.node('snake_tracker').parameters['publish_debug_image'] is True
+
+
+def test_the_camera_is_recorded_compressed_unless_raw_is_asked_for(tmp_path):
+    """Raw frames (900 KB each) made 800 MB a demo run; the camera's JPEG stream is the
+    default, the raw frames on request. The tracker takes the raw frames either way."""
+    plan = build_plan('touch', 0, share_of, tmp_path / 'bag')
+    assert plan.camera_topic == COMPRESSED_CAMERA_TOPIC
+    assert COMPRESSED_CAMERA_TOPIC in plan.record_topics
+    assert RAW_CAMERA_TOPIC not in plan.record_topics
+    assert COMPRESSED_CAMERA_TOPIC in plan.node('bag_record').arguments
+    raw = build_plan('touch', 0, share_of, tmp_path / 'bag', parse_options({'record_raw': '1'}))
+    assert raw.camera_topic == RAW_CAMERA_TOPIC
+    assert RAW_CAMERA_TOPIC in raw.record_topics
+    assert COMPRESSED_CAMERA_TOPIC not in raw.record_topics
+    assert raw.record_topics[1:] == plan.record_topics[1:]  # the rest is the same
+    tracker = section(share_of('grasp_vision_snakes') / 'config' / 'snake_tracker.yaml',
+                      'snake_tracker')
+    assert tracker.get('image_transport', 'raw') == 'raw'
+
+
+def test_command_lines_are_the_executables_with_arguments_and_parameters(tmp_path):
+    plan = build_plan('touch', 0, share_of, tmp_path / 'bag',
+                      parse_options({'compression': 'zstd', 'recorder_nice': '7'}))
+    commands = plan.commands(lambda package, exe: Path('/prefix/lib') / package / exe)
+    assert list(commands) == [spec.name for spec in plan.nodes]
+    assert commands['bag_record'][:4] == ['nice', '-n', '7', '/prefix/lib/grasp_bags/bag_record']
+    assert commands['bag_record'][-2:] == ['--compression', 'zstd']
+    camera = plan.node('camera')
+    assert commands['camera'] == ['/prefix/lib/fma_sim_camera/camera', '--ros-args',
+                                  '--params-file', str(camera.params_files[0]),
+                                  '--params-file', str(camera.params_files[1]),
+                                  '-p', 'seed:=0']
+
+
+def test_choices_are_parsed_from_text_with_one_clear_error():
+    written = {'compression': 'lz4', 'recorder_nice': '0', 'record_raw': 'false',
+               'record_debug_image': 'false'}
+    assert parse_options(written) == DEFAULTS
+    assert parse_options({'record_raw': 'True', 'recorder_nice': '19'}).record_raw is True
+    for values, message in (({'compression': 'gzip'}, 'compression: .gzip. is not one of'),
+                            ({'recorder_nice': 'x'}, 'recorder_nice: .x. is not a whole'),
+                            ({'recorder_nice': '-1'}, 'outside 0-19'),
+                            ({'record_raw': 'maybe'}, 'record_raw: .maybe. is not true'),
+                            ({'compresion': 'lz4'}, 'unknown choice compresion')):
+        with pytest.raises(OptionError, match=message):
+            parse_options(values)
+
+
+def test_the_graph_environment_keeps_dds_local_unless_the_user_says_otherwise():
+    profile = share_of('grasp_bringup') / 'config' / 'fastdds_shm.xml'
+    added = graph_environment(share_of, {'PATH': '/bin'})
+    assert added == {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                     'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
+                     'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile),
+                     'FASTDDS_DEFAULT_PROFILES_FILE': str(profile)}
+    mine = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_DEFAULT_PROFILES_FILE': '/x.xml',
+            'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp'}
+    assert graph_environment(share_of, mine) == {}
 
 
 def test_bad_requests_get_one_clear_error(tmp_path):

@@ -1,5 +1,6 @@
 """report BAG: report.md, figures.json, the PNG figures, the snapshots and the MP4, from a
-recorded run (grasp_bringup.sample_run); the installed executable as a user runs it."""
+recorded run (grasp_testing.sample_run) with raw or compressed camera frames; the machine
+load beside every figure; the installed executable as a user runs it."""
 
 from __future__ import annotations
 
@@ -8,21 +9,34 @@ import re
 import subprocess
 
 import cv2
+import imageio_ffmpeg
+import numpy as np
 import pytest
 
+from grasp_bringup.reporting import report
 from grasp_bringup.reporting.report import default_output, main
 from grasp_testing import sample_run
 
 SCHEMA = {'success', 'phases', 'tracking', 'contact_delay_frames', 'fps', 'dropped_frames',
-          'latency_ms'}
+          'latency_ms', 'load'}
+LOAD = {'start': [0.52, 0.4, 0.31], 'end': [1.87, 0.9, 0.5], 'cpus': 2}
 
 
 @pytest.fixture(scope='module')
 def reported(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp('run') / 'touch'
-    bag = sample_run.write_sample_run(run_dir / 'bag', probe_ms=9.0)
+    bag = sample_run.write_sample_run(run_dir / 'bag', probe_ms=9.0, load=LOAD)
     assert main([str(bag)]) == 0
     return run_dir
+
+
+@pytest.fixture(scope='module', params=['png', 'jpeg'])
+def reported_compressed(request, tmp_path_factory):
+    """The same run with the camera recorded as the demo records it: compressed."""
+    run_dir = tmp_path_factory.mktemp(f'run-{request.param}') / 'touch'
+    bag = sample_run.write_sample_run(run_dir / 'bag', probe_ms=9.0, camera=request.param)
+    assert main([str(bag)]) == 0
+    return request.param, run_dir
 
 
 def test_figures_json_has_the_figures_of_the_issue(reported):
@@ -67,7 +81,14 @@ def test_pictures_are_images_and_a_snapshot_is_taken_at_each_phase_change(report
     assert frame.shape == (120, 160, 3)
 
 
-def test_the_video_has_every_frame(reported):
+def test_the_video_is_h264_with_every_frame(reported):
+    """H.264 (browsers and GitHub play it; OpenCV's mp4v, FMP4, they do not)."""
+    reader = imageio_ffmpeg.read_frames(str(reported / 'debug.mp4'))
+    try:
+        meta = next(reader)
+    finally:
+        reader.close()
+    assert meta['codec'] == 'h264' and meta['pix_fmt'].startswith('yuv420p')
     capture = cv2.VideoCapture(str(reported / 'debug.mp4'))
     try:
         assert capture.isOpened()
@@ -76,6 +97,75 @@ def test_the_video_has_every_frame(reported):
         assert ok and frame.shape == (120, 160, 3)
     finally:
         capture.release()
+    assert 'h264 (libx264)' in (reported / 'report.md').read_text()
+
+
+def test_without_a_video_encoder_the_report_is_complete_and_says_why(tmp_path, monkeypatch,
+                                                                      capsys):
+    bag = sample_run.write_sample_run(tmp_path / 'touch' / 'bag')
+    monkeypatch.setattr(report, 'find_encoder',
+                        lambda: (None, 'no ffmpeg found: pip install imageio-ffmpeg'))
+    assert main([str(bag)]) == 0
+    out = tmp_path / 'touch'
+    assert not list(out.glob('debug.*'))
+    assert 'report: no video: no ffmpeg found' in capsys.readouterr().out
+    text = (out / 'report.md').read_text()
+    assert 'not written: no ffmpeg found: pip install imageio-ffmpeg' in text
+    assert (out / 'snapshots.png').is_file() and (out / 'figures.json').is_file()
+
+
+def test_a_bag_with_compressed_frames_gets_the_same_figures_snapshots_and_video(
+        reported, reported_compressed):
+    kind, run_dir = reported_compressed
+    raw = json.loads((reported / 'figures.json').read_text())
+    compressed = json.loads((run_dir / 'figures.json').read_text())
+    for key in SCHEMA - {'load'}:
+        assert compressed[key] == raw[key], key
+    assert compressed['details']['rate'] == raw['details']['rate']  # frames known by stamp
+    text = (run_dir / 'report.md').read_text()
+    assert '- camera frames: `/camera/image_raw/compressed` (60)' in text
+    snapshots = sorted(p.name for p in run_dir.glob('snapshot_*.png'))
+    assert snapshots == sorted(p.name for p in reported.glob('snapshot_*.png'))
+    for name in snapshots:
+        mine = cv2.imread(str(run_dir / name)).astype(int)
+        theirs = cv2.imread(str(reported / name)).astype(int)
+        difference = np.abs(mine - theirs).mean()
+        assert difference == 0 if kind == 'png' else difference < 3.0, (name, difference)
+    capture = cv2.VideoCapture(str(run_dir / 'debug.mp4'))
+    try:
+        assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == sample_run.FRAMES
+    finally:
+        capture.release()
+
+
+def test_every_figure_carries_the_load_it_was_measured_under(reported, tmp_path):
+    figures = json.loads((reported / 'figures.json').read_text())
+    assert figures['load'] == LOAD
+    text = (reported / 'report.md').read_text()
+    sentence = ('machine load (load average over 1/5/15 min): 0.52/0.40/0.31 at the start, '
+                '1.87/0.90/0.50 at the end, on 2 CPUs')
+    assert f'- {sentence}' in text  # the run's header
+    assert f'- under this {sentence}' in text  # beside the rate and latency
+    # a bag the demo did not record (no run.json beside it): said, not guessed
+    bag = sample_run.write_sample_run(tmp_path / 'other' / 'bag')
+    assert main([str(bag), '--no-video']) == 0
+    assert json.loads((tmp_path / 'other' / 'figures.json').read_text())['load'] is None
+    assert 'machine load: not recorded' in (tmp_path / 'other' / 'report.md').read_text()
+
+
+def test_the_joint_report_carries_each_scenarios_load(tmp_path, capsys):
+    first = {'start': [0.1, 0.2, 0.3], 'end': [2.5, 1.0, 0.5], 'cpus': 2}
+    second = {'start': [2.0, 1.1, 0.6], 'end': [1.5, 1.2, 0.7], 'cpus': 2}
+    bags = [sample_run.write_sample_run(tmp_path / name / 'bag', load=load)
+            for name, load in (('a', first), ('b', second))]
+    assert main([*map(str, bags), '--output', str(tmp_path), '--no-video']) == 0
+    joint = json.loads((tmp_path / 'figures.json').read_text())
+    assert joint['load'] == {'start': [0.1, 0.2, 0.3], 'end': [1.5, 1.2, 0.7], 'cpus': 2,
+                             'peak_1min': 2.5}
+    text = (tmp_path / 'report.md').read_text()
+    assert '0.10/0.20/0.30 at the start, 1.50/1.20/0.70 at the end, on 2 CPUs' in text
+    assert '| 2.00 → 1.50 (2 CPUs) |' in text  # the table row of the second scenario
+    assert 'load 0.10 → 2.50 (2 CPUs)' in capsys.readouterr().out
 
 
 def test_several_bags_get_a_joint_report(tmp_path):

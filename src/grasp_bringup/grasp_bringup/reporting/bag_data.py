@@ -3,8 +3,10 @@
 Messages are decoded with rosbags' typestore (ROS 2 Jazzy types), so a report can be made
 anywhere, from any bag of the graph. Every series keeps both times a message has: its
 header stamp (the camera frame it belongs to: ARCHITECTURE.md's stamps propagate) and its
-log time (when the recorder received it). Images are not loaded here (a run holds hundreds
-of megabytes of them): :func:`iter_images` streams the few that are wanted.
+log time (when the recorder received it). Images are not loaded here (a run holds many
+megabytes of them): :func:`iter_images` streams the few that are wanted, raw
+(``sensor_msgs/Image``) or compressed (``sensor_msgs/CompressedImage``, as the demo records
+the camera by default).
 """
 
 from __future__ import annotations
@@ -18,14 +20,17 @@ from pathlib import Path
 import numpy as np
 
 from grasp_bags.reader import BagReader
+from grasp_bringup.plan import COMPRESSED_CAMERA_TOPIC, RAW_CAMERA_TOPIC
 from grasp_common.qos import IMAGE_TYPES
 from grasp_common.stamps import NS_PER_S, stamp_to_ns
-from grasp_vision_snakes.image_codec import ImageDecodeError, image_to_rgb
+from grasp_vision_snakes.image_codec import ImageDecodeError, compressed_to_rgb, image_to_rgb
 
 SNAKE_PREFIX = '/snakes/'
 TRUTH_PREFIX = '/sim/ground_truth/'
 NON_OBJECT_SNAKE_TOPICS = ('/snakes/status', '/snakes/debug_image')
 POLYGON_TYPE = 'geometry_msgs/msg/PolygonStamped'
+# The camera's frames, as the demo records them (raw first: lossless when a bag has both).
+CAMERA_TOPICS = (RAW_CAMERA_TOPIC, COMPRESSED_CAMERA_TOPIC)
 # Written by the demo beside the bag: when the middleware received each command.
 PROBE_FILE = 'latency_probe.json'
 
@@ -81,6 +86,7 @@ class RunData:
     tracker_levels: dict[int, dict[str, int]] = field(default_factory=dict)  # stamp → obj → level
     tracker_log_ns: dict[int, int] = field(default_factory=dict)
     image_stamps: dict[int, int] = field(default_factory=dict)  # stamp → log ns
+    camera_topic: str | None = None  # where the camera frames are (CAMERA_TOPICS)
     camera: list[dict[str, str]] = field(default_factory=list)  # camera diagnostics values
     # topic → [(stamp ns, receipt ns)] from the demo's latency probe, if the run has one
     probe: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
@@ -147,10 +153,10 @@ def load_run(path: str | Path) -> RunData:
             undecodable[raw.topic] = undecodable.get(raw.topic, 0) + 1
             continue
         _add(data, raw.topic, raw.msgtype, raw.log_time_ns, message)
-    for image_topic in ('/camera/image_raw',):
-        if image_topic in data.topics:
-            for raw in reader.messages([image_topic]):
-                data.image_stamps[_image_stamp(raw.data)] = raw.log_time_ns
+    data.camera_topic = next((t for t in CAMERA_TOPICS if t in data.topics), None)
+    if data.camera_topic is not None:
+        for raw in reader.messages([data.camera_topic]):
+            data.image_stamps[_image_stamp(raw.data)] = raw.log_time_ns
     for topic, count in undecodable.items():
         data.notes.append(f'{topic}: {count} messages could not be decoded')
     data.phases.sort()
@@ -173,7 +179,8 @@ def load_probe(path: Path) -> dict[str, list[tuple[int, int]]]:
 
 
 def _image_stamp(cdr: bytes) -> int:
-    """The header stamp of a serialised Image, read without decoding its pixels.
+    """The header stamp of a serialised Image or CompressedImage, read without decoding its
+    pixels (both begin with their header).
 
     CDR: 4 bytes of encapsulation, then the header's stamp (int32 sec, uint32 nanosec).
     """
@@ -227,26 +234,33 @@ def _add(data: RunData, topic: str, msgtype: str, log_ns: int, message) -> None:
 
 
 def image_topics(data: RunData) -> list[str]:
-    return [t for t, m in data.topics.items() if m == 'sensor_msgs/msg/Image']
+    return [t for t, m in data.topics.items() if m in IMAGE_TYPES]
+
+
+def _rgb(message, msgtype: str) -> np.ndarray:
+    if msgtype == 'sensor_msgs/msg/CompressedImage':
+        return compressed_to_rgb(message.format, message.data.tobytes())
+    return image_to_rgb(message.encoding, message.width, message.height, message.step,
+                        message.data.tobytes(), message.is_bigendian)
 
 
 def iter_images(path: str | Path, topic: str,
                 stamps: Iterable[int] | None = None) -> Iterator[tuple[int, int, np.ndarray]]:
-    """(stamp ns, log ns, RGB image) of ``topic``, only the given stamps if any, in bag order.
+    """(stamp ns, log ns, RGB image) of ``topic`` (Image or CompressedImage), only the given
+    stamps if any, in bag order.
 
     Images that cannot be decoded are skipped.
     """
     wanted = None if stamps is None else set(stamps)
     store = _typestore()
     for raw in BagReader(path).messages([topic]):
-        if raw.msgtype != 'sensor_msgs/msg/Image':
+        if raw.msgtype not in IMAGE_TYPES:
             continue
         if wanted is not None and _image_stamp(raw.data) not in wanted:
             continue
         message = store.deserialize_cdr(raw.data, raw.msgtype)
         try:
-            rgb = image_to_rgb(message.encoding, message.width, message.height, message.step,
-                               message.data.tobytes(), message.is_bigendian)
+            rgb = _rgb(message, raw.msgtype)
         except ImageDecodeError:
             continue
         yield stamp_to_ns(message.header.stamp), raw.log_time_ns, rgb

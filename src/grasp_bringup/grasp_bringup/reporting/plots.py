@@ -206,32 +206,3 @@ def contact_sheet(images: Sequence[np.ndarray], columns: int = 3,
         row += [blank] * (columns - len(row)) if len(scaled) > columns else []
         rows.append(np.hstack(row))
     return np.vstack(rows)
-
-
-class Mp4Writer:
-    """An MP4 (``mp4v``) of RGB frames; :attr:`ok` is False when OpenCV cannot write one."""
-
-    def __init__(self, path: Path, fps: float) -> None:
-        self.path = Path(path)
-        self.fps = fps
-        self.writer = None
-        self.frames = 0
-        self.ok = True
-
-    def write(self, rgb: np.ndarray) -> None:
-        if not self.ok:
-            return
-        if self.writer is None:
-            height, width = rgb.shape[:2]
-            self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*'mp4v'),
-                                          self.fps, (width, height))
-            if not self.writer.isOpened():
-                self.ok = False
-                return
-        self.writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-        self.frames += 1
-
-    def close(self) -> bool:
-        if self.writer is not None:
-            self.writer.release()
-        return self.ok and self.frames > 0

@@ -1,4 +1,4 @@
-"""report: a recorded run of the graph as report.md, PNG figures, figures.json and an MP4.
+"""report: a recorded run of the graph as report.md, PNG figures, figures.json and a video.
 
     report BAG [BAG ...] [--output DIR] [--threshold PX] [--no-video]
 
@@ -6,13 +6,14 @@ Each BAG (a rosbag2 directory, a directory of .mcap files, or a bare .mcap, as r
 ``demo`` or ``bag_record``) gets its report: ``report.md``, ``figures.json``, the phase
 timeline, distances per pair and chamber pressures with the phases shaded, tracking against
 ground truth over time, a snapshot of the frame with snakes and ground truth at each phase
-change, and ``debug.mp4`` (the tracker's debug picture of every frame: recorded
-``/snakes/debug_image`` if the bag has it, otherwise drawn from the recorded frames and
-snakes the way the tracker draws it). A bag named ``bag`` (the demo's layout) is reported
-into the directory that holds it, any other into ``<BAG>-report/``; ``--output`` says where
-instead. With several bags, ``--output`` (default: the directory holding their reports) also
-gets a ``report.md`` and ``figures.json`` of all of them together. No ROS is needed: the
-bag is decoded with rosbags. Exit status: 0 written, 2 bad arguments or an unreadable bag.
+change, and ``debug.mp4`` (H.264, see :mod:`~grasp_bringup.reporting.video`; the tracker's
+debug picture of every frame: recorded ``/snakes/debug_image`` if the bag has it, otherwise
+drawn from the recorded frames, raw or compressed, and snakes the way the tracker draws it).
+A bag named ``bag`` (the demo's layout) is reported into the directory that holds it, any
+other into ``<BAG>-report/``; ``--output`` says where instead. With several bags,
+``--output`` (default: the directory holding their reports) also gets a ``report.md`` and
+``figures.json`` of all of them together. No ROS is needed: the bag is decoded with rosbags.
+Exit status: 0 written, 2 bad arguments or an unreadable bag.
 """
 
 from __future__ import annotations
@@ -31,10 +32,11 @@ from grasp_bags.records import BagError
 from grasp_bringup.reporting import plots
 from grasp_bringup.reporting.bag_data import RunData, iter_images, load_run
 from grasp_bringup.reporting.figures import CONTACT_THRESHOLD_PX, combine, compute
+from grasp_bringup.reporting.machine_load import combine_loads, read_load, short
 from grasp_bringup.reporting.text import scenario_markdown, summary_markdown
+from grasp_bringup.reporting.video import VideoWriter, find_encoder
 
 DEBUG_IMAGE_TOPIC = '/snakes/debug_image'
-CAMERA_TOPIC = '/camera/image_raw'
 
 
 def default_output(bag: Path) -> Path:
@@ -82,7 +84,7 @@ def _images(data: RunData, out_dir: Path, origin: int, video: bool, fps: float,
             say: Callable[[str], None]
             ) -> tuple[list[tuple[str, str]], str | None, str, str | None]:
     """Snapshots at the phase changes and the MP4; (snapshots, video file, note, sheet)."""
-    if CAMERA_TOPIC not in data.topics:
+    if data.camera_topic is None:
         return [], None, 'not written: the bag has no camera images', None
     image_stamps = sorted(data.image_stamps)
     wanted = _snapshot_stamps(data, image_stamps)
@@ -92,9 +94,16 @@ def _images(data: RunData, out_dir: Path, origin: int, video: bool, fps: float,
     snapshots: list[tuple[str, str]] = []
     pictures: list[np.ndarray] = []
     recorded_debug = DEBUG_IMAGE_TOPIC in data.topics and data.counts.get(DEBUG_IMAGE_TOPIC)
-    writer = plots.Mp4Writer(out_dir / 'debug.mp4', fps) if video else None
+    writer, no_video = None, 'not written (--no-video)'
+    if video:
+        encoder, found = find_encoder()
+        if encoder is None:
+            no_video = f'not written: {found}'
+            say(f'report: no video: {found}; the rest of the report is written')
+        else:
+            writer = VideoWriter(out_dir / 'debug', fps, encoder)
     stamps = None if video and not recorded_debug else set(by_stamp)
-    for stamp, _, rgb in iter_images(data.path, CAMERA_TOPIC, stamps):
+    for stamp, _, rgb in iter_images(data.path, data.camera_topic, stamps):
         snakes, levels, truth = _frame_overlay(data, stamp)
         seconds = (stamp - origin) / 1e9
         if writer is not None and not recorded_debug:
@@ -118,14 +127,16 @@ def _images(data: RunData, out_dir: Path, origin: int, video: bool, fps: float,
         sheet_name = 'snapshots.png'
         plots.save_rgb(out_dir / sheet_name, sheet)
     if writer is None:
-        return snapshots, None, 'not written (--no-video)', sheet_name
+        return snapshots, None, no_video, sheet_name
     if not writer.close():
-        say('report: OpenCV could not write an mp4v video here; no debug.mp4')
-        return snapshots, None, 'not written: OpenCV cannot write mp4v video here', sheet_name
+        say(f'report: no video: {writer.error}; the rest of the report is written')
+        return snapshots, None, f'not written: {writer.error}', sheet_name
     source = ('the recorded /snakes/debug_image' if recorded_debug else
-              'drawn from the recorded camera frames and snakes as the tracker draws its debug '
-              'image (/snakes/debug_image itself was not recorded)')
-    return snapshots, 'debug.mp4', f'{writer.frames} frames at {fps:g} fps, {source}', sheet_name
+              f'drawn from the recorded camera frames ({data.camera_topic}) and snakes as the '
+              'tracker draws its debug image (/snakes/debug_image itself was not recorded)')
+    return (snapshots, writer.path.name,
+            f'{writer.frames} frames at {fps:g} fps, {writer.encoder.codec} '
+            f'({writer.encoder.name}), {source}', sheet_name)
 
 
 def write_scenario_report(bag: Path, out_dir: Path | None = None,
@@ -137,6 +148,7 @@ def write_scenario_report(bag: Path, out_dir: Path | None = None,
     out_dir.mkdir(parents=True, exist_ok=True)
     data = load_run(bag)
     figures, details = compute(data, threshold)
+    figures['load'] = read_load(bag)  # what the machine was doing meanwhile
     name = data.scenario or (bag.parent.name if bag.name == 'bag' else bag.name)
     origin = data.start_ns() or 0
     end = max([*data.states.log_ns, *(t for t, _ in data.phases),
@@ -165,7 +177,8 @@ def write_scenario_report(bag: Path, out_dir: Path | None = None,
         final_reason = data.supervisor[-1][3].get('reason', '') or data.supervisor[-1][2]
     meta = {'bag': os.path.relpath(bag, out_dir), 'duration_s': (end - origin) / 1e9,
             'messages': sum(data.counts.values()), 'seed': data.seed,
-            'final_reason': final_reason, 'notes': data.notes}
+            'final_reason': final_reason, 'notes': data.notes,
+            'camera_topic': data.camera_topic, 'camera_frames': len(data.image_stamps)}
     text = scenario_markdown(name, figures, details, meta, pictures, snapshots, video_file,
                              video_note)
     (out_dir / 'report.md').write_text(text)
@@ -200,6 +213,7 @@ def write_reports(bags: Sequence[Path], out_dir: Path | None = None,
             os.path.commonpath([str(p.parent.parent) for _, p in links]))
         target.mkdir(parents=True, exist_ok=True)
         combined = combine(runs)
+        combined['load'] = combine_loads([figures['load'] for _, figures, _ in runs])
         (target / 'figures.json').write_text(json.dumps(_jsonable(combined), indent=2) + '\n')
         (target / 'report.md').write_text(summary_markdown(
             combined, [(n, os.path.relpath(p, target)) for n, p in links]))
@@ -216,7 +230,7 @@ def _summary_line(name: str, figures: dict) -> str:
     return (f'report: {name}: {"success" if figures["success"] else "FAILED"}; IoU ≥ {worst_iou}, '
             f'boundary ≤ {worst_px} px, contact delay {figures["contact_delay_frames"]} frames, '
             f'{figures["fps"]} fps, {figures["dropped_frames"]} dropped, latency median '
-            f'{latency["median"]} ms p95 {latency["p95"]} ms')
+            f'{latency["median"]} ms p95 {latency["p95"]} ms, load {short(figures.get("load"))}')
 
 
 def parser() -> argparse.ArgumentParser:
@@ -227,7 +241,8 @@ def parser() -> argparse.ArgumentParser:
                         'BAG-report/; with several bags, where the joint report goes)')
     p.add_argument('--threshold', type=float, default=CONTACT_THRESHOLD_PX,
                    help='contact distance in px (default 1.0, the supervisor\'s)')
-    p.add_argument('--no-video', action='store_true', help='write no debug.mp4 (faster)')
+    p.add_argument('--no-video', action='store_true',
+                   help='write no debug.mp4 (faster)')
     return p
 
 

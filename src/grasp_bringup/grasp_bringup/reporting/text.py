@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from grasp_bringup.reporting.machine_load import describe, short
+
 # The targets of issue 8 (what the report must show on the build machine).
 TARGET_BOUNDARY_PX = 1.0
 TARGET_IOU = 0.90
@@ -87,6 +89,9 @@ def scenario_markdown(name: str, figures: dict, details: dict, meta: dict,
     outcome = 'success' if figures['success'] else 'FAILED'
     lines.append(f'- result: **{outcome}**, the supervisor ended `{figures["final_phase"]}`'
                  + (f': {meta["final_reason"]}' if meta.get('final_reason') else ''))
+    if meta.get('camera_topic'):
+        lines.append(f'- camera frames: `{meta["camera_topic"]}` ({meta["camera_frames"]})')
+    lines.append(f'- {describe(figures.get("load"))}')
     lines += ['', '## Targets', '', *targets_table(figures), '']
     lines += ['## Phases', '', '| phase | ok | seconds | attempts | entered | how it ended |',
               '|---|---|---|---|---|---|']
@@ -128,7 +133,8 @@ def scenario_markdown(name: str, figures: dict, details: dict, meta: dict,
               f'{_fmt(rate["dropped_frames"])}',
               f'- end-to-end latency, image stamp to valve command, {source}: median '
               f'{_fmt(latency["command"]["median"])} ms, p95 {_fmt(latency["command"]["p95"])} ms '
-              f'({latency["command"]["samples"]} commands)', '',
+              f'({latency["command"]["samples"]} commands)',
+              f'- under this {describe(figures.get("load"))}', '',
               '| stage (recorder receipt − image stamp) | median ms | p95 ms | messages |',
               '|---|---|---|---|']
     for stage, label in (('recorder', 'ground truth (the recorder\'s own delay)'),
@@ -166,6 +172,9 @@ def summary_markdown(combined: dict, scenarios: Sequence[tuple[str, str]]) -> st
                      for name, f in combined['scenarios'].items())
     lines = ['# Demo report', '',
              f'Result: **{"success" if combined["success"] else "FAILED"}** ({ends})',
+             '', f'- {describe(combined.get("load"))}'
+             + (' (the first scenario\'s start, the last one\'s end; each scenario\'s in the '
+                'table below)' if combined.get('load') else ''),
              '', '## Targets (all scenarios together)', '', *targets_table(combined), '',
              '## Figures per scenario', '', *figures_table(combined), '',
              '## Reports', '']
@@ -177,7 +186,8 @@ def figures_table(combined: dict) -> list[str]:
     """One row per scenario: phases, tracking, contact delay, rate, latency."""
     lines = ['| scenario | result | phases: seconds (attempts) | IoU mean (worst object) | '
              'boundary px mean (worst object) | contact delay (frames) | fps | dropped | '
-             'latency median / p95 ms |', '|---|---|---|---|---|---|---|---|---|']
+             'latency median / p95 ms | load, 1 min: start → end |',
+             '|---|---|---|---|---|---|---|---|---|---|']
     for name, f in combined['scenarios'].items():
         phases = ', '.join(f'{p["name"]} {p["seconds"]:.1f} s'
                            + (f' ({p["attempts"]})' if p['attempts'] > 1 else '')
@@ -190,5 +200,6 @@ def figures_table(combined: dict) -> list[str]:
                      f'{_fmt(min(ious) if ious else None, 3)} | '
                      f'{_fmt(max(errors) if errors else None, 3)} | {cell(delays or "n/a")} | '
                      f'{_fmt(f["fps"])} | {_fmt(f["dropped_frames"])} | '
-                     f'{_fmt(f["latency_ms"]["median"])} / {_fmt(f["latency_ms"]["p95"])} |')
+                     f'{_fmt(f["latency_ms"]["median"])} / {_fmt(f["latency_ms"]["p95"])} | '
+                     f'{short(f.get("load"))} |')
     return lines

@@ -1,0 +1,128 @@
+"""The choices of a graph, one table for both ways of starting it (no ROS here).
+
+``demo`` turns each choice into an option (``--record-raw``, ``--compression lz4`` ...) and
+``launch/demo.launch.py`` into a launch argument (``record_raw:=true``, ``compression:=lz4``
+...), with the same default. The table exists because the two drifted apart: the launch file
+started the recorder without ``--compression`` (zstd, bag_record's default then) while the
+demo passed lz4, and the launched graph dropped 6 to 52 frames a run where the demo's
+dropped none.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+COMPRESSIONS = ('lz4', 'zstd', 'none')
+TRUE_WORDS = ('1', 'true', 'yes', 'on')
+FALSE_WORDS = ('0', 'false', 'no', 'off', '')
+
+
+class OptionError(ValueError):
+    """A choice with a value the graph cannot take (one clear message)."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One choice: the launch argument ``name``, the demo option ``--name`` (``_`` → ``-``)."""
+
+    name: str
+    default: str  # as text, the way a launch argument carries it
+    description: str
+    values: tuple[str, ...] = ()  # the allowed values; () = a number or a flag
+    flag: bool = False  # yes/no: ``--name`` for the demo, ``name:=true`` for launch
+
+    @property
+    def option(self) -> str:
+        return '--' + self.name.replace('_', '-')
+
+
+CHOICES: tuple[Choice, ...] = (
+    Choice('compression', 'lz4',
+           "the bag's MCAP chunk compression: lz4 takes about a third less of the recorder's "
+           'CPU than zstd for a larger bag, which keeps the loop at 30 Hz on a 2-core machine',
+           COMPRESSIONS),
+    Choice('recorder_nice', '0',
+           'run bag_record this much nicer (lower CPU priority, 0-19) than the loop'),
+    Choice('record_raw', 'false',
+           "record the camera's raw frames (/camera/image_raw, 900 KB each) instead of its "
+           'JPEG stream (/camera/image_raw/compressed, about 25 KB)', flag=True),
+    Choice('record_debug_image', 'false',
+           'also publish and record /snakes/debug_image live (costs the loop frames on a '
+           'small machine; the report draws the same picture from the bag)', flag=True),
+)
+
+
+@dataclass(frozen=True)
+class GraphOptions:
+    """The choices, parsed: what :func:`grasp_bringup.plan.build_plan` takes."""
+
+    compression: str
+    recorder_nice: int
+    record_raw: bool
+    record_debug_image: bool
+
+
+def _flag(choice: Choice, text: str) -> bool:
+    word = text.strip().lower()
+    if word in TRUE_WORDS:
+        return True
+    if word in FALSE_WORDS:
+        return False
+    raise OptionError(f'{choice.name}: {text!r} is not true or false')
+
+
+def _niceness(choice: Choice, text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise OptionError(f'{choice.name}: {text!r} is not a whole number') from None
+    if not 0 <= value <= 19:
+        raise OptionError(f'{choice.name}: {value} is outside 0-19')
+    return value
+
+
+def parse_options(values: Mapping[str, str] | None = None) -> GraphOptions:
+    """The options of ``values`` (text by choice name; a missing one takes its default)."""
+    values = values or {}
+    unknown = set(values) - {c.name for c in CHOICES}
+    if unknown:
+        raise OptionError(f'unknown choice {", ".join(sorted(unknown))}: the choices are '
+                          f'{", ".join(c.name for c in CHOICES)}')
+    parsed: dict[str, object] = {}
+    for choice in CHOICES:
+        text = str(values.get(choice.name, choice.default))
+        if choice.flag:
+            parsed[choice.name] = _flag(choice, text)
+        elif choice.values:
+            if text not in choice.values:
+                raise OptionError(f'{choice.name}: {text!r} is not one of '
+                                  f'{", ".join(choice.values)}')
+            parsed[choice.name] = text
+        else:
+            parsed[choice.name] = _niceness(choice, text)
+    return GraphOptions(**parsed)  # type: ignore[arg-type]
+
+
+DEFAULTS = parse_options()
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The choices as the demo's options, with the defaults of the table."""
+    for choice in CHOICES:
+        if choice.flag:
+            if _flag(choice, choice.default):
+                raise OptionError(f'{choice.name}: a flag that is on by default cannot be an '
+                                  'option that turns it on')
+            parser.add_argument(choice.option, dest=choice.name, action='store_true',
+                                help=choice.description)
+        else:
+            parser.add_argument(choice.option, dest=choice.name, default=choice.default,
+                                choices=choice.values or None,
+                                help=f'{choice.description} (default {choice.default})')
+
+
+def from_arguments(args: argparse.Namespace) -> GraphOptions:
+    """The options the demo's command line chose."""
+    return parse_options({c.name: str(getattr(args, c.name)) for c in CHOICES})
