@@ -40,8 +40,9 @@ class Choice:
 
 CHOICES: tuple[Choice, ...] = (
     Choice('compression', 'lz4',
-           "the bag's MCAP chunk compression: lz4 takes about a third less of the recorder's "
-           'CPU than zstd for a larger bag, which keeps the loop at 30 Hz on a 2-core machine',
+           "the bag's MCAP chunk compression: lz4 takes less of the recorder's CPU than zstd "
+           '(18-19 against 22-25 per cent of a core with the JPEG camera, 32 against 42 '
+           'with raw frames) for a somewhat larger bag',
            COMPRESSIONS),
     Choice('recorder_nice', '0',
            'run bag_record this much nicer (lower CPU priority, 0-19) than the loop'),
