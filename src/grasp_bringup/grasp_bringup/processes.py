@@ -27,8 +27,9 @@ class ProcessGroup:
         self.env = dict(os.environ if env is None else env)
         self.children: list[ChildProcess] = []
 
-    def start(self, name: str, command: Sequence[str | Path], niceness: int = 0) -> ChildProcess:
-        child = ChildProcess(name, command, self.log_dir / f'{name}.log', self.env, niceness)
+    def start(self, name: str, command: Sequence[str | Path]) -> ChildProcess:
+        """Start ``command`` (the plan's command line: ``nice`` in front where it asks)."""
+        child = ChildProcess(name, command, self.log_dir / f'{name}.log', self.env)
         self.children.append(child)
         return child
 

@@ -233,10 +233,6 @@ def _add(data: RunData, topic: str, msgtype: str, log_ns: int, message) -> None:
                 data.camera.append({v.key: v.value for v in status.values})
 
 
-def image_topics(data: RunData) -> list[str]:
-    return [t for t, m in data.topics.items() if m in IMAGE_TYPES]
-
-
 def _rgb(message, msgtype: str) -> np.ndarray:
     if msgtype == 'sensor_msgs/msg/CompressedImage':
         return compressed_to_rgb(message.format, message.data.tobytes())
