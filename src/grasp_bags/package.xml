@@ -10,6 +10,7 @@
   <exec_depend>grasp_common</exec_depend>
   <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>

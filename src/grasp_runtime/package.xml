@@ -12,6 +12,7 @@
   <exec_depend>grasp_common</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>std_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -130,12 +130,19 @@ def test_driver_and_fake_board_processes_end_to_end_with_a_replug(
     _drive(publisher, command, lambda: states.messages[-1].effort[5] > 55_000.0)
     assert driver.stop() == 0
     assert 'shutdown: board vented' in driver.output()
+    assert ROSOUT_AFTER_SHUTDOWN not in driver.output()
 
 
-@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
+ROSOUT_AFTER_SHUTDOWN = 'Failed to publish log message to rosout'
+
+
+@pytest.mark.parametrize('how', ['SIGTERM', 'SIGINT', 'SIGINT twice', 'SIGINT repeatedly'])
 def test_a_signal_vents_the_board_before_the_process_exits(
-    pty_board, node_processes, ros_graph, sig
+    pty_board, node_processes, ros_graph, how
 ):
+    """Also when more signals follow during the shutdown (ros2 launch without a terminal
+    forwards Ctrl-C, so every node gets SIGINT twice): they used to interrupt the vent with a
+    KeyboardInterrupt (exit -2). And its log lines go out while the context is valid."""
     board = pty_board()
     driver = node_processes.start(
         'fma_gripper_driver', 'driver', parameters={'backend': 'serial', 'port': board.port}
@@ -145,13 +152,23 @@ def test_a_signal_vents_the_board_before_the_process_exits(
     core = board.emulator.core
     _drive(publisher, _command('finger1_a', 80_000.0), lambda: core.setpoints[0] == 80_000.0)
     vents = core.vent_commands
-    os.kill(driver.pid, sig)
-    assert driver.process.wait(timeout=10.0) == 0
+    if how == 'SIGINT repeatedly':
+        code, sent = driver.signal_until_exit(signal.SIGINT)
+        assert sent >= 2
+    else:
+        os.kill(driver.pid, signal.SIGTERM if how == 'SIGTERM' else signal.SIGINT)
+        if how == 'SIGINT twice':
+            time.sleep(0.01)
+            os.kill(driver.pid, signal.SIGINT)
+        code = driver.process.wait(timeout=10.0)
+    output = driver.output()
+    assert code == 0, output
     # right after the exit: the board got a VENT from the driver, not from its own watchdog
     assert isinstance(board.emulator.received[-1], Vent)
     assert core.vent_commands == vents + 1
     assert core.vented and not core.watchdog_tripped
-    assert 'shutdown: board vented' in driver.output()
+    assert 'shutdown: board vented' in output
+    assert ROSOUT_AFTER_SHUTDOWN not in output and 'Traceback' not in output
 
 
 def test_a_killed_driver_is_caught_by_the_board_watchdog(pty_board, node_processes, ros_graph):
@@ -172,6 +189,22 @@ def test_a_killed_driver_is_caught_by_the_board_watchdog(pty_board, node_process
     assert core.watchdog_tripped and core.vented
     assert core.vent_commands == vents  # nobody sent a VENT: the board did it alone
     assert isinstance(board.emulator.received[0], InfoRequest)
+
+
+def test_fake_board_stops_cleanly_however_many_signals_come(board_process):
+    """SIGINT after SIGINT while it stops (ros2 launch forwards Ctrl-C): it used to die of one
+    that came while the interpreter exited (exit -2)."""
+    board = board_process()
+    assert board.read_line().startswith('/dev/pts/')
+    deadline = time.monotonic() + 15.0
+    sent = 0
+    while board.process.poll() is None and time.monotonic() < deadline:
+        os.killpg(board.process.pid, signal.SIGINT)
+        sent += 1
+        time.sleep(0.005)
+    assert board.process.wait(timeout=5.0) == 0
+    assert sent >= 2
+    assert 'fake_valve_board: stopped;' in board.log_path.read_text()
 
 
 def test_a_wrong_parameter_stops_the_driver_with_one_clear_error(node_processes):

@@ -1,16 +1,18 @@
 """bag_record: record topics into a rosbag2 MCAP directory, without ros2cli.
 
     bag_record TOPIC... -o DIR [--all] [--wait 10] [--max-duration S] [--max-messages N]
-               [--compression zstd|lz4|none] [--split-size MB] [--overwrite] [--ros-args ...]
+               [--compression lz4|zstd|none] [--split-size MB] [--overwrite] [--ros-args ...]
+    bag_record --repair DIR
 
 Types come from the graph: each topic is recorded once a publisher of it is seen, with a
 QoS that matches its publishers (best effort if one is, transient-local if all are), as raw
 CDR (no deserialisation). DIR gets ``metadata.yaml`` version 9 with the offered QoS
 profiles and ``DIR_0.mcap`` ... with ``ros2msg`` schemas, as ``ros2 bag record`` writes.
-SIGINT or SIGTERM closes the bag cleanly; chunks are flushed every ``--flush-interval``
-seconds, so even a recorder killed outright leaves the MCAP files of what came before
-(readable by bag_play and track_bag, or ``ros2 bag reindex``). Exit status: 0 recorded,
-2 bad arguments or nothing to record.
+SIGINT or SIGTERM closes the bag cleanly, and more of them while it closes are ignored;
+chunks are flushed every ``--flush-interval`` seconds, so even a recorder killed outright
+leaves the MCAP files of what came before (readable by bag_play and track_bag), and
+``bag_record --repair DIR`` completes such a bag. Exit status: 0 recorded, 2 bad arguments
+or nothing to record.
 """
 
 from __future__ import annotations
@@ -20,16 +22,15 @@ from pathlib import Path
 import sys
 import time
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from grasp_bags.message_types import UnknownMessageTypeError, message_class
 from grasp_bags.qos import describe, subscription_qos
 from grasp_bags.rclpy_qos import to_bag_qos, to_rclpy_qos
 from grasp_bags.records import BagError
-from grasp_bags.writer import COMPRESSIONS, BagWriter
-from grasp_runtime import stopped_by_signal
+from grasp_bags.writer import COMPRESSIONS, RECORDING_COMPRESSION, BagWriter
+from grasp_runtime import ros_process, spin_until_stopped
 from grasp_runtime.cli_args import non_negative_number, positive_number, split_ros_args
 
 # Recorded by --all only when named: they are about the graph, not the experiment.
@@ -165,8 +166,9 @@ def parser() -> argparse.ArgumentParser:
                    help='stop this many seconds after the first message (0: until stopped)')
     p.add_argument('--max-messages', type=int, default=0,
                    help='stop after this many messages in all (0: until stopped)')
-    p.add_argument('--compression', choices=COMPRESSIONS, default='zstd',
-                   help='MCAP chunk compression (default zstd)')
+    p.add_argument('--compression', choices=COMPRESSIONS, default=RECORDING_COMPRESSION,
+                   help=f'MCAP chunk compression (default {RECORDING_COMPRESSION}: a third '
+                        "less of the recorder's CPU than zstd for a 1.5 times larger bag)")
     p.add_argument('--chunk-size', type=_megabytes, default=1 << 20,
                    help='MCAP chunk size in MB (default 1)')
     p.add_argument('--split-size', dest='split_bytes', type=_megabytes, default=0,
@@ -189,22 +191,21 @@ def main(args: list[str] | None = None) -> int:
     if options.output.exists() and not options.overwrite:
         log(f'error: {options.output} exists already (use --overwrite to replace it)')
         return 2
-    rclpy.init(args=ros_args)
-    node = BagRecorder(options)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    status = 2
-    try:
-        while rclpy.ok() and not node.finished:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException, RuntimeError) as error:
-        if not stopped_by_signal(error):
-            raise
-    finally:
-        status = node.close()
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    with ros_process(ros_args) as stop:
+        node = BagRecorder(options)
+        executor = SingleThreadedExecutor()
+        try:
+            executor.add_node(node)
+            spin_until_stopped(executor, stop, until=lambda: node.finished)
+        finally:
+            # A signal here is only recorded: the bag is always closed completely.
+            if stop.requested:
+                log(f'{stop.signal_name}: closing {options.output}')
+            status = node.close()
+            if stop.count > 1:
+                log(f'ignored {stop.count - 1} more stop signals while stopping')
+            executor.shutdown(timeout_sec=1.0)
+            node.destroy_node()
     return status
 
 

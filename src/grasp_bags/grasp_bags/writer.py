@@ -29,6 +29,10 @@ from grasp_bags.qos import default_qos, qos_to_dict
 from grasp_bags.records import BagError, normalise_topic, normalise_type
 
 COMPRESSIONS = ('none', 'zstd', 'lz4')
+# What recordings are compressed with: bag_record's default, and so the demo's and the launch
+# file's. lz4 costs the recorder a third less CPU than zstd for a bag about 1.5 times larger,
+# which keeps the loop at 30 Hz on a 2-core machine (tools writing result bags keep zstd).
+RECORDING_COMPRESSION = 'lz4'
 
 
 def _compression_type(name: str):

@@ -7,6 +7,7 @@ SIGINT, SIGTERM and SIGKILL; bad bags.
 
 from __future__ import annotations
 
+import itertools
 import os
 from pathlib import Path
 import signal
@@ -15,12 +16,15 @@ import time
 
 import cv2
 from geometry_msgs.msg import PolygonStamped
+from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 import numpy as np
 import pytest
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.interfaces import QosDurability, QosReliability
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64, String
 import yaml
@@ -90,6 +94,15 @@ def wait_exit(process, timeout: float = 30.0) -> int:
 def run(package: str, executable: str, *args, timeout: float = 60.0):
     command = [str(installed_executable(package, executable)), *map(str, args)]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+
+def chunk_compressions(bag: Path) -> set[str]:
+    """The chunk compressions of a bag's MCAP file, from its summary section."""
+    (storage,) = bag.glob('*.mcap')
+    with open(storage, 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None and summary.chunk_indexes
+    return {chunk.compression for chunk in summary.chunk_indexes}
 
 
 def metadata(path: Path) -> dict:
@@ -190,6 +203,81 @@ def test_play_loops_with_the_recorded_qos_until_stopped(node_processes, ros_grap
     assert player.stop() == 0
     output = player.output()
     assert 'bag_play: published' in output and 'Traceback' not in output
+
+
+CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def clock_ns(message) -> int:
+    return message.clock.sec * 10**9 + message.clock.nanosec
+
+
+def write_timed_bag(path: Path, seconds: float, hz: float = 10.0) -> Path:
+    """A bag of /arm/z_command at ``hz`` for ``seconds`` of bag time from T0."""
+    with BagWriter(path) as bag:
+        for index in range(int(seconds * hz) + 1):
+            bag.write('/arm/z_command', 'std_msgs/msg/Float64', T0 + round(index * 1e9 / hz),
+                      serialize_message(Float64(data=float(index))))
+    return path
+
+
+@pytest.mark.parametrize(('rate', 'offset'), [(1.0, 0.0), (2.5, 1.0)])
+def test_play_clock_runs_on_the_bags_time_scaled_by_the_rate(
+        node_processes, ros_graph, tmp_path, rate, offset):
+    """--clock: what a graph with use_sim_time runs on, as with ros2 bag play --clock."""
+    bag = write_timed_bag(tmp_path / 'bag', seconds=4.0)
+    ticks: list[tuple[int, int]] = []  # (clock, receipt on the monotonic clock), ns
+
+    def heard(message) -> None:
+        ticks.append((clock_ns(message), time.monotonic_ns()))
+    ros_graph.helper.create_subscription(Clock, '/clock', heard, CLOCK_QOS)
+    commands = ros_graph.record(Float64, '/arm/z_command', RELIABLE_10)
+    player = node_processes.start('grasp_bags', 'bag_play', bag, '--clock', '--rate', rate,
+                                  '--start-offset', offset, '--wait-for-subscribers', 1)
+    assert wait_exit(player) == 0, player.output()
+    played = commands.wait_for(len(range(int(offset * 10), 41)), timeout=10.0)
+    assert played[0].data == offset * 10  # the first message after the offset
+    wall_s = (4.0 - offset) / rate
+    assert len(ticks) >= 0.6 * 40 * wall_s  # 40 Hz by default (best effort, on loopback)
+    clocks = [c for c, _ in ticks]
+    assert clocks == sorted(clocks)  # one pass: it never goes back
+    assert T0 + offset * 1e9 <= clocks[0] <= T0 + offset * 1e9 + 0.1e9 * rate
+    assert clocks[-1] <= T0 + 4 * 10**9
+    # bag time advances at the rate: compare each tick with the first one
+    (c0, r0), (c1, r1) = ticks[0], ticks[-1]
+    assert (c1 - c0) == pytest.approx(rate * (r1 - r0), rel=0.15)
+    assert 'published /clock' in player.output()
+
+
+def test_play_clock_starts_again_with_each_loop(node_processes, ros_graph, tmp_path):
+    bag = write_timed_bag(tmp_path / 'bag', seconds=1.0)
+    clocks: list[int] = []
+    ros_graph.helper.create_subscription(Clock, '/clock', lambda m: clocks.append(clock_ns(m)),
+                                         CLOCK_QOS)
+    player = node_processes.start('grasp_bags', 'bag_play', bag, '--clock', '100', '--loop',
+                                  '--rate', 2, '--delay', 0.5)
+    deadline = time.monotonic() + 20.0
+    while sum(b < a for a, b in itertools.pairwise(clocks)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert player.stop() == 0
+    jumps = [i + 1 for i, (a, b) in enumerate(itertools.pairwise(clocks)) if b < a]
+    assert len(jumps) >= 2, clocks[:5]
+    for jump in jumps:  # each pass starts at the bag's start, after its end
+        assert clocks[jump] < T0 + 0.1 * 10**9 and clocks[jump - 1] > T0 + 0.8 * 10**9
+    one_pass = clocks[jumps[0]:jumps[1]]
+    assert len(one_pass) >= 0.6 * 100 * 0.5  # 100 Hz for half a wall second
+
+
+def test_play_stopped_by_signal_after_signal_exits_0_with_its_summary(
+        node_processes, ros_graph, tmp_path):
+    bag = write_timed_bag(tmp_path / 'bag', seconds=30.0)
+    commands = ros_graph.record(Float64, '/arm/z_command', RELIABLE_10)
+    player = node_processes.start('grasp_bags', 'bag_play', bag, '--clock', '--delay', 0.5)
+    commands.wait_for(3, timeout=20.0)
+    code, sent = player.signal_until_exit(signal.SIGINT)
+    output = player.output()
+    assert code == 0, output
+    assert sent >= 2 and 'bag_play: published' in output and 'Traceback' not in output
 
 
 def write_mixed_mcap(path: Path, cut: bool = False) -> Path:
@@ -296,6 +384,60 @@ def test_record_matches_each_publishers_qos_and_closes_on_a_signal(
         == ['before the recorder']
     assert len(list(reader.messages(['/sensor']))) >= 15  # best effort, on loopback
     assert 'recording /sensor (sensor_msgs/msg/JointState, best_effort' in recorder.output()
+
+
+def test_record_closes_its_bag_completely_while_signals_keep_coming(
+        node_processes, ros_graph, tmp_path):
+    """A second Ctrl-C used to interrupt the recorder in its last compression (inside
+    zstandard), and the bag had no metadata.yaml. Here SIGINT comes every 5 ms until it has
+    exited, while it compresses one large zstd chunk."""
+    frames, width, height = 30, 640, 480
+    camera = ros_graph.publisher(Image, '/camera/image_raw', QoSProfile(
+        depth=frames, reliability=ReliabilityPolicy.RELIABLE))
+    recording = tmp_path / 'recording'
+    recorder = node_processes.start('grasp_bags', 'bag_record', '/camera/image_raw', '-o',
+                                    recording, '--compression', 'zstd', '--chunk-size', 64,
+                                    '--flush-interval', 600)
+    recorder.wait_for_output('recording /camera/image_raw', timeout=15.0)
+    ros_graph.wait_for_subscribers(camera)
+    noise = np.random.default_rng(1).integers(0, 64, (height, width, 3), dtype=np.uint8)
+    for index in range(frames):
+        pixels = cv2.resize(scene(index % FRAMES), (width, height)) + noise
+        camera.publish(stamped(Image(height=height, width=width, encoding='rgb8',
+                                     step=width * 3, data=pixels.tobytes()), index))
+        time.sleep(0.05)
+    assert camera.wait_for_all_acked(Duration(seconds=10.0))
+    time.sleep(1.0)  # taken by the recorder's executor
+    code, _ = recorder.signal_until_exit(signal.SIGINT)
+    output = recorder.output()
+    assert code == 0, output
+    assert 'Traceback' not in output and f'wrote {recording}: {frames} messages' in output
+    assert 'SIGINT: closing' in output
+    ignored = int(output.split('ignored ')[1].split()[0])
+    assert ignored >= 2  # signals did come while it closed
+    assert metadata(recording)['/camera/image_raw']['message_count'] == frames
+    stamps = [deserialize_message(m.data, Image).header.stamp.sec
+              for m in BagReader(recording).messages()]
+    assert len(stamps) == frames
+    assert chunk_compressions(recording) == {'zstd'}  # with its summary: closed completely
+
+
+def test_record_compresses_with_lz4_by_default_as_the_demo_does(
+        node_processes, ros_graph, tmp_path):
+    normal = ros_graph.publisher(Float64, '/normal', RELIABLE_10)
+    recording = tmp_path / 'recording'
+    recorder = node_processes.start('grasp_bags', 'bag_record', '/normal', '-o', recording,
+                                    '--max-messages', 5)
+    recorder.wait_for_output('recording /normal', timeout=15.0)
+    ros_graph.wait_for_subscribers(normal)
+    for index in range(5):
+        normal.publish(Float64(data=float(index)))
+        time.sleep(0.02)
+    assert wait_exit(recorder) == 0, recorder.output()
+    assert len(list(BagReader(recording).messages())) == 5
+    assert chunk_compressions(recording) == {'lz4'}
+    help_text = run('grasp_bags', 'bag_record', '--help').stdout
+    assert 'default lz4' in help_text
 
 
 def test_record_without_any_publisher_is_one_error_and_no_bag(tmp_path):

@@ -23,6 +23,7 @@ import signal
 import sys
 import time
 
+from grasp_bags.writer import COMPRESSIONS, RECORDING_COMPRESSION
 from grasp_bringup.plan import (
     STOP_STAGES,
     TERMINAL_PHASES,
@@ -98,10 +99,10 @@ def parser() -> argparse.ArgumentParser:
                         'small machine; the report draws the same picture from the bag)')
     p.add_argument('--recorder-nice', type=int, default=0,
                    help='run bag_record this much nicer (lower CPU priority) than the loop')
-    p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='lz4',
-                   help="the bag's MCAP chunk compression (default lz4: a third less of the "
-                        "recorder's CPU than zstd for a 1.5 times larger bag, which keeps the "
-                        'loop at 30 Hz on a 2-core machine)')
+    p.add_argument('--compression', choices=COMPRESSIONS, default=RECORDING_COMPRESSION,
+                   help=f"the bag's MCAP chunk compression (default {RECORDING_COMPRESSION}, "
+                        "bag_record's: a third less of the recorder's CPU than zstd for a 1.5 "
+                        'times larger bag, which keeps the loop at 30 Hz on a 2-core machine)')
     p.add_argument('--no-report', action='store_true', help='record only, write no report')
     p.add_argument('--no-video', action='store_true', help='a report without debug.mp4 (faster)')
     p.add_argument('--linger', type=float, default=1.0,
@@ -278,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     say.open(run_dir / 'demo.log')
     outcomes: list[dict] = []
     status = 1
-    with StopRequest() as stop:
+    # Once interrupted, later signals are ignored to the exit (no report is written then).
+    with StopRequest(keep_after_stop=True) as stop:
         try:
             _run_scenarios(args, scenarios, share_of, run_dir, stop, outcomes)
             stop.raise_if_requested()

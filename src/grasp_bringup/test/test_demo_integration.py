@@ -85,11 +85,10 @@ def test_demo_runs_touch_then_grasp_extract_to_done(tmp_path):
             assert (run_dir / scenario / picture).stat().st_size > 0, picture
         outcome = assert_nothing_left(run_dir, scenario)
         assert outcome['phase'] == 'done' and not outcome['problems']
-        # every process ended on SIGINT or SIGTERM, none had to be killed (an rclpy node
-        # may exit with 1 when the signal catches it taking a message: that is its own)
+        # every process ended cleanly on SIGINT, none had to be killed (a node used to
+        # exit with 1 when the signal caught it taking a message)
         assert set(outcome['exit_codes']) == set(outcome['pids'])
-        assert all(code in (0, 1) for code in outcome['exit_codes'].values()), outcome
-        assert outcome['exit_codes']['bag_record'] == 0
+        assert all(code == 0 for code in outcome['exit_codes'].values()), outcome
     assert 'demo: success' in result.stdout
 
 
@@ -106,7 +105,8 @@ def test_slip_succeeds_through_a_retry(tmp_path):
     assert_nothing_left(run_dir, 'slip')
 
 
-def test_ctrl_c_stops_the_demo_and_everything_it_started(tmp_path):
+@pytest.mark.parametrize('presses', ['once', 'repeatedly'])
+def test_ctrl_c_stops_the_demo_and_everything_it_started(tmp_path, presses):
     demo = subprocess.Popen([installed_executable('grasp_bringup', 'demo'), '--scenario',
                              'touch', '--output', str(tmp_path / 'runs')],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -120,6 +120,11 @@ def test_ctrl_c_stops_the_demo_and_everything_it_started(tmp_path):
                 break
         assert any(' calibrate' in line for line in seen), ''.join(seen)
         os.killpg(demo.pid, signal.SIGINT)
+        if presses == 'repeatedly':  # an impatient user: Ctrl-C all through the shutdown
+            deadline = time.monotonic() + 60
+            while demo.poll() is None and time.monotonic() < deadline:
+                os.killpg(demo.pid, signal.SIGINT)
+                time.sleep(0.01)
         rest, _ = demo.communicate(timeout=60)
     finally:
         if demo.poll() is None:
@@ -130,6 +135,7 @@ def test_ctrl_c_stops_the_demo_and_everything_it_started(tmp_path):
     run_dir = (tmp_path / 'runs' / 'latest').resolve()
     outcome = assert_nothing_left(run_dir, 'touch')
     assert outcome['phase'] not in ('done', 'failed')
+    assert all(code == 0 for code in outcome['exit_codes'].values()), outcome['exit_codes']
     assert not (run_dir / 'touch' / 'report.md').exists()  # an interrupted run: no report
 
 

@@ -116,3 +116,13 @@ def test_command_line_parameters_are_yaml_values():
     assert args == ['--ros-args', '--params-file', '/x/a.yaml', '-p', 'seed:=3',
                     '-p', 'autostart:=true', '-p', 'objects:=[a, b]', '-p', 'r:=[1, 2.5]']
     assert ros_arguments() == []
+
+
+def test_the_demo_and_bag_record_compress_recordings_alike():
+    """One default for both (and so for the launch file, which passes bag_record's): lz4."""
+    from grasp_bags import bag_record
+    from grasp_bringup import demo
+
+    demo_default = demo.parser().parse_args([]).compression
+    recorder_default = bag_record.parser().parse_args(['/t', '-o', 'bag']).compression
+    assert demo_default == recorder_default == 'lz4'

@@ -7,6 +7,11 @@ turns it into ``RuntimeError: Unable to convert call argument '0' to Python obje
 CI: the demo, stopped by Ctrl-C, ended with that traceback and exit 1 instead of 130). So a
 process that owns its context (``SignalHandlerOptions.NO``) and its loop records the signal
 in the handler and looks at it between spins, where stopping is safe.
+
+The same holds for every signal after the first: ``ros2 launch`` without a terminal forwards
+SIGINT, so Ctrl-C reaches each node twice, and the second one used to land in
+``destroy_node`` (the driver's vent) or in the recorder's last compression. Later signals
+are counted and otherwise ignored: the process is already stopping.
 """
 
 from __future__ import annotations
@@ -28,16 +33,27 @@ class StopRequest:
     """While entered, SIGINT and SIGTERM set :attr:`signal_name` instead of raising.
 
     ``with StopRequest() as stop: while ...: executor.spin_once(0.1); stop.raise_if_requested()``
-    The handlers in place before are restored on exit. A second signal changes nothing: the
-    first one is what the process is already acting on.
+    The handlers in place before are restored on exit. A second signal changes nothing but
+    :attr:`count`: the first one is what the process is already acting on.
+
+    ``keep_after_stop=True`` (a process's ``main()``): once a stop was requested, SIGINT and
+    SIGTERM are ignored (``SIG_IGN``) after the block instead of restored, until the process
+    has exited. Not the recording handler: Python's finalisation resets a Python handler to
+    the operating system's default (the process dies of the signal, exit -2) but leaves
+    ``SIG_IGN`` in place, and a Python process takes tens of milliseconds to finalise.
     """
 
-    def __init__(self, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)):
+    def __init__(self, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM),
+                 *, keep_after_stop: bool = False) -> None:
         self.signals = signals
+        self.keep_after_stop = keep_after_stop
         self.signal_name: str | None = None
+        self.count = 0  # stop signals received in all, the first one included
         self._previous: dict[signal.Signals, _Handler] = {}
 
     def _record(self, signum: int, frame: FrameType | None) -> None:
+        # Runs between two bytecodes of whatever the main thread does: only assignments.
+        self.count += 1
         if self.signal_name is None:
             self.signal_name = signal.Signals(signum).name
 
@@ -55,7 +71,8 @@ class StopRequest:
             self._previous[sig] = signal.signal(sig, self._record)
         return self
 
-    def __exit__(self, *exc_info) -> None:
+    def __exit__(self, *exc_info: object) -> None:
+        ignore = self.keep_after_stop and self.requested
         for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
+            signal.signal(sig, signal.SIG_IGN if ignore else handler)
         self._previous.clear()

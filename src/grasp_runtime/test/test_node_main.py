@@ -1,65 +1,137 @@
-"""run_node: every way a spin can end, with rclpy's process-wide functions replaced.
+"""run_node: how a node process stops, with rclpy's process-wide functions replaced.
 
-What matters is the clean-up order and which endings are clean stops; DDS is not needed for
-that (each package's tests stop its installed executables with real signals).
+What matters is that rclpy gets no signal handlers, that a stop signal ends the spin between
+two callbacks and a second one changes nothing, and the clean-up order (node destroyed while
+the context is valid, then the context shut down); DDS is not needed for that. Each package's
+tests stop its installed executables with real signals.
 """
 
 from __future__ import annotations
 
+import os
+import signal
+
 import pytest
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 
 from grasp_runtime import node_main, run_node
 
 
 class FakeNode:
-    def __init__(self, log: list[str]) -> None:
+    def __init__(self, log: list[str], on_destroy=None) -> None:
         self.log = log
+        self.on_destroy = on_destroy
 
     def destroy_node(self) -> None:
+        if self.on_destroy is not None:
+            self.on_destroy()
         self.log.append('destroy')
 
 
 @pytest.fixture
-def fake_rclpy(monkeypatch):
-    """rclpy.init/spin/ok/try_shutdown recorded; ``state['spin']`` says how spin ends."""
+def signals_back():
+    """The test's process gets its SIGINT and SIGTERM handlers back, whatever run_node did."""
+    before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for sig, handler in before.items():
+        signal.signal(sig, handler)
+
+
+@pytest.fixture
+def fake_rclpy(monkeypatch, signals_back):
+    """rclpy.init/try_shutdown and the executor recorded; ``state['spin']`` is called on each
+    spin_once (it may raise, send a signal, or shut the context down)."""
     log: list[str] = []
-    state = {'spin': None, 'ok': False}
+    state = {'spin': None, 'ok': True, 'spins': 0}
 
-    def spin(node):
-        log.append('spin')
-        if state['spin'] is not None:
-            raise state['spin']
+    class FakeContext:
+        def ok(self) -> bool:
+            return state['ok']
 
-    monkeypatch.setattr(node_main.rclpy, 'init', lambda args=None: log.append(f'init {args}'))
-    monkeypatch.setattr(node_main.rclpy, 'spin', spin)
-    monkeypatch.setattr(node_main.rclpy, 'ok', lambda: state['ok'])
+    class FakeExecutor:
+        context = FakeContext()
+
+        def add_node(self, node) -> None:
+            log.append('add')
+
+        def spin_once(self, timeout_sec=None) -> None:
+            assert timeout_sec is not None and 0 < timeout_sec <= 0.5  # stops are looked at
+            state['spins'] += 1
+            if state['spin'] is not None:
+                state['spin']()
+
+        def shutdown(self, timeout_sec=None) -> None:
+            log.append('executor shutdown')
+
+    def init(args=None, signal_handler_options=None) -> None:
+        log.append(f'init {args} {signal_handler_options}')
+
+    monkeypatch.setattr(node_main.rclpy, 'init', init)
     monkeypatch.setattr(node_main.rclpy, 'try_shutdown', lambda: log.append('shutdown'))
+    monkeypatch.setattr(node_main, 'SingleThreadedExecutor', FakeExecutor)
     return log, state
 
 
-@pytest.mark.parametrize('ending', [None, KeyboardInterrupt(), ExternalShutdownException()])
-def test_a_normal_stop_destroys_the_node_then_shuts_down(fake_rclpy, ending):
-    log, state = fake_rclpy
-    state['spin'] = ending
-    run_node(lambda: FakeNode(log), ['prog', '--ros-args'])
-    assert log == ["init ['prog', '--ros-args']", 'spin', 'destroy', 'shutdown']
+def _after(count: int, action):
+    calls = {'n': 0}
+
+    def spin() -> None:
+        calls['n'] += 1
+        if calls['n'] == count:
+            action()
+    return spin
 
 
-def test_an_rcl_error_of_a_context_already_shut_down_is_a_clean_stop(fake_rclpy):
-    # the SIGTERM race: the context is gone (rclpy.ok() is False) when spin raises RCLError
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_the_spin_and_a_second_one_during_the_clean_up_changes_nothing(
+        fake_rclpy, sig):
     log, state = fake_rclpy
-    state['spin'], state['ok'] = RuntimeError('context is not valid'), False
+    state['spin'] = _after(3, lambda: os.kill(os.getpid(), sig))
+    # a second signal while the node is destroyed: with rclpy's handlers a KeyboardInterrupt
+    run_node(lambda: FakeNode(log, on_destroy=lambda: os.kill(os.getpid(), signal.SIGINT)),
+             ['prog', '--ros-args'])
+    assert log == [f"init ['prog', '--ros-args'] {SignalHandlerOptions.NO}", 'add',
+                   'executor shutdown', 'destroy', 'shutdown']
+    assert state['spins'] == 3
+    # stopping for good: further signals are ignored until the process has exited
+    assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN
+    os.kill(os.getpid(), signal.SIGINT)
+
+
+def test_a_context_shut_down_elsewhere_ends_the_spin_cleanly(fake_rclpy):
+    log, state = fake_rclpy
+
+    def shut_down() -> None:
+        state['ok'] = False
+    state['spin'] = _after(2, shut_down)
     run_node(lambda: FakeNode(log))
-    assert log[-2:] == ['destroy', 'shutdown']
+    assert log[-3:] == ['executor shutdown', 'destroy', 'shutdown']
+    assert state['spins'] == 2
 
 
-def test_a_runtime_error_of_a_live_context_is_raised_after_the_clean_up(fake_rclpy):
+def test_an_external_shutdown_exception_is_a_clean_stop(fake_rclpy):
     log, state = fake_rclpy
-    state['spin'], state['ok'] = RuntimeError('a real bug'), True
+
+    def shut_down() -> None:
+        raise ExternalShutdownException()
+    state['spin'] = shut_down
+    run_node(lambda: FakeNode(log))
+    assert log[-3:] == ['executor shutdown', 'destroy', 'shutdown']
+
+
+def test_a_real_error_is_raised_after_the_clean_up_and_the_handlers_are_restored(fake_rclpy):
+    log, state = fake_rclpy
+    before = signal.getsignal(signal.SIGINT)
+
+    def bug() -> None:
+        raise RuntimeError('a real bug')
+    state['spin'] = bug
     with pytest.raises(RuntimeError, match='a real bug'):
         run_node(lambda: FakeNode(log))
-    assert log[-2:] == ['destroy', 'shutdown']
+    assert log[-3:] == ['executor shutdown', 'destroy', 'shutdown']
+    assert signal.getsignal(signal.SIGINT) is before  # no stop was asked for
 
 
 def test_a_node_that_cannot_be_made_still_shuts_rclpy_down(fake_rclpy):
@@ -70,17 +142,4 @@ def test_a_node_that_cannot_be_made_still_shuts_rclpy_down(fake_rclpy):
 
     with pytest.raises(ValueError, match='bad parameter'):
         run_node(broken)
-    assert log == ['init None', 'shutdown']  # no spin, nothing to destroy
-
-
-@pytest.mark.parametrize(('error', 'context_ok', 'is_stop'), [
-    (KeyboardInterrupt(), True, True),
-    (ExternalShutdownException(), True, True),
-    # pybind11's wrapping of a KeyboardInterrupt raised inside take_message's conversion
-    (RuntimeError("Unable to convert call argument '0' to Python object"), False, True),
-    (RuntimeError('a real bug'), True, False),
-    (ValueError('bad'), False, False),
-])
-def test_stopped_by_signal_tells_a_stop_from_a_bug(monkeypatch, error, context_ok, is_stop):
-    monkeypatch.setattr(node_main.rclpy, 'ok', lambda: context_ok)
-    assert node_main.stopped_by_signal(error) is is_stop
+    assert log == [f'init None {SignalHandlerOptions.NO}', 'shutdown']  # nothing to destroy

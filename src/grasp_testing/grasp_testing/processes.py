@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 import os
 from pathlib import Path
+import signal
+import subprocess
 import time
 from typing import Any
 
@@ -84,6 +86,28 @@ class NodeProcess(ChildProcess):
     def stop(self, sigint_timeout: float = 5.0, sigterm_timeout: float = 3.0) -> int:
         """Stop the process and everything it started; return its exit code."""
         return super().stop(sigint_timeout, sigterm_timeout)
+
+    def signal_until_exit(self, sig: signal.Signals = signal.SIGINT, interval: float = 0.005,
+                          timeout: float = 20.0) -> tuple[int, int]:
+        """Send ``sig`` to the process group every ``interval`` seconds until it exits.
+
+        What a process that is shutting down gets from ``ros2 launch`` forwarding Ctrl-C, or
+        from an impatient user: a signal at every moment of its shutdown. Returns (exit code,
+        signals sent); raises TimeoutError (with the output) if it is still running.
+        """
+        deadline = time.monotonic() + timeout
+        sent = 0
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                return self.process.returncode, sent
+            self.signal_group(sig)
+            sent += 1
+            try:
+                return self.process.wait(timeout=interval), sent
+            except subprocess.TimeoutExpired:
+                continue
+        raise TimeoutError(f'{self.name} still running after {sent} {sig.name} in {timeout} s;'
+                           f' output:\n{self.output()[-4000:]}')
 
 
 class NodeProcesses:

@@ -97,8 +97,58 @@ def test_installed_talker_publishes_with_its_parameters(node_processes, ros_grap
     messages = heard.wait_for(3, timeout=20.0)
     assert all(m.data.startswith('from-process ') for m in messages)
     code = talker.stop()
-    assert code in (0, -signal.SIGINT)
+    assert code == 0, talker.output()
     assert not _alive(talker.pid)
+
+
+@pytest.mark.parametrize('how', ['twice', 'repeatedly', 'SIGTERM then SIGINT'])
+def test_a_node_stopping_survives_more_signals_and_exits_0(node_processes, ros_graph, how):
+    """ros2 launch without a terminal forwards Ctrl-C: every node gets SIGINT twice. The
+    second one used to raise KeyboardInterrupt in destroy_node (exit -2)."""
+    heard = ros_graph.record(String, 'chatter')
+    talker = node_processes.start('grasp_testing', 'talker', parameters={'rate_hz': 200.0})
+    heard.wait_for(3, timeout=20.0)
+    if how == 'repeatedly':
+        code, sent = talker.signal_until_exit(signal.SIGINT)
+        assert sent >= 2
+    else:
+        first, second = ((signal.SIGTERM, signal.SIGINT) if how.startswith('SIGTERM')
+                         else (signal.SIGINT, signal.SIGINT))
+        talker.signal_group(first)
+        time.sleep(0.01)
+        talker.signal_group(second)
+        code = talker.process.wait(timeout=10.0)
+    output = talker.output()
+    assert code == 0, output
+    assert 'Traceback' not in output and 'KeyboardInterrupt' not in output
+
+
+def test_one_sigint_while_messages_pour_in_is_a_clean_stop(node_processes, ros_graph):
+    """One Ctrl-C could land inside a message conversion in take_message, which pybind11
+    reports as RuntimeError (the supervisor exited 1, one launch shutdown in three)."""
+    heard = ros_graph.record(String, 'output')
+    publisher = ros_graph.publisher(String, 'input')
+    text = 'x' * 1_000_000  # the echo spends its time taking (in C++) such messages
+    for attempt in range(3):
+        echo = node_processes.start('grasp_testing', 'echo')
+        ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+        count = len(heard.messages)
+        deadline = time.monotonic() + 10.0
+        while len(heard.messages) < count + 50 and time.monotonic() < deadline:
+            for _ in range(20):
+                publisher.publish(String(data=text))
+            time.sleep(0.002)
+        assert len(heard.messages) >= count + 50, 'the echo did not echo'
+        for _ in range(100):  # keep it busy taking messages while the signal arrives
+            publisher.publish(String(data=text))
+        echo.signal_group(signal.SIGINT)
+        for _ in range(200):
+            publisher.publish(String(data=text))
+        code = echo.process.wait(timeout=10.0)
+        assert code == 0, f'attempt {attempt}: exit {code}\n{echo.output()}'
+        gone = time.monotonic() + 10.0  # the next attempt waits for a new echo
+        while ros_graph.helper.count_subscribers('/input') and time.monotonic() < gone:
+            time.sleep(0.05)
 
 
 def test_stop_escalates_to_kill_for_a_process_that_ignores_signals(node_processes, ros_graph):

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-import signal
 import sys
 import threading
 import time
@@ -35,6 +34,7 @@ from fma_gripper_driver.emulator.fake_board import (
 from fma_gripper_driver.emulator.runners import CanBoardServer, PtyBoardServer
 from fma_gripper_driver.pneumatics import PneumaticConfig
 from grasp_common.chambers import CHAMBER_NAMES
+from grasp_runtime.stop_request import StopRequest
 
 
 def _probability(text: str) -> float:
@@ -192,6 +192,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = build_parser().parse_args(
         strip_ros_arguments(sys.argv[1:] if argv is None else argv)
     )
+    # SIGINT/SIGTERM end the run (from here on, so also one that comes while the board
+    # starts); more of them while it stops are ignored (ros2 launch forwards Ctrl-C, so it
+    # comes twice), also while the interpreter exits.
+    with StopRequest(keep_after_stop=True) as stop:
+        return _run(arguments, stop)
+
+
+def _run(arguments: argparse.Namespace, stop: StopRequest) -> int:
     config = BoardConfig(
         pneumatics=PneumaticConfig(
             time_constant_s=arguments.time_constant,
@@ -251,13 +259,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 1
 
     controller = Controller(emulator, server)
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: object) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
     threading.Thread(target=controller.read_stdin, name='stdin', daemon=True).start()
 
     start = time.monotonic()
@@ -270,13 +271,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         schedule.append((arguments.disconnect_after, f'disconnect {arguments.disconnect_for}'))
     schedule.sort()
     try:
-        while not stop.is_set() and not controller.quit.is_set():
+        while not stop.requested and not controller.quit.is_set():
             elapsed = time.monotonic() - start
             while schedule and schedule[0][0] <= elapsed:
                 controller.apply(schedule.pop(0)[1])
             if arguments.duration is not None and elapsed >= arguments.duration:
                 break
-            stop.wait(0.02)
+            controller.quit.wait(0.02)
     finally:
         server.stop()
         controller.say(f'stopped; {controller.status()}')
