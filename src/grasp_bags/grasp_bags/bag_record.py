@@ -29,6 +29,7 @@ from grasp_bags.message_types import UnknownMessageTypeError, message_class
 from grasp_bags.qos import describe, subscription_qos
 from grasp_bags.rclpy_qos import to_bag_qos, to_rclpy_qos
 from grasp_bags.records import BagError
+from grasp_bags.repair import RepairError, repair_bag
 from grasp_bags.writer import COMPRESSIONS, RECORDING_COMPRESSION, BagWriter
 from grasp_runtime import ros_process, spin_until_stopped
 from grasp_runtime.cli_args import non_negative_number, positive_number, split_ros_args
@@ -157,7 +158,11 @@ def _megabytes(text: str) -> int:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='bag_record', description=__doc__.split('\n\n')[0])
     p.add_argument('topics', nargs='*', help='topics to record')
-    p.add_argument('--output', '-o', type=Path, required=True, help='bag directory to write')
+    p.add_argument('--output', '-o', type=Path, help='bag directory to write (required)')
+    p.add_argument('--repair', type=Path, metavar='DIR',
+                   help='instead of recording: complete the bag DIR that a recorder killed '
+                        'outright (or a cut-off copy) left without metadata.yaml or without '
+                        'the end of its MCAP files; exit 0 when DIR is complete now')
     p.add_argument('--all', '-a', action='store_true',
                    help='record every topic that appears (except /rosout, /parameter_events)')
     p.add_argument('--wait', type=non_negative_number, default=10.0,
@@ -179,9 +184,40 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def repair(path: Path) -> int:
+    """``--repair DIR``: 0 complete now (repaired or already), 1 writing failed (the bag is
+    as it was), 2 nothing that can be repaired there."""
+    try:
+        result = repair_bag(path, say=log)
+    except RepairError as error:
+        log(f'error: {error}')
+        return 2
+    except OSError as error:
+        log(f'error: repairing {path} failed, nothing of it was replaced: {error}')
+        return 1
+    for note in result.notes:
+        log(f'note: {note}')
+    if result.changed:
+        lost = [f for f in result.files if f.kept_original]
+        print(f'bag_record: repaired {path}: {result.messages} messages'
+              + (f' (the cut-off originals are kept: {", ".join(f.kept_original for f in lost)}'
+                 '; delete them once the bag is checked)' if lost else ''), flush=True)
+    else:
+        print(f'bag_record: {path} is complete already: nothing to repair', flush=True)
+    return 0
+
+
 def main(args: list[str] | None = None) -> int:
     own, ros_args = split_ros_args(list(args if args is not None else sys.argv))
     options = parser().parse_args(own)
+    if options.repair is not None:
+        if options.topics or options.all or options.output is not None:
+            log('error: --repair DIR takes no topics, --all or --output')
+            return 2
+        return repair(options.repair)
+    if options.output is None:
+        log('error: the bag directory to write is missing: -o DIR')
+        return 2
     if not options.topics and not options.all:
         log('error: name the topics to record, or give --all')
         return 2

@@ -19,6 +19,7 @@ import tempfile
 from rosbags.rosbag2 import Reader as Rosbag2Reader
 import yaml
 
+from grasp_bags.mcap_scan import MAGIC, McapScan, NotMcapError
 from grasp_bags.qos import recorded_qos
 from grasp_bags.records import (
     STORAGE_SUFFIXES,
@@ -29,15 +30,13 @@ from grasp_bags.records import (
     normalise_type,
 )
 
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-
 
 def _natural_key(path: Path) -> list:
     """bag_2.mcap before bag_10.mcap, as rosbag2 numbers split files."""
     return [int(part) if part.isdigit() else part for part in re.split(r'(\d+)', path.name)]
 
 
-def _storage_files(directory: Path) -> list[Path]:
+def storage_files(directory: Path) -> list[Path]:
     files = [p for p in directory.iterdir() if p.is_file() and p.suffix in STORAGE_SUFFIXES]
     return sorted(files, key=_natural_key)
 
@@ -75,7 +74,7 @@ class BagReader:
                 self.topics = self._read_metadata()
                 return
             except BagError as error:
-                files = _storage_files(self.path)
+                files = storage_files(self.path)
                 if not files:
                     raise
                 # Metadata this reader cannot use: the storage files still hold the messages.
@@ -84,8 +83,8 @@ class BagReader:
                 self._files = files
         elif self.path.is_file() and self.path.suffix in STORAGE_SUFFIXES:
             self._files = [self.path]
-        elif self.path.is_dir() and _storage_files(self.path):
-            self._files = _storage_files(self.path)
+        elif self.path.is_dir() and storage_files(self.path):
+            self._files = storage_files(self.path)
             self.notes.append(f'{self.path}: no metadata.yaml; reading '
                               + ', '.join(f.name for f in self._files))
         else:
@@ -201,7 +200,7 @@ class BagReader:
 
         summary = None
         with open(file, 'rb') as stream:
-            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            if stream.read(len(MAGIC)) != MAGIC:
                 raise BagError(f'{file}: not an MCAP file (no MCAP magic at its start)')
             stream.seek(0)
             with contextlib.suppress(Exception):  # a truncated file has no readable summary
@@ -219,21 +218,17 @@ class BagReader:
         return [TopicInfo(t, m, c, q) for (t, m), (c, q) in counts.items()]
 
     def _stream_file(self, file: Path):
-        """Messages of one MCAP file front to back, stopping quietly where it is cut off."""
-        from mcap.reader import NonSeekingReader
-
-        with open(file, 'rb') as stream:
-            messages = NonSeekingReader(stream).iter_messages(log_time_order=False)
-            while True:
-                try:
-                    yield next(messages)
-                except StopIteration:
-                    return
-                except Exception as error:  # the rest of the file is unreadable
-                    note = f'{file.name}: cut off: {error or type(error).__name__}'
-                    if note not in self.warnings:
-                        self.warnings.append(note)
-                    return
+        """Messages of one MCAP file front to back, up to where it is cut off (the complete
+        messages of a chunk cut part-way included; :mod:`grasp_bags.mcap_scan`)."""
+        scan = McapScan(file)
+        try:
+            yield from scan.messages()
+        except NotMcapError as error:
+            raise BagError(str(error)) from None
+        if scan.end.cut:
+            note = f'{file.name}: {scan.end.reason} at byte {scan.end.offset}'
+            if note not in self.warnings:
+                self.warnings.append(note)
 
     # -- messages -----------------------------------------------------------------------
 

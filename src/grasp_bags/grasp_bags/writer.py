@@ -25,6 +25,7 @@ from rosbags.interfaces import Qos
 import yaml
 
 from grasp_bags.definitions import message_definition, type_hash
+from grasp_bags.metadata import FileEntry, TopicEntry, bag_metadata
 from grasp_bags.qos import default_qos, qos_to_dict
 from grasp_bags.records import BagError, normalise_topic, normalise_type
 
@@ -188,36 +189,9 @@ class BagWriter:
     def metadata(self) -> dict:
         """``metadata.yaml`` (version 9) of what has been written."""
         files = [f for f in self._files if f.count or f is self._files[0]]
-        starts = [f.start for f in files if f.start is not None]
-        ends = [f.end for f in files if f.end is not None]
-        start = min(starts) if starts else 0
-        return {'rosbag2_bagfile_information': {
-            'version': 9,
-            'storage_identifier': 'mcap',
-            'duration': {'nanoseconds': (max(ends) - start) if ends else 0},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': sum(f.count for f in files),
-            'topics_with_message_count': [
-                {'topic_metadata': {
-                    'name': t.topic, 'type': t.msgtype, 'serialization_format': 'cdr',
-                    'offered_qos_profiles': [qos_to_dict(q) for q in t.offered_qos],
-                    'type_description_hash': type_hash(t.msgtype),
-                 }, 'message_count': t.count}
-                for t in self._topics.values()
-            ],
-            'compression_format': '',
-            'compression_mode': '',
-            'relative_file_paths': [f.path.name for f in files],
-            'files': [
-                {'path': f.path.name,
-                 'starting_time': {'nanoseconds_since_epoch': f.start or 0},
-                 'duration': {'nanoseconds': _span(f.start, f.end)},
-                 'message_count': f.count}
-                for f in files
-            ],
-            'custom_data': {},
-            'ros_distro': 'jazzy',
-        }}
+        return bag_metadata(
+            [TopicEntry(t.topic, t.msgtype, t.offered_qos, t.count) for t in self._topics.values()],
+            [FileEntry(f.path.name, f.count, f.start, f.end) for f in files])
 
     def close(self) -> None:
         """Finish every storage file, write ``metadata.yaml``, move the bag into place."""
@@ -255,7 +229,3 @@ class BagWriter:
         else:
             self.abort()
 
-
-def _span(start: int | None, end: int | None) -> int:
-    """Nanoseconds from the first to the last message of a file (0 when it has none)."""
-    return end - start if start is not None and end is not None else 0

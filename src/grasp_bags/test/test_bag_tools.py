@@ -484,3 +484,58 @@ def test_a_killed_recording_keeps_its_messages_and_plays(node_processes, ros_gra
     assert wait_exit(player) in (0, 1), player.output()  # 1: its last chunk was cut off
     assert 'no metadata.yaml' in player.output()
     assert len(replay.wait_for(len(kept), timeout=15.0)) >= len(kept)
+
+    # one command makes it a complete bag: metadata.yaml and MCAP files with their summary
+    repaired = run('grasp_bags', 'bag_record', '--repair', recording)
+    assert repaired.returncode == 0, repaired.stderr
+    assert f'repaired {recording}: {len(kept)} messages' in repaired.stdout
+    assert 'metadata.yaml: written' in repaired.stderr
+    topic = metadata(recording)['/camera/image_raw']
+    assert topic['message_count'] == len(kept)
+    assert topic['topic_metadata']['type'] == 'sensor_msgs/msg/Image'
+    (offered,) = topic['topic_metadata']['offered_qos_profiles']  # the publisher's
+    assert offered['reliability'] == 'reliable'  # (discovery does not tell the depth)
+    assert chunk_compressions(recording) == {'lz4'}  # bag_record's default, kept
+    after = BagReader(recording)
+    assert after.notes == [] and after.warnings == []
+    assert [deserialize_message(m.data, Image).header.stamp for m in after.messages()] == \
+        [m.header.stamp for m in kept]
+    again = run('grasp_bags', 'bag_record', '--repair', recording)
+    assert again.returncode == 0 and 'complete already' in again.stdout
+    replay_count = len(replay.messages)
+    player = node_processes.start('grasp_bags', 'bag_play', recording, '--rate', 4,
+                                  '--wait-for-subscribers', 1)
+    assert wait_exit(player) == 0, player.output()
+    assert 'note' not in player.output() and 'warning' not in player.output()
+    assert len(replay.wait_for(replay_count + len(kept), timeout=15.0)) >= \
+        replay_count + len(kept)
+
+
+def test_repair_of_a_cut_off_copy_and_what_it_refuses(tmp_path):
+    source = write_camera_bag(tmp_path / 'source', frames=20)
+    copy = tmp_path / 'copy'
+    copy.mkdir()
+    (storage,) = source.glob('*.mcap')
+    with open(storage, 'rb') as stream:  # the copy ends half-way into the last chunk
+        last = make_reader(stream).get_summary().chunk_indexes[-1]
+    size = last.chunk_start_offset + last.chunk_length // 2
+    (copy / 'copy_0.mcap').write_bytes(storage.read_bytes()[:size])
+    repaired = run('grasp_bags', 'bag_record', '--repair', copy)
+    assert repaired.returncode == 0, repaired.stderr
+    assert 'copy_0.mcap: cut off' in repaired.stderr
+    assert 'the cut-off originals are kept: copy_0.mcap.orig' in repaired.stdout
+    assert (copy / 'copy_0.mcap.orig').stat().st_size == size
+    count = metadata(copy)['/camera/image_raw']['message_count']
+    assert 0 < count < 20
+    assert len(list(BagReader(copy).messages(['/camera/image_raw']))) == count
+
+    garbage = tmp_path / 'garbage'
+    garbage.mkdir()
+    (garbage / 'garbage_0.mcap').write_bytes(b'not a bag' * 10)
+    for bad, message in (([tmp_path / 'missing'], 'no such bag'),
+                         ([garbage], 'not an MCAP file'),
+                         ([copy, '/topic'], 'takes no topics'),
+                         ([copy, '-o', tmp_path / 'x'], 'takes no topics')):
+        refused = run('grasp_bags', 'bag_record', '--repair', *bad)
+        assert refused.returncode == 2 and message in refused.stderr, refused.stderr
+        assert 'Traceback' not in refused.stderr

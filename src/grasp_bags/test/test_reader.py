@@ -404,6 +404,24 @@ def test_an_mcap_without_any_ros2_channel_is_not_a_ros2_bag(tmp_path):
         BagReader(path)
 
 
+@pytest.mark.parametrize('compression', [CompressionType.ZSTD, CompressionType.LZ4,
+                                         CompressionType.NONE])
+def test_a_cut_inside_a_chunk_keeps_the_complete_messages_before_the_cut(tmp_path, compression):
+    """A recorder killed mid-write, a full disk, a copy cut short: the file ends inside its
+    (here only) chunk. Its compressed frame decompresses from the front, so every message
+    before the cut is still there (mcap's readers lose the whole chunk)."""
+    count = 3000  # about 250 KB: several lz4 and zstd blocks in one 1 MB chunk
+    path = write_mcap(tmp_path / 'one_chunk.mcap', count=count, chunk_size=1 << 20,
+                      compression=compression, summary=False)
+    path.write_bytes(path.read_bytes()[: path.stat().st_size * 7 // 10])
+    reader = BagReader(path)
+    read = efforts(reader)
+    assert count // 4 < len(read) < count
+    assert read == expected(len(read))
+    assert [t.count for t in reader.topics] == [len(read)]
+    assert any('cut off inside a chunk' in w for w in reader.warnings)
+
+
 def test_a_cut_off_file_with_no_complete_chunk_has_no_messages(tmp_path):
     path = write_mcap(tmp_path / 'stub.mcap', chunk_size=1 << 20)
     path.write_bytes(path.read_bytes()[:200])
