@@ -2,9 +2,9 @@
 
 Topics: ``fma/command`` (in), ``fma/state`` and ``/diagnostics`` (out); services ``fma/vent``
 and ``fma/enable``. Every callback is guarded: an exception vents the board and is logged,
-it never reaches the executor. Destroying the node (also after SIGINT/SIGTERM, which rclpy
-turns into a context shutdown) vents and waits for the board's confirmation before the
-process exits.
+it never reaches the executor. Destroying the node (also after SIGINT/SIGTERM, which
+``grasp_runtime.run_node`` turns into the end of the spin, the context still valid) vents and
+waits for the board's confirmation before the process exits.
 """
 
 from __future__ import annotations

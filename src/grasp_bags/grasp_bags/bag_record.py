@@ -12,7 +12,8 @@ SIGINT or SIGTERM closes the bag cleanly, and more of them while it closes are i
 chunks are flushed every ``--flush-interval`` seconds, so even a recorder killed outright
 leaves the MCAP files of what came before (readable by bag_play and track_bag), and
 ``bag_record --repair DIR`` completes such a bag. Exit status: 0 recorded, 2 bad arguments
-or nothing to record.
+or nothing to record; with ``--repair``: 0 complete now, 1 writing failed, 2 nothing that
+can be repaired there.
 """
 
 from __future__ import annotations
@@ -158,7 +159,8 @@ def _megabytes(text: str) -> int:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='bag_record', description=__doc__.split('\n\n')[0])
     p.add_argument('topics', nargs='*', help='topics to record')
-    p.add_argument('--output', '-o', type=Path, help='bag directory to write (required)')
+    p.add_argument('--output', '-o', type=Path,
+                   help='bag directory to write (required, except with --repair)')
     p.add_argument('--repair', type=Path, metavar='DIR',
                    help='instead of recording: complete the bag DIR that a recorder killed '
                         'outright (or a cut-off copy) left without metadata.yaml or without '
@@ -185,15 +187,16 @@ def parser() -> argparse.ArgumentParser:
 
 
 def repair(path: Path) -> int:
-    """``--repair DIR``: 0 complete now (repaired or already), 1 writing failed (the bag is
-    as it was), 2 nothing that can be repaired there."""
+    """``--repair DIR``: 0 complete now (repaired or already), 1 writing failed (the file
+    being repaired was not replaced), 2 nothing that can be repaired there (nothing changed)."""
     try:
         result = repair_bag(path, say=log)
     except RepairError as error:
         log(f'error: {error}')
         return 2
     except OSError as error:
-        log(f'error: repairing {path} failed, nothing of it was replaced: {error}')
+        log(f'error: repairing {path} failed; the file being repaired was not replaced: '
+            f'{error}')
         return 1
     for note in result.notes:
         log(f'note: {note}')

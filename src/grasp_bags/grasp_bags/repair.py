@@ -78,7 +78,8 @@ def repair_bag(path: str | Path, say: Callable[[str], None] = lambda text: None
 
     ``say`` gets a line per step. Raises :class:`RepairError` when there is nothing to
     repair there (no such path, no MCAP files, a file that is not MCAP, no messages at all)
-    and ``OSError`` when writing fails (the originals are then untouched).
+    and ``OSError`` when writing fails (the file being repaired is then untouched; those
+    before it are complete already).
     """
     path = Path(path)
     if not path.exists():
