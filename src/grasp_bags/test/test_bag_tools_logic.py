@@ -6,7 +6,7 @@ import pytest
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 
 from grasp_bags.message_types import UnknownMessageTypeError, message_class
-from grasp_bags.playback import PlaybackClock, PlaybackError, parse_remaps
+from grasp_bags.playback import ClockTicks, PlaybackClock, PlaybackError, parse_remaps
 from grasp_bags.qos import default_qos, describe, publisher_qos, subscription_qos
 from grasp_runtime.cli_args import split_ros_args
 
@@ -44,6 +44,33 @@ def test_restamping_keeps_equal_stamps_equal_and_scales_differences():
     assert clock.restamp(info) == clock.restamp(image)
     assert clock.restamp(later) - clock.restamp(image) == S // 2
     assert clock.restamp(earlier) == 1_700_000_000 * S - S // 4
+
+
+def test_the_replays_clock_is_the_bag_time_reached_scaled_by_the_rate():
+    clock = PlaybackClock(rate=2.0, start_offset_ns=S)
+    assert clock.bag_time(123) is None  # nothing played yet: no time to serve
+    played = [t for t in (100 * S, 101 * S, 101 * S + S // 2) if clock.plays(t)]
+    wall_start = 7 * S
+    due = [clock.due(t, wall_now_ns=wall_start, wall_epoch_ns=0) for t in played]
+    assert clock.bag_time(wall_start) == 101 * S  # the first message after the offset
+    assert clock.bag_time(wall_start + S) == 103 * S  # twice as fast as the wall clock
+    # each message goes out when the clock reaches its log time
+    assert [clock.bag_time(d) for d in due] == played
+
+
+def test_clock_ticks_come_at_their_rate_from_the_start_of_a_pass_and_skip_missed_ones():
+    ticks = ClockTicks(hz=40.0)
+    assert not ticks.due(0)  # not started
+    ticks.start(1_000)
+    period = S // 40
+    assert ticks.due(1_000) and not ticks.due(1_000 + period - 1)
+    assert ticks.due(1_000 + period)
+    assert ticks.due(1_000 + 10 * period + 5)  # busy for a while: one tick, not nine
+    assert not ticks.due(1_000 + 10 * period + 6)
+    assert ticks.next_ns == 1_000 + 11 * period
+    for bad in (0.0, -1.0, float('nan'), float('inf')):
+        with pytest.raises(PlaybackError, match='clock rate'):
+            ClockTicks(hz=bad)
 
 
 @pytest.mark.parametrize('rate', [0.0, -1.0, float('nan'), float('inf')])
