@@ -23,7 +23,8 @@ from typing import BinaryIO
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
-from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Header, Message, Metadata, Schema
+from mcap.stream_reader import breakup_chunk
 
 MAGIC = b'\x89MCAP0\r\n'
 _RECORD_HEAD = struct.Struct('<BQ')
@@ -71,6 +72,7 @@ class McapScan:
     metadata: list[Metadata] = field(default_factory=list)
     attachments: list[Attachment] = field(default_factory=list)
     end: ScanEnd = field(default_factory=ScanEnd)
+    _inner_whole: bool = field(default=False, repr=False)  # the last chunk's records all read
 
     def messages(self) -> Generator[tuple[Schema | None, Channel, Message], None, None]:
         """Every complete message with its channel and schema, in file order."""
@@ -158,20 +160,38 @@ class McapScan:
         uncompressed, compression, start = head
         self.compressions[compression] += 1
         self.largest_chunk = max(self.largest_chunk, uncompressed)
-        records = memoryview(body)[start:]
-        try:
-            data: bytes | memoryview = _decompress_whole(compression, records, uncompressed)
-            error = None
-        except Exception:  # damaged: keep what decompresses before the damage
-            data, error = _decompress(compression, records, whole=True)
+        try:  # the usual case, as fast as mcap's own reader: a chunk that reads whole
+            records = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))))
+        except Exception:  # damaged: keep what decompresses and parses before the damage
+            records = None
+        if records is not None:
+            for record in records:
+                if isinstance(record, Schema):
+                    self.schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    self.channels[record.id] = record
+                elif isinstance(record, Message):
+                    yield self._known(record)
+            return
+        data, error = _decompress(compression, memoryview(body)[start:], whole=True)
         found = 0
         for item in self._inner_records(data):
             found += 1
             yield item
-        if error is not None:
-            raise _DamagedChunkError(
-                f'a chunk does not decompress ({compression}: {error}); '
-                f'{found} complete messages kept from it', found)
+        if error is None and self._inner_whole:
+            return  # mcap's reader refused it, but every record in it reads
+        raise _DamagedChunkError(
+            f'a chunk does not read whole ({compression or "uncompressed"}: '
+            f'{error or "a record inside is cut short"}); {found} complete messages kept '
+            'from it', found)
+
+    def _known(self, message: Message) -> tuple[Schema | None, Channel, Message]:
+        """A message with its channel and schema (the channel must be defined before)."""
+        channel = self.channels.get(message.channel_id)
+        if channel is None:
+            raise ValueError(f'a message of channel {message.channel_id}, which the file '
+                             'has not defined before')
+        return self.schemas.get(channel.schema_id), channel, message
 
     def _partial_chunk(self, body: bytes) -> Iterator[tuple[Schema | None, Channel, Message]]:
         head = self._chunk_head(body)
@@ -188,6 +208,7 @@ class McapScan:
         """The records of a chunk's data; a record cut short ends it."""
         view = memoryview(data)
         at = 0
+        self._inner_whole = False
         while at + _RECORD_HEAD.size <= len(view):
             opcode, length = _RECORD_HEAD.unpack_from(view, at)
             body_at = at + _RECORD_HEAD.size
@@ -198,20 +219,16 @@ class McapScan:
             else:
                 yield from self._inner(opcode, bytes(view[body_at:body_at + length]))
             at = body_at + length
+        self._inner_whole = at == len(view)
 
     def _message(self, view: memoryview, at: int, length: int
                  ) -> tuple[Schema | None, Channel, Message]:
         if length < _MESSAGE_HEAD.size:
             raise ValueError(f'a message record of {length} bytes')
         channel_id, sequence, log_time, publish_time = _MESSAGE_HEAD.unpack_from(view, at)
-        channel = self.channels.get(channel_id)
-        if channel is None:
-            raise ValueError(f'a message of channel {channel_id}, which the file has not '
-                             'defined before')
-        message = Message(channel_id=channel_id, log_time=log_time, publish_time=publish_time,
-                          sequence=sequence,
-                          data=bytes(view[at + _MESSAGE_HEAD.size:at + length]))
-        return self.schemas.get(channel.schema_id), channel, message
+        return self._known(Message(channel_id=channel_id, log_time=log_time,
+                                   publish_time=publish_time, sequence=sequence,
+                                   data=bytes(view[at + _MESSAGE_HEAD.size:at + length])))
 
     def _inner(self, opcode: int, body: bytes) -> Iterator[tuple[Schema | None, Channel,
                                                                 Message]]:
@@ -230,21 +247,6 @@ class _DamagedChunkError(Exception):
     def __init__(self, text: str, salvaged: int) -> None:
         super().__init__(text)
         self.salvaged = salvaged
-
-
-def _decompress_whole(compression: str, data: memoryview, size: int) -> bytes | memoryview:
-    """A complete chunk's records in one go (the usual case); raises if it is damaged."""
-    if compression == '':
-        return data
-    if compression == 'zstd':
-        import zstandard
-
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == 'lz4':
-        import lz4.frame
-
-        return lz4.frame.decompress(data)
-    raise ValueError(f'unknown compression {compression!r}')
 
 
 def _decompress(compression: str, data: bytes | memoryview, whole: bool

@@ -12,6 +12,7 @@ import copy
 from pathlib import Path
 import sqlite3
 
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 import pytest
@@ -420,6 +421,23 @@ def test_a_cut_inside_a_chunk_keeps_the_complete_messages_before_the_cut(tmp_pat
     assert read == expected(len(read))
     assert [t.count for t in reader.topics] == [len(read)]
     assert any('cut off inside a chunk' in w for w in reader.warnings)
+
+
+def test_a_damaged_chunk_part_way_ends_the_file_there_with_a_warning(tmp_path):
+    path = write_mcap(tmp_path / 'damaged.mcap', count=COUNT, chunk_size=256,
+                      compression=CompressionType.LZ4)
+    with open(path, 'rb') as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    assert len(chunks) >= 4
+    damaged = bytearray(path.read_bytes())
+    third = chunks[2]  # garble the compressed records of the third chunk, keep its length
+    end = third.chunk_start_offset + third.chunk_length
+    damaged[end - third.compressed_size:end] = b'\x00' * third.compressed_size
+    path.write_bytes(bytes(damaged))
+    reader = BagReader(path)
+    read = efforts(reader)
+    assert 0 < len(read) < COUNT and read == expected(len(read))  # the chunks before, in order
+    assert any('does not read whole' in w for w in reader.warnings)
 
 
 def test_a_cut_off_file_with_no_complete_chunk_has_no_messages(tmp_path):
