@@ -2,9 +2,9 @@
 
 Topics: ``fma/command`` (in), ``fma/state`` and ``/diagnostics`` (out); services ``fma/vent``
 and ``fma/enable``. Every callback is guarded: an exception vents the board and is logged,
-it never reaches the executor. Destroying the node (also after SIGINT/SIGTERM, which rclpy
-turns into a context shutdown) vents and waits for the board's confirmation before the
-process exits.
+it never reaches the executor. Destroying the node (also after SIGINT/SIGTERM, which
+``grasp_runtime.run_node`` turns into the end of the spin, the context still valid) vents and
+waits for the board's confirmation before the process exits.
 
 Time: the control loop, ``fma/state`` and ``/diagnostics`` run on a steady-clock timer and
 the core's ``now`` is ``time.monotonic()``, because they serve the physical board (its

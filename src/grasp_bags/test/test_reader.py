@@ -12,6 +12,7 @@ import copy
 from pathlib import Path
 import sqlite3
 
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 import pytest
@@ -402,6 +403,41 @@ def test_an_mcap_without_any_ros2_channel_is_not_a_ros2_bag(tmp_path):
         writer.finish()
     with pytest.raises(BagError, match=r'not a ROS 2 bag.*/pose'):
         BagReader(path)
+
+
+@pytest.mark.parametrize('compression', [CompressionType.ZSTD, CompressionType.LZ4,
+                                         CompressionType.NONE])
+def test_a_cut_inside_a_chunk_keeps_the_complete_messages_before_the_cut(tmp_path, compression):
+    """A recorder killed mid-write, a full disk, a copy cut short: the file ends inside its
+    (here only) chunk. Its compressed frame decompresses from the front, so every message
+    before the cut is still there (mcap's readers lose the whole chunk)."""
+    count = 3000  # about 250 KB: several lz4 and zstd blocks in one 1 MB chunk
+    path = write_mcap(tmp_path / 'one_chunk.mcap', count=count, chunk_size=1 << 20,
+                      compression=compression, summary=False)
+    path.write_bytes(path.read_bytes()[: path.stat().st_size * 7 // 10])
+    reader = BagReader(path)
+    read = efforts(reader)
+    assert count // 4 < len(read) < count
+    assert read == expected(len(read))
+    assert [t.count for t in reader.topics] == [len(read)]
+    assert any('cut off inside a chunk' in w for w in reader.warnings)
+
+
+def test_a_damaged_chunk_part_way_ends_the_file_there_with_a_warning(tmp_path):
+    path = write_mcap(tmp_path / 'damaged.mcap', count=COUNT, chunk_size=256,
+                      compression=CompressionType.LZ4)
+    with open(path, 'rb') as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    assert len(chunks) >= 4
+    damaged = bytearray(path.read_bytes())
+    third = chunks[2]  # garble the compressed records of the third chunk, keep its length
+    end = third.chunk_start_offset + third.chunk_length
+    damaged[end - third.compressed_size:end] = b'\x00' * third.compressed_size
+    path.write_bytes(bytes(damaged))
+    reader = BagReader(path)
+    read = efforts(reader)
+    assert 0 < len(read) < COUNT and read == expected(len(read))  # the chunks before, in order
+    assert any('does not read whole' in w for w in reader.warnings)
 
 
 def test_a_cut_off_file_with_no_complete_chunk_has_no_messages(tmp_path):

@@ -315,7 +315,8 @@ def main(argv: list[str] | None = None) -> int:
             f'{", ".join(path.name for path, _ in removed)})')
     outcomes: list[dict] = []
     status = 1
-    with StopRequest() as stop:
+    # Once interrupted, later signals are ignored to the exit (no report is written then).
+    with StopRequest(keep_after_stop=True) as stop:
         try:
             _run_scenarios(args, scenarios, share_of, run_dir, stop, outcomes)
             stop.raise_if_requested()

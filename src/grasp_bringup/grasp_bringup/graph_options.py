@@ -14,7 +14,8 @@ import argparse
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-COMPRESSIONS = ('lz4', 'zstd', 'none')
+from grasp_bags.writer import COMPRESSIONS, RECORDING_COMPRESSION
+
 TRUE_WORDS = ('1', 'true', 'yes', 'on')
 FALSE_WORDS = ('0', 'false', 'no', 'off', '')
 
@@ -39,7 +40,7 @@ class Choice:
 
 
 CHOICES: tuple[Choice, ...] = (
-    Choice('compression', 'lz4',
+    Choice('compression', RECORDING_COMPRESSION,
            "the bag's MCAP chunk compression: lz4 takes less of the recorder's CPU than zstd "
            '(18-19 against 22-25 per cent of a core with the JPEG camera, 32 against 42 '
            'with raw frames) for a somewhat larger bag',
