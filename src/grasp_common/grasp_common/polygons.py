@@ -50,11 +50,15 @@ def as_polygon(points: ArrayLike, min_points: int = 3) -> Points:
         raise InvalidPolygonError(f'polygon must be (N, 2) points, got shape {array.shape}')
     if not np.all(np.isfinite(array)):
         raise InvalidPolygonError('polygon has NaN or infinite coordinates')
-    if len(array):
-        array = array[np.any(array != preceding(array), axis=1)]
+    given = len(array)
+    if given:
+        distinct = array[np.any(array != preceding(array), axis=1)]
+        # all points equal: each equals its predecessor, yet one distinct point is left
+        array = distinct if len(distinct) else array[:1]
     if len(array) < min_points:
+        repeats = f' ({given} given, repeats dropped)' if given != len(array) else ''
         raise InvalidPolygonError(
-            f'polygon needs at least {min_points} distinct points, got {len(array)}'
+            f'polygon needs at least {min_points} distinct points, got {len(array)}{repeats}'
         )
     if abs(signed_area(array)) < 1e-6:
         raise InvalidPolygonError('polygon has no area (its points are collinear)')
