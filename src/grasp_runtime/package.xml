@@ -10,6 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>grasp_common</exec_depend>
+  <!-- bounded_polygons: PolygonStamped subscriptions that drop oversize polygons unread -->
+  <exec_depend>geometry_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
