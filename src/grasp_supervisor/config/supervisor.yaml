@@ -30,6 +30,9 @@ supervisor:
     driver_status_prefixes: [driver, fma_gripper_driver]
     # A /diagnostics status with one of these hardware_ids is the driver's
     driver_hardware_ids: [fma_valve_board]
+    # A /snakes/<object> polygon with more points is dropped unread (counted, one warning per
+    # topic per 5 s)
+    max_polygon_points: 2000
     # ---- calibration
     # Pressure of each calibration pulse (Pa)
     calibration.pulse_pa: 30000.0

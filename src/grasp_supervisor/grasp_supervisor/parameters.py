@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from grasp_common.polygon_wire import DEFAULT_MAX_POLYGON_POINTS
 from grasp_runtime.parameter_spec import ParameterSpec, check_values, field_parameter
 from grasp_runtime.parameter_spec import build_config as build_from_values
 from grasp_supervisor.config import SupervisorConfig
@@ -74,6 +75,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('driver_hardware_ids',
                   ['fma_valve_board'],
                   'A /diagnostics status with one of these hardware_ids is the driver\'s'),
+    ParameterSpec('max_polygon_points', DEFAULT_MAX_POLYGON_POINTS,
+                  'A /snakes/<object> polygon with more points is dropped unread (counted, '
+                  'one warning per topic per 5 s)', 3, 1_000_000),
     # calibrate
     _field('calibration.pulse_pa', 'Pressure of each calibration pulse (Pa)', 1.0, 1.0e6),
     _field('calibration.pulse_s', 'Duration of each calibration pulse (s)', 0.01, 60.0),

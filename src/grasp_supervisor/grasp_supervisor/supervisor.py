@@ -11,8 +11,10 @@ Supervisor keeps what the phases share (configuration, health, set-points, arm h
 attempt, stage, transitions), runs the safety checks that hold in every phase and turns the
 state into Commands. It never asks which phase is current: it asks the current phase object.
 
-Safety first: a timeout, a lost snake (tracker status ERROR), a driver fault, a stalled
-camera or an abort all end the run with zero set-points and a vent request.
+Safety first: a timeout, a lost snake (tracker status ERROR), a driver fault, stalled
+vision (no complete frame; the reason names the inputs that went quiet, from
+:class:`~grasp_supervisor.inputs.InputWatch`) or an abort all end the run with zero
+set-points and a vent request.
 """
 
 from __future__ import annotations
@@ -22,8 +24,10 @@ from collections.abc import Mapping
 import numpy as np
 
 from grasp_common.chambers import CHAMBER_INDEX, CHAMBER_NAMES, finger_of
+from grasp_common.stamps import ns_to_sec_nanosec
 from grasp_supervisor.calibration import ChamberChoice
 from grasp_supervisor.config import SupervisorConfig
+from grasp_supervisor.inputs import InputWatch
 from grasp_supervisor.observation import ERROR, OK, WARN, Health, Observation
 from grasp_supervisor.phases import (
     PHASES,
@@ -68,6 +72,8 @@ class Supervisor:
         self._phase_started = 0.0
         self._stage_started = 0.0
         self._last_frame_now: float | None = None
+        self._last_frame_stamp_ns: int | None = None
+        self.inputs = InputWatch()  # the node says when each input was heard
         self._last_step_now: float | None = None
         self._statuses: dict[str, Health] = {}
         self._driver_fault: str | None = None
@@ -136,6 +142,7 @@ class Supervisor:
         self._last_step_now = obs.now
         if self.running:
             self._last_frame_now = obs.now
+            self._last_frame_stamp_ns = obs.stamp_ns
             if not self._check_safety():
                 if self._usable(obs):
                     self.current.step(FrameView(obs), dt)
@@ -263,6 +270,7 @@ class Supervisor:
         self.z_m = 0.0
         self.z_active = False
         self._last_frame_now = self._now
+        self._last_frame_stamp_ns = None
         self._last_distances = {}
         self.choices = {}
         for task, finger, target in self.finger_targets():
@@ -320,11 +328,27 @@ class Supervisor:
             return True
         if (self._last_frame_now is not None
                 and self._now - self._last_frame_now > self.config.vision_timeout_s):
-            self.end(Phase.FAILED, f'{self.phase.value}: no camera frame for '
-                                   f'{self._now - self._last_frame_now:.2f} s '
-                                   f'(vision_timeout_s {self.config.vision_timeout_s})')
+            stall = self._vision_stall(self._last_frame_now)
+            self.end(Phase.FAILED, f'{self.phase.value}: {stall}')
             return True
         return False
+
+    def _vision_stall(self, last_frame_now: float) -> str:
+        """Why no frame completed since ``last_frame_now``: the inputs that went quiet."""
+        ago = self._now - last_frame_now
+        if self._last_frame_stamp_ns is None:
+            last = f'no frame complete since the start {ago:.2f} s ago'
+        else:
+            sec, nanosec = ns_to_sec_nanosec(self._last_frame_stamp_ns)
+            last = f'last frame complete at stamp {sec}.{nanosec:09d}, {ago:.2f} s ago'
+        detail = f'{last}; vision_timeout_s {self.config.vision_timeout_s}'
+        quiet = self.inputs.quiet(last_frame_now, self._now)
+        if quiet:
+            return f'{", ".join(quiet)} ({detail})'
+        if self.inputs.expected:
+            return (f'no complete frame for {ago:.2f} s although {", ".join(self.inputs.expected)} '
+                    f'arrive: their stamps do not match ({detail})')
+        return f'no complete frame for {ago:.2f} s ({detail})'
 
     def _situation(self) -> str:
         distances = ', '.join(f'{k} {v:.1f} px' for k, v in self._last_distances.items())

@@ -23,11 +23,13 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from grasp_common.chambers import CHAMBER_NAMES
+from grasp_common.counted_warnings import CountedWarnings
 from grasp_common.polygons import as_polygon
 from grasp_common.stamps import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
 from grasp_runtime import qos, run_node
+from grasp_runtime.bounded_polygons import BoundedPolygonSubscription
 from grasp_runtime.node_parameters import NodeParameters
-from grasp_supervisor.frames import Frame, FrameAssembler
+from grasp_supervisor.frames import CONTACTS, Frame, FrameAssembler
 from grasp_supervisor.observation import ERROR, Contact, Health, Observation, parse_pair
 from grasp_supervisor.parameters import PARAMETERS, SPECS, build_config, config_errors
 from grasp_supervisor.phases import Command, Phase
@@ -76,11 +78,13 @@ class SupervisorNode(Node):
         self._status_pub = self.create_publisher(DiagnosticArray, 'supervisor/status', 10)
         self._vent_client = self.create_client(Trigger, 'fma/vent')
 
-        self._snake_subs: dict[str, Any] = {}
+        self._snake_subs: dict[str, BoundedPolygonSubscription] = {}
+        self._dropped_polygons = CountedWarnings(period_s=5.0)
         self._assembler = FrameAssembler((), ())
+        self._contacts_sub = self.create_subscription(JointState, 'contacts', self._on_contacts,
+                                                      10)
         self._wire_objects()
         self.create_subscription(DiagnosticArray, 'snakes/status', self._on_snake_status, 10)
-        self.create_subscription(JointState, 'contacts', self._on_contacts, 10)
         self.create_subscription(JointState, 'fma/state', self._on_fma_state, 10)
         self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics, 10)
         self.create_service(Trigger, 'supervisor/start', self._on_start)
@@ -122,16 +126,21 @@ class SupervisorNode(Node):
         config = self.logic.config
         objects = config.objects()
         for name in [n for n in self._snake_subs if n not in objects]:
-            self.destroy_subscription(self._snake_subs.pop(name))
+            self._snake_subs.pop(name).destroy()
         for name in objects:
             if name in self._snake_subs:
                 continue
             try:
-                self._snake_subs[name] = self.create_subscription(
-                    PolygonStamped, f'snakes/{name}', partial(self._on_snake, name), 10)
+                self._snake_subs[name] = BoundedPolygonSubscription(
+                    self, f'snakes/{name}', partial(self._on_snake, name), 10,
+                    max_points=lambda: self._values['max_polygon_points'],
+                    warnings=self._dropped_polygons, on_drop=partial(self._on_dropped, name))
             except Exception as exc:  # an invalid topic name must not crash the node
                 self.get_logger().error(f'cannot subscribe to snakes/{name}: {exc}')
         self._assembler = FrameAssembler(objects, config.pairs())
+        self.logic.inputs.expect(
+            [self._snake_subs[n].topic_name for n in objects if n in self._snake_subs]
+            + ([self._contacts_sub.topic_name] if config.pairs() else []))
 
     def _make_timers(self) -> None:
         for timer in (self._tick_timer, self._status_timer):
@@ -154,19 +163,23 @@ class SupervisorNode(Node):
         else:
             self.get_logger().warning(text, throttle_duration_sec=10.0)
 
+    def _on_dropped(self, name: str, why: str) -> None:
+        """An oversize (or unreadable) polygon, dropped unread: the topic did not go quiet."""
+        self.logic.inputs.refused(self._snake_subs[name].topic_name, self._now(), why)
+
     def _on_snake(self, name: str, msg: PolygonStamped) -> None:
+        topic = self._snake_subs[name].topic_name
         try:
             polygon = as_polygon([(p.x, p.y) for p in msg.polygon.points])
         except ValueError as exc:
+            self.logic.inputs.refused(topic, self._now(), str(exc))
             self._warn_once(f'snake:{name}', f'ignoring snakes/{name}: {exc}')
             return
-        frames = self._assembler.add_snake(name, stamp_to_ns(msg.header.stamp), polygon)
-        for frame in frames:
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        self._heard(name, topic, stamp_ns)
+        for frame in self._assembler.add_snake(name, stamp_ns, polygon):
             self._on_frame(frame)
-        if not frames and self._assembler.stale > 3 * max(1, len(self._assembler.objects)):
-            self._warn_once('stale', f'snakes/{name}: stamps are not advancing '
-                                     f'({self._assembler.stale} messages older than the last '
-                                     'frame); every frame needs the stamp of its image')
+        self._warn_if_stuck(name, f'snakes/{name}')
 
     def _on_contacts(self, msg: JointState) -> None:
         n = len(msg.name)
@@ -184,8 +197,29 @@ class SupervisorNode(Node):
                 continue
             contacts[key] = Contact(float(distance), float(rate) if math.isfinite(rate) else 0.0)
         self._contacts_seen = True
-        for frame in self._assembler.add_contacts(stamp_to_ns(msg.header.stamp), contacts):
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        self._heard(CONTACTS, self._contacts_sub.topic_name, stamp_ns)
+        for frame in self._assembler.add_contacts(stamp_ns, contacts):
             self._on_frame(frame)
+        self._warn_if_stuck(CONTACTS, 'contacts')
+
+    def _heard(self, source: str, topic: str, stamp_ns: int) -> None:
+        """Tell the input watch that ``topic`` delivered (before the frame it may complete):
+        usable unless its stamp does not advance."""
+        newest = self._assembler.newest_stamp(source)
+        if newest is not None and stamp_ns <= newest:
+            self.logic.inputs.refused(topic, self._now(), f'stamp not newer than {newest} ns')
+        else:
+            self.logic.inputs.heard(topic, self._now())
+
+    def _warn_if_stuck(self, source: str, topic: str) -> None:
+        """A source that repeats (or goes back to) old stamps never makes a frame: say so."""
+        run = self._assembler.stale_run(source)
+        if run >= self._assembler.stuck_after:
+            newest = self._assembler.newest_stamp(source)
+            self._warn_once(f'stale:{source}', f'{topic}: stamps are not advancing ({run} '
+                                               f'messages in a row not newer than {newest} ns); '
+                                               'every frame needs the stamp of its image')
 
     def _on_fma_state(self, msg: JointState) -> None:
         if len(msg.effort) != len(msg.name):
@@ -342,11 +376,20 @@ class SupervisorNode(Node):
             name='supervisor',
             message=f'{self.logic.phase.value}: {self.logic.reason}',
             hardware_id='grasp_supervisor',
-            values=[KeyValue(key=k, value=v) for k, v in snapshot.items()],
+            values=[KeyValue(key=k, value=v)
+                    for k, v in {**snapshot, **self._input_counts()}.items()],
         )
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(array)
+
+    def _input_counts(self) -> dict[str, str]:
+        """The node's own counters for /supervisor/status."""
+        return {
+            'frames_assembled': str(self._assembler.released),
+            'late_messages': str(self._assembler.late),
+            'oversize_polygons_dropped': str(sum(s.oversize for s in self._snake_subs.values())),
+        }
 
     def destroy_node(self) -> None:
         """Leave nothing inflated: a supervisor that stops commanding vents first."""

@@ -269,7 +269,67 @@ def test_a_stalled_camera_fails_the_run(world_kit):
     assert sup.tick(last + 0.9) is None  # still within the vision timeout
     command = sup.tick(last + 1.1)
     assert command.phase is Phase.FAILED and command.vent
-    assert 'no camera frame' in command.reason
+    assert 'no complete frame for 1.' in command.reason
+    assert f'last frame complete at stamp {world_kit.STAMP0_NS // 10**9}.' in command.reason
+
+
+def _stalled(world_kit, hear, quiet_after: float = 1.1):
+    """A touch run whose inputs are heard by ``hear(watch, now)`` each frame, then tick."""
+    sup = world_kit.make_supervisor(tasks=['touch'], vision_timeout_s=1.0)
+    sup.inputs.expect(['/snakes/finger1', '/snakes/block', '/contacts'])
+    world = world_kit.touch_world()
+    sup.start(0.0, 0)
+    for _ in range(3):
+        obs = world.observe()
+        for name in sup.inputs.expected:
+            sup.inputs.heard(name, obs.now - 0.001)  # each frame's messages come just before
+        world.apply(sup.step(obs))
+    last = (world.frame - 1) * world_kit.FRAME_S
+    hear(sup.inputs, last)
+    command = sup.tick(last + quiet_after)
+    assert command is not None and command.phase is Phase.FAILED and command.vent
+    return command.reason
+
+
+def test_a_stall_names_the_inputs_that_went_quiet(world_kit):
+    # the tracker died: every snake and (so) the contacts stopped; the camera is not blamed
+    reason = _stalled(world_kit, lambda watch, last: None)
+    assert reason.startswith('touch: no /snakes/finger1 for 1.10 s, no /snakes/block for '
+                             '1.10 s, no /contacts for 1.10 s (last frame complete at stamp ')
+    assert 'camera' not in reason and 'vision_timeout_s 1.0' in reason
+
+    def block_lost(watch, last):  # the tracker lost block without saying so
+        for name in ('/snakes/finger1', '/contacts'):
+            watch.heard(name, last + 0.5)
+    reason = _stalled(world_kit, block_lost)
+    assert reason.startswith('touch: no /snakes/block for 1.10 s (last frame complete')
+
+    def block_oversize(watch, last):
+        watch.heard('/snakes/finger1', last + 0.5)
+        watch.heard('/contacts', last + 0.5)
+        watch.refused('/snakes/block', last + 0.5, '10000 points, more than 2000')
+    reason = _stalled(world_kit, block_oversize)
+    assert 'no usable /snakes/block for 1.10 s (refused: 10000 points, more than 2000)' in reason
+
+
+def test_a_stall_with_every_input_arriving_says_the_stamps_do_not_match(world_kit):
+    def all_arrive(watch, last):
+        for name in watch.expected:
+            watch.heard(name, last + 0.5)
+    reason = _stalled(world_kit, all_arrive)
+    assert ('no complete frame for 1.10 s although /snakes/finger1, /snakes/block, /contacts '
+            'arrive: their stamps do not match') in reason
+
+
+def test_a_stall_before_any_frame_names_what_never_came(world_kit):
+    sup = world_kit.make_supervisor(tasks=['touch'], vision_timeout_s=1.0)
+    sup.inputs.expect(['/snakes/finger1', '/snakes/block'])
+    sup.inputs.heard('/snakes/finger1', 0.5)
+    sup.start(1.0, 0)
+    reason = sup.tick(2.2).reason
+    assert reason == ('touch: no /snakes/finger1 for 1.70 s, no /snakes/block since the '
+                      'supervisor started (no frame complete since the start 1.20 s ago; '
+                      'vision_timeout_s 1.0)')
 
 
 def test_pressure_never_exceeds_the_maximum(world_kit):
