@@ -3,6 +3,7 @@ stale stamps, a stall names the input that went quiet, oversize polygons are dro
 
 from __future__ import annotations
 
+import struct
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -16,7 +17,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from grasp_common.chambers import CHAMBER_NAMES
-from grasp_common.stamps import stamp_to_ns
+from grasp_common.stamps import ns_to_sec_nanosec, stamp_to_ns
 from grasp_runtime.qos import LATCHED as PHASE_QOS
 from grasp_supervisor.supervisor_node import SupervisorNode, ns_to_stamp
 
@@ -59,17 +60,15 @@ class Inputs:
                                           hardware_id=n, message='tracking') for n in OBJECTS]
         self.status.publish(status)
 
-    def frame(self, obs, send=ALL, contacts_stamp_ns: int | None = None) -> None:
-        """One frame of ``obs`` (world_kit), only the sources in ``send``; the contacts may
-        carry another frame's stamp (late ones)."""
+    def frame(self, obs, send=ALL) -> None:
+        """One frame of ``obs`` (world_kit): the pressures and statuses, and of the snakes
+        and contacts only the sources in ``send``."""
         self.pressures(obs.stamp_ns)
         for name in OBJECTS:
             if name in send:
                 self.snake(name, obs.stamp_ns, obs.snakes[name])
         if 'contacts' in send:
-            contact = obs.contacts[frozenset(OBJECTS)]
-            stamp = obs.stamp_ns if contacts_stamp_ns is None else contacts_stamp_ns
-            self.contact(stamp, contact.distance_px)
+            self.contact(obs.stamp_ns, obs.contacts[frozenset(OBJECTS)].distance_px)
 
 
 def _status_values(recorder) -> dict[str, str]:
@@ -147,14 +146,20 @@ def test_a_stall_names_the_quiet_inputs_not_the_camera(ros_graph, world_kit, qui
     assert named == [f'/snakes/{q}' if q in OBJECTS else '/contacts' for q in quiet]
 
 
-def _oversize(stamp_ns: int, points: int = 10_000) -> bytes:
-    """A serialized polygon of ``points`` points: built once, published raw many times."""
+def _oversize(points: int = 10_000) -> bytearray:
+    """A serialized polygon of ``points`` points: built once, restamped and published raw
+    many times (building 10 000 Point32 takes longer than a frame)."""
     msg = PolygonStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
     t = np.linspace(0.0, 2 * np.pi, points, endpoint=False)
     msg.polygon.points = [Point32(x=float(310 + 30 * np.cos(a)), y=float(230 + 30 * np.sin(a)))
                           for a in t]
-    return serialize_message(msg)
+    return bytearray(serialize_message(msg))
+
+
+def _restamped(data: bytearray, stamp_ns: int) -> bytes:
+    """``data`` with header.stamp set (little-endian CDR: sec, nanosec after 4 bytes)."""
+    struct.pack_into('<iI', data, 4, *ns_to_sec_nanosec(stamp_ns))
+    return bytes(data)
 
 
 @pytest.mark.integration
@@ -173,19 +178,22 @@ def test_oversize_polygons_are_dropped_counted_and_warned_once(node_processes, r
     assert started.success
     phases.wait_for(1, predicate=lambda m: m.data == 'touch')
     world = world_kit.touch_world()
+    template = _oversize()
+    assert template[1] == 1  # little-endian CDR, as _restamped writes
     published = []
     flood_started = time.monotonic()
-    for _ in range(60):  # 2 s at 30 Hz, three oversize polygons a frame with its very stamp
-        obs = world.observe()
-        flood = _oversize(obs.stamp_ns)
-        for _ in range(3):
+    for _ in range(60):  # 2 s at 30 Hz; after each frame's snake, ten oversize polygons with
+        obs = world.observe()  # its very stamp: the burst must not push the snake out
+        flood = _restamped(template, obs.stamp_ns)
+        inputs.frame(obs, send=('finger1',))
+        for _ in range(10):
             inputs.snakes['finger1'].publish(flood)
-        inputs.frame(obs)
+        inputs.frame(obs, send=('block', 'contacts'))
         published.append(obs.stamp_ns)
         time.sleep(1 / 30)
     flood_s = time.monotonic() - flood_started
     statuses.wait_for(1, timeout=10.0, predicate=lambda m: any(
-        kv.key == 'oversize_polygons_dropped' and int(kv.value) >= 150
+        kv.key == 'oversize_polygons_dropped' and int(kv.value) >= 500
         for kv in m.status[0].values))
     commands.wait_for(1, timeout=10.0,
                       predicate=lambda m: stamp_to_ns(m.header.stamp) == published[-1])
