@@ -23,14 +23,23 @@ from rclpy.serialization import deserialize_message
 from grasp_common.counted_warnings import CountedWarnings
 from grasp_common.polygon_wire import polygon_point_count
 
+#: Polygons queued per topic until read: more than the QoS contract's 10, so that a burst of
+#: foreign polygons on the topic (each dropped unread in microseconds) cannot push the
+#: tracker's out of the queue before the executor reads them. Measured on the supervisor with
+#: ten 10 000-point polygons after each frame's snake at 30 Hz: depth 10 lost about 40 % of
+#: the frames, 50 none (900 dropped polygons a second: none lost either).
+QUEUE_DEPTH = 50
+
 
 class BoundedPolygonSubscription:
-    """Subscribes ``topic`` on ``node``; ``callback(message)`` gets polygons of at most
-    ``max_points()`` points (read at every message: the parameter may change)."""
+    """Subscribes ``topic`` on ``node`` (reliable, volatile, :data:`QUEUE_DEPTH` by default);
+    ``callback(message)`` gets polygons of at most ``max_points()`` points (read at every
+    message: the parameter may change); ``on_drop(why)`` hears of each one dropped."""
 
     def __init__(self, node: Node, topic: str, callback: Callable[[PolygonStamped], None],
-                 qos: QoSProfile | int, max_points: Callable[[], int], warnings: CountedWarnings,
-                 on_drop: Callable[[str], None] | None = None) -> None:
+                 max_points: Callable[[], int], warnings: CountedWarnings,
+                 on_drop: Callable[[str], None] | None = None,
+                 qos: QoSProfile | int = QUEUE_DEPTH) -> None:
         self._node = node
         self._callback = callback
         self._max_points = max_points

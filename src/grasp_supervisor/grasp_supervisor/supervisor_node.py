@@ -49,13 +49,6 @@ def status_level(level: Any) -> int:
 
 
 
-#: Snakes kept per topic until read: more than the contract's 10, so that a burst of foreign
-#: polygons on a snake topic (dropped unread in microseconds) cannot push the tracker's out of
-#: the queue before the executor gets to them; measured with ten 10 000-point polygons after
-#: each frame's snake at 30 Hz: depth 10 lost about 40 % of the frames, 50 none.
-SNAKE_QUEUE_DEPTH = 50
-
-
 class SupervisorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('supervisor', **kwargs)
@@ -139,7 +132,7 @@ class SupervisorNode(Node):
                 continue
             try:
                 self._snake_subs[name] = BoundedPolygonSubscription(
-                    self, f'snakes/{name}', partial(self._on_snake, name), SNAKE_QUEUE_DEPTH,
+                    self, f'snakes/{name}', partial(self._on_snake, name),
                     max_points=lambda: self._values['max_polygon_points'],
                     warnings=self._dropped_polygons, on_drop=partial(self._on_dropped, name))
             except Exception as exc:  # an invalid topic name must not crash the node
