@@ -23,6 +23,7 @@ snake_tracker:
       appearance: auto
     image_transport: raw          # or compressed (camera/image_raw/compressed)
     publish_debug_image: true     # only drawn while someone subscribes
+    max_polygon_points: 2000      # bigger <object>.polygon / snakes/<object>/init: refused
     # The paper's snake (section IV-C)
     alpha: 1.0                    # continuity
     beta: 1.0                     # curvature

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from grasp_common.contact_pairs import valid_object_name
+from grasp_common.polygon_wire import DEFAULT_MAX_POLYGON_POINTS
 from grasp_common.polygons import as_polygon
 from grasp_runtime.parameter_spec import (
     ParameterSpec,
@@ -35,6 +36,9 @@ NODE_SPECS: tuple[ParameterSpec, ...] = (
                   read_only=True, choices=('raw', 'compressed')),
     ParameterSpec('publish_debug_image', True, 'draw the snakes on the frame and publish it '
                   'on snakes/debug_image (only while someone subscribes)'),
+    ParameterSpec('max_polygon_points', DEFAULT_MAX_POLYGON_POINTS, 'a <object>.polygon or '
+                  'snakes/<object>/init polygon with more points is refused (the topic\'s '
+                  'dropped unread, counted, one warning per 5 s)', 3, 1_000_000),
 )
 
 
@@ -198,10 +202,12 @@ def parameter_values(params: TrackerParameters) -> dict[str, Any]:
 
 
 def object_spec(name: str, polygon: Any = None, color_range: Any = None,
-                appearance: Any = None) -> ObjectSpec:
-    """An object from its parameters: ``<name>.polygon`` (flat [x0, y0, ...] or [[x, y], ...])
-    and/or ``<name>.color_range`` ([h_lo, s_lo, v_lo, h_hi, s_hi, v_hi], OpenCV HSV), and
-    ``<name>.appearance`` (``auto``, ``histogram`` or ``hsv_box``; see ObjectSpec).
+                appearance: Any = None,
+                max_points: int = DEFAULT_MAX_POLYGON_POINTS) -> ObjectSpec:
+    """An object from its parameters: ``<name>.polygon`` (flat [x0, y0, ...] or [[x, y], ...],
+    at most ``max_points`` points) and/or ``<name>.color_range`` ([h_lo, s_lo, v_lo, h_hi,
+    s_hi, v_hi], OpenCV HSV), and ``<name>.appearance`` (``auto``, ``histogram`` or
+    ``hsv_box``; see ObjectSpec).
 
     Empty values count as not given. Raises ValueError naming the object and the problem.
     """
@@ -209,6 +215,10 @@ def object_spec(name: str, polygon: Any = None, color_range: Any = None,
         raise ValueError(f'object name {name!r} must be non-empty, without "/" or "|"')
     polygon = None if polygon is None or len(polygon) == 0 else polygon
     color_range = None if color_range is None or len(color_range) == 0 else color_range
+    count = _point_count(polygon)  # refused before any geometry
+    if count > max_points:
+        raise ValueError(f'object {name!r}: {name}.polygon has {count} points, more than '
+                         f'max_polygon_points {max_points}')
     try:
         points = None if polygon is None else as_polygon(polygon)
         colour = None if color_range is None else HsvRange.from_list(color_range)
@@ -221,3 +231,11 @@ def object_spec(name: str, polygon: Any = None, color_range: Any = None,
         raise ValueError(f'object {name!r}: {name}.appearance must be one of '
                          f'{", ".join(APPEARANCE_CHOICES)}, got {appearance!r}')
     return ObjectSpec(name, points, colour, appearance)
+
+
+def _point_count(polygon: Any) -> int:
+    """The points of [[x, y], ...] or flat [x0, y0, ...] (0 for None or what is neither)."""
+    if polygon is None or not hasattr(polygon, '__len__') or isinstance(polygon, str):
+        return 0
+    nested = len(polygon) > 0 and hasattr(polygon[0], '__len__')
+    return len(polygon) if nested else len(polygon) // 2

@@ -10,6 +10,7 @@ header. The algorithm is :class:`grasp_vision_snakes.pipeline.TrackingPipeline`.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import partial
 import time
 from typing import Any
 
@@ -19,9 +20,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import CompressedImage, Image
 from std_srvs.srv import Trigger
 
+from grasp_common.counted_warnings import CountedWarnings
 from grasp_common.polygons import InvalidPolygonError
 from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import qos, run_node
+from grasp_runtime.bounded_polygons import BoundedPolygonSubscription
 from grasp_runtime.node_parameters import NodeParameters
 from grasp_vision_snakes.algorithm.tracker import ObjectSpec
 from grasp_vision_snakes.image_codec import ImageDecodeError
@@ -69,11 +72,13 @@ class SnakeTrackerNode(Node):
         self.debug_publisher = self.create_publisher(
             Image, 'snakes/debug_image', qos.IMAGES
         )
-        for name in self.objects:
-            self.create_subscription(
-                PolygonStamped, f'snakes/{name}/init',
-                lambda message, name=name: self._on_init(name, message), qos.DEFAULT,
-            )
+        self._dropped = CountedWarnings(period_s=5.0)
+        self.init_subscriptions = [
+            BoundedPolygonSubscription(
+                self, f'snakes/{name}/init', partial(self._on_init, name),
+                max_points=lambda: self.parameters['max_polygon_points'], warnings=self._dropped)
+            for name in self.objects
+        ]
         if self.image_transport == 'compressed':
             self.create_subscription(CompressedImage, 'camera/image_raw/compressed',
                                      self._on_image, qos.SENSOR_DATA)
@@ -88,7 +93,7 @@ class SnakeTrackerNode(Node):
 
     def _object_spec(self, name: str, values: Mapping[str, Any]) -> ObjectSpec:
         return object_spec(name, values[f'{name}.polygon'], values[f'{name}.color_range'],
-                           values[f'{name}.appearance'])
+                           values[f'{name}.appearance'], values['max_polygon_points'])
 
     def _build_pipeline(self) -> TrackingPipeline:
         if not self.objects:
@@ -195,6 +200,8 @@ class SnakeTrackerNode(Node):
                 KeyValue(key='process_ms_median', value=f'{median:.2f}'),
                 KeyValue(key='image_age_ms_median', value=f'{age:.2f}'),
                 KeyValue(key='decode_errors', value=str(self.decode_errors)),
+                KeyValue(key='oversize_polygons_dropped',
+                         value=str(sum(s.oversize for s in self.init_subscriptions))),
             ])
 
     def _publish_unconfigured(self, message) -> None:

@@ -5,6 +5,12 @@ frame's distances are computed once every object of the configured pairs has eit
 delivered its polygon for that stamp or moved on to a later stamp (a lost object publishes
 nothing for a frame, and each object's polygons arrive in stamp order): so a frame is never
 held back by a lost object, and never computed from polygons of different frames.
+
+The pairs are fixed (:class:`ContactMonitor`), or every pair of the objects known so far
+(:meth:`ContactMonitor.every_pair`): the contact monitor node discovers objects from the
+graph and adds each one when its first polygon arrives (:meth:`~ContactMonitor.add_object`),
+and removes one whose topic lost its publishers (:meth:`~ContactMonitor.remove_object`), so
+that it holds no frame back.
 """
 
 from __future__ import annotations
@@ -51,16 +57,55 @@ class ContactFrame:
 class ContactMonitor:
     """Collects polygons by stamp and emits the pairwise distances of complete frames."""
 
-    def __init__(self, pairs: list[tuple[str, str]], max_pending_frames: int = 30) -> None:
-        if not pairs:
+    def __init__(self, pairs: list[tuple[str, str]], max_pending_frames: int = 30, *,
+                 every: bool = False) -> None:
+        if not pairs and not every:
             raise ValueError('a contact monitor needs at least one pair of objects')
         self.pairs = pairs
         self.objects = sorted({name for pair in pairs for name in pair})
         self.max_pending_frames = max_pending_frames
+        self.every = every  # the pairs are every pair of ``objects``, which may change
         self._pending: dict[int, dict[str, Points]] = {}
         self._latest: dict[str, int] = {}
         self._previous: dict[str, tuple[int, float]] = {}
         self.dropped_frames = 0
+
+    @classmethod
+    def every_pair(cls, objects: Iterable[str] = (),
+                   max_pending_frames: int = 30) -> ContactMonitor:
+        """A monitor of every pair of ``objects`` (none yet is fine), which
+        :meth:`add_object` and :meth:`remove_object` change."""
+        monitor = cls([], max_pending_frames, every=True)
+        for name in objects:
+            monitor.add_object(name)
+        return monitor
+
+    def add_object(self, name: str) -> list[tuple[str, str]]:
+        """Measure ``name`` against every object known (every-pair monitors only); returns
+        the new pairs."""
+        if not self.every:
+            raise ValueError('the pairs of this monitor are fixed')
+        if name in self.objects:
+            return []
+        self.objects = sorted([*self.objects, name])
+        self.pairs = list(combinations(self.objects, 2))
+        return [pair for pair in self.pairs if name in pair]
+
+    def remove_object(self, name: str) -> list[ContactFrame]:
+        """Stop measuring ``name`` (its publisher is gone: it must not hold frames back);
+        returns the frames that this decides."""
+        if not self.every:
+            raise ValueError('the pairs of this monitor are fixed')
+        if name not in self.objects:
+            return []
+        self.objects = [n for n in self.objects if n != name]
+        self.pairs = [pair for pair in self.pairs if name not in pair]
+        self._latest.pop(name, None)
+        for polygons in self._pending.values():
+            polygons.pop(name, None)
+        for pair_key in [k for k in self._previous if name in (split_pair(k) or ())]:
+            del self._previous[pair_key]
+        return self._emit_ready()
 
     def add(self, name: str, stamp_ns: int, polygon: Points) -> list[ContactFrame]:
         """Add one object's polygon; returns the frames that became complete, oldest first."""
