@@ -43,7 +43,6 @@ from fma_gripper_driver.backends.base import (
     LinkLostError,
 )
 from fma_gripper_driver.chambers import CommandError, apply_command
-from fma_gripper_driver.log_throttle import LogThrottle
 from fma_gripper_driver.protocol.flags import (
     FLAG_OVER_PRESSURE,
     FLAG_SUPPLY_LOW,
@@ -51,6 +50,7 @@ from fma_gripper_driver.protocol.flags import (
 )
 from fma_gripper_driver.safety import CommandTimeout, RateLimiter, clamp_setpoints
 from grasp_common.chambers import CHAMBER_COUNT
+from grasp_common.log_throttle import LogThrottle
 
 MAX_STEP_S = 0.1  # a stalled loop must not turn into one big set-point jump
 

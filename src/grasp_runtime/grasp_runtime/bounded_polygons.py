@@ -6,7 +6,7 @@ supervisor fall from one command a frame to about 10 Hz: rclpy spends some 20 ms
 one into Python objects, before any geometry. So the subscription is raw: the point count is
 read off the serialized bytes (:func:`grasp_common.polygon_wire.polygon_point_count`), a
 polygon over the node's ``max_polygon_points`` is dropped there and counted, with one warning
-per topic per 5 s (:class:`grasp_common.counted_warnings.CountedWarnings`), and only the
+per topic per 5 s (:class:`grasp_common.log_throttle.LogThrottle`), and only the
 others are deserialized and handed to the callback. ROS shell.
 """
 
@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
-from grasp_common.counted_warnings import CountedWarnings
+from grasp_common.log_throttle import LogThrottle
 from grasp_common.polygon_wire import polygon_point_count
 
 #: Polygons queued per topic until read: more than the QoS contract's 10, so that a burst of
@@ -37,7 +37,7 @@ class BoundedPolygonSubscription:
     message: the parameter may change); ``on_drop(why)`` hears of each one dropped."""
 
     def __init__(self, node: Node, topic: str, callback: Callable[[PolygonStamped], None],
-                 max_points: Callable[[], int], warnings: CountedWarnings,
+                 max_points: Callable[[], int], warnings: LogThrottle,
                  on_drop: Callable[[str], None] | None = None,
                  qos: QoSProfile | int = QUEUE_DEPTH) -> None:
         self._node = node
@@ -80,12 +80,13 @@ class BoundedPolygonSubscription:
             self.oversize += 1
         else:
             self.unreadable += 1
-        report = self._warnings.drop(f'{kind} {self.topic_name}', time.monotonic())
-        if report is not None:
-            count = 'the first' if report.total == 1 else \
-                f'{report.since_last} since the previous warning, {report.total} in all'
-            self._node.get_logger().warning(
-                f'dropping {kind} polygons on {self.topic_name}: {why} ({count}; at most one '
-                f'warning per {report.period_s:g} s)')
+        key = f'{kind} {self.topic_name}'
+        seen = self._warnings.total(key) + 1
+        count = 'the first' if seen == 1 else f'{seen} in all'
+        line = self._warnings.line(
+            key, f'dropping {kind} polygons on {self.topic_name}: {why} ({count}; at most one '
+                 f'warning per {self._warnings.period:g} s)', time.monotonic())
+        if line is not None:
+            self._node.get_logger().warning(line)
         if self._on_drop is not None:
             self._on_drop(why)

@@ -28,7 +28,7 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from grasp_common.chambers import CHAMBER_NAMES
-from grasp_common.counted_warnings import CountedWarnings
+from grasp_common.log_throttle import LogThrottle
 from grasp_common.polygons import as_polygon
 from grasp_common.stamps import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
 from grasp_runtime import qos, run_node
@@ -84,7 +84,7 @@ class SupervisorNode(Node):
         self._vent_client = self.create_client(Trigger, 'fma/vent')
 
         self._snake_subs: dict[str, BoundedPolygonSubscription] = {}
-        self._dropped_polygons = CountedWarnings(period_s=5.0)
+        self._dropped_polygons = LogThrottle(period=5.0)
         self._assembler = FrameAssembler((), ())
         self._contacts_sub = self.create_subscription(JointState, 'contacts', self._on_contacts,
                                                       10)

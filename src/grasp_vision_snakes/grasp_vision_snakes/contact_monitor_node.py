@@ -23,7 +23,7 @@ from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from grasp_common.counted_warnings import CountedWarnings
+from grasp_common.log_throttle import LogThrottle
 from grasp_common.polygon_wire import DEFAULT_MAX_POLYGON_POINTS
 from grasp_common.polygons import InvalidPolygonError
 from grasp_common.stamps import stamp_to_ns
@@ -57,7 +57,7 @@ class ContactMonitorNode(Node):
         self.discovering = not objects and not pair_names
         self.monitor: ContactMonitor | None = None
         self.subscriptions_by_object: dict[str, BoundedPolygonSubscription] = {}
-        self._dropped = CountedWarnings(period_s=5.0)
+        self._dropped = LogThrottle(period=5.0)
         self._frame_id = ''  # the camera's, from the polygons
         self.publisher = self.create_publisher(JointState, 'contacts', qos.DEFAULT)
         if self.discovering:

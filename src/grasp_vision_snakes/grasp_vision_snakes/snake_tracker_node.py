@@ -20,7 +20,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import CompressedImage, Image
 from std_srvs.srv import Trigger
 
-from grasp_common.counted_warnings import CountedWarnings
+from grasp_common.log_throttle import LogThrottle
 from grasp_common.polygons import InvalidPolygonError
 from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import qos, run_node
@@ -72,7 +72,7 @@ class SnakeTrackerNode(Node):
         self.debug_publisher = self.create_publisher(
             Image, 'snakes/debug_image', qos.IMAGES
         )
-        self._dropped = CountedWarnings(period_s=5.0)
+        self._dropped = LogThrottle(period=5.0)
         self.init_subscriptions = [
             BoundedPolygonSubscription(
                 self, f'snakes/{name}/init', partial(self._on_init, name),

@@ -1,4 +1,4 @@
-"""Reading a serialized polygon's point count, and counted, rate-limited warnings."""
+"""The point count of a serialized PolygonStamped, read off its CDR bytes."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import struct
 
 import pytest
 
-from grasp_common.counted_warnings import CountedWarnings
 from grasp_common.polygon_wire import polygon_point_count
 
 
@@ -38,17 +37,3 @@ def test_bytes_that_cannot_hold_what_they_claim_are_refused():
     huge_name = whole[:12] + struct.pack('<I', 1 << 30) + whole[16:]
     with pytest.raises(ValueError, match='does not fit'):
         polygon_point_count(huge_name)
-
-
-def test_a_flood_is_warned_once_per_period_with_its_count():
-    warnings = CountedWarnings(period_s=5.0)
-    first = warnings.drop('oversize /snakes/a', 100.0)
-    assert first is not None and (first.since_last, first.total) == (1, 1)
-    assert all(warnings.drop('oversize /snakes/a', 100.0 + i * 0.01) is None
-               for i in range(1, 300))  # 3 s of a 100 Hz flood: silent
-    other = warnings.drop('oversize /snakes/b', 101.0)  # another kind has its own period
-    assert other is not None and other.total == 1
-    later = warnings.drop('oversize /snakes/a', 105.0)
-    assert later is not None and (later.since_last, later.total) == (300, 301)
-    assert warnings.total('oversize /snakes/a') == 301 and warnings.total() == 302
-    assert warnings.total('never') == 0
