@@ -123,7 +123,7 @@ def test_the_launch_file_declares_every_choice_with_the_demos_default(fake_launc
     for choice in CHOICES:
         assert declared[choice.name]['default_value'] == choice.default
         assert str(defaults[choice.name]).lower() == choice.default, choice.name
-    assert declared['compression']['choices'] == ['lz4', 'zstd', 'none']
+    assert sorted(declared['compression']['choices']) == ['lz4', 'none', 'zstd']
 
 
 @pytest.mark.parametrize('scenario', SCENARIOS)

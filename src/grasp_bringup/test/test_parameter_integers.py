@@ -194,10 +194,11 @@ def test_every_float_parameter_takes_integers(name, start_with, node_processes, 
         if reason is not None or client.get([n])[n] != _double(first):
             problems[n] = reason or f'ros2 param load {first}: {client.get([n])[n]}'
     assert not problems, f'integers refused or not stored as doubles at run time: {problems}'
-    reason = client.load({n: v for n, (v, _) in writable.items()})
-    assert reason is None, f'ros2 param load of every float as an integer refused: {reason}'
-    got = client.get(list(writable))
-    assert all(got[n] == _double(v) for n, (v, _) in writable.items()), got
+    if writable:  # (the contact monitor's one float is read-only)
+        reason = client.load({n: v for n, (v, _) in writable.items()})
+        assert reason is None, f'ros2 param load of every float as an integer refused: {reason}'
+        got = client.get(list(writable))
+        assert all(got[n] == _double(v) for n, (v, _) in writable.items()), got
 
     for polygon in case.polygons:  # a flat pixel list typed as integers, re-initialises
         moved = [v + 10 for v in BOX]

@@ -64,5 +64,5 @@ def test_a_paused_clock_trips_no_timeout_and_sim_time_does(node_processes, ros_g
     final = statuses.wait_for(1, timeout=5.0, predicate=lambda m: m.status[0].message.startswith(
         'failed'))[-1]
     message = final.status[0].message
-    assert 'no camera frame for' in message, message
+    assert 'no /snakes/finger1' in message and 'vision_timeout_s' in message, message
     assert _stamp_s(final) - paused_at < 2.0 * VISION_TIMEOUT_S  # sim seconds, not wall
