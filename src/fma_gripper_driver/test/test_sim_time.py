@@ -13,18 +13,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from sensor_msgs.msg import JointState
 
-from grasp_testing.sim_clock import SimClock
-
 pytestmark = pytest.mark.integration
 
 TIMEOUT_S = 0.5
 
-
-@pytest.fixture
-def sim_clock(ros_graph):
-    clock = SimClock(ros_graph, start_s=100.0, rate=0.0)
-    yield clock
-    clock.close()
 
 
 def _values(array: DiagnosticArray) -> dict[str, str]:

@@ -9,16 +9,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from sensor_msgs.msg import Image
 
-from grasp_testing.sim_clock import SimClock
-
 pytestmark = pytest.mark.integration
 
-
-@pytest.fixture
-def sim_clock(ros_graph):
-    clock = SimClock(ros_graph, start_s=100.0, rate=0.5)
-    yield clock
-    clock.close()
 
 
 def _seconds(message) -> float:
@@ -32,6 +24,7 @@ def _values(array: DiagnosticArray) -> dict[str, str]:
 def test_frames_and_the_reported_rate_run_on_sim_time(node_processes, ros_graph, sim_clock):
     images = ros_graph.record(Image, 'camera/image_raw')
     diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    sim_clock.set_rate(0.5)
     sim_clock.start()
     node_processes.start('fma_sim_camera', 'camera', parameters={
         'use_sim_time': True, 'framerate': 30.0, 'image_width': 160, 'image_height': 120})

@@ -14,18 +14,11 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from grasp_runtime.qos import LATCHED
-from grasp_testing.sim_clock import SimClock
 
 pytestmark = pytest.mark.integration
 
 VISION_TIMEOUT_S = 1.0
 
-
-@pytest.fixture
-def sim_clock(ros_graph):
-    clock = SimClock(ros_graph, start_s=100.0, rate=1.0)
-    yield clock
-    clock.close()
 
 
 def _stamp_s(array: DiagnosticArray) -> float:
@@ -44,6 +37,7 @@ def test_a_paused_clock_trips_no_timeout_and_sim_time_does(node_processes, ros_g
     refused = ros_graph.call(Trigger, 'supervisor/start', Trigger.Request())
     assert not refused.success and 'no /clock has arrived yet' in refused.message
 
+    sim_clock.set_rate(1.0)
     sim_clock.start()  # the supervisor runs on sim time once its status is stamped with it
     statuses.wait_for(1, timeout=20.0, predicate=lambda m: _stamp_s(m) >= 100.0)
     sim_clock.set_rate(0.0)  # paused, still publishing the same time

@@ -4,8 +4,8 @@
   set), the Fast DDS shared-memory profile is used unless the user set one, and the session
   reserves its own ``ROS_DOMAIN_ID`` (``GRASP_TEST_DOMAIN_ID`` forces one).
 * Fixtures: ``ros_domain_id``, ``ros_graph`` (:class:`RosTestGraph`), ``node_processes``
-  (:class:`NodeProcesses`). Both tear down even when the test fails; a failing test that
-  started processes shows their output.
+  (:class:`NodeProcesses`), ``sim_clock`` (:class:`SimClock` on ``ros_graph``). They tear
+  down even when the test fails; a failing test that started processes shows their output.
 """
 
 from __future__ import annotations
@@ -77,6 +77,19 @@ def ros_graph(ros_domain_id: int):
         yield graph
     finally:
         graph.close()
+
+
+@pytest.fixture
+def sim_clock(ros_graph):
+    """A ``/clock`` for nodes started with ``use_sim_time:=true``: paused at 100 s until the
+    test sets its rate; publishing once ``sim_clock.start()`` is called."""
+    from grasp_testing.sim_clock import SimClock
+
+    clock = SimClock(ros_graph, start_s=100.0, rate=0.0)
+    try:
+        yield clock
+    finally:
+        clock.close()
 
 
 @pytest.fixture
