@@ -26,9 +26,14 @@ import numpy as np
 import yaml
 
 from fma_sim_camera.kinematics import FingerGeometry, StrainModel
+from fma_sim_camera.realistic.materials import MATERIALS
 from grasp_common.chambers import CHAMBER_SUFFIXES, FINGER_NAMES
 
 OBJECT_KINDS = ('fixed', 'free')
+#: How the camera draws the world: flat colours (the paper's idealised scene) or realistic.
+LOOKS = ('flat', 'realistic')
+#: Shapes of an object in depth, for the realistic look's shading.
+OBJECT_SHAPES = ('box', 'cylinder')
 GRAVITY = 9.81
 
 #: Hues of tracked parts must be this far apart (degrees), and this saturated and bright.
@@ -66,6 +71,45 @@ class RenderSpec:
     shading: float
     lighting_drift: float
     drift_period: float
+
+
+@dataclass(frozen=True)
+class LightSpec:
+    position: tuple[float, float, float]  # m: X, Y as the world's, Z towards the camera
+    intensity: float
+    ambient: float
+    drift: float  # relative amplitude of the slow change of brightness
+    drift_period: float  # s
+    wander: float  # m: how far the light's position drifts (the highlights move)
+    flicker: float  # relative amplitude of mains flicker (twice the mains frequency)
+    mains_hz: float
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    read_noise: float  # output units (0..255): σ of the noise that does not grow with signal
+    shot_noise: float  # σ² per unit of signal: Poisson noise
+    vignetting: float  # darkening in the corners, 0..1
+    defocus_sigma: float  # px
+    exposure: float  # s: motion blur is the motion during this time
+    auto_exposure: float  # relative amplitude of the auto-exposure's drift
+    jpeg_quality: int  # 0: off; else the frame goes through JPEG at this quality
+
+
+@dataclass(frozen=True)
+class RealisticSpec:
+    light: LightSpec
+    sensor: SensorSpec
+    shadow_strength: float  # 0..1: light taken away in full shadow
+    shadow_softness: float  # m: σ of the soft shadow edge
+    shadow_depth: float  # m: how far the parts stand in front of table and backdrop
+    distractors: bool  # a grey part and a beige cable in the background
+
+
+DEFAULT_REALISTIC = RealisticSpec(
+    light=LightSpec((-0.05, 0.07, 0.12), 1.0, 0.32, 0.05, 14.0, 0.006, 0.0, 50.0),
+    sensor=SensorSpec(1.2, 0.05, 0.3, 0.6, 0.012, 0.03, 0),
+    shadow_strength=0.45, shadow_softness=0.0015, shadow_depth=0.003, distractors=True)
 
 
 @dataclass(frozen=True)
@@ -108,6 +152,7 @@ class FingerSpec:
     chamber_offset: float
     stiffness: float  # N/m: the compliant finger as a spring at its contact point
     strain: StrainSpec
+    material: str = 'rubber'  # realistic look (materials.MATERIALS)
 
     @property
     def geometry(self) -> FingerGeometry:
@@ -128,6 +173,8 @@ class ObjectSpec:
     color: Color
     mass: float
     friction: float
+    material: str = 'paint'  # realistic look (materials.MATERIALS; paint: its colour)
+    shape: str = 'box'  # realistic look: box (flat face) or cylinder (axis vertical)
 
 
 @dataclass(frozen=True)
@@ -151,6 +198,8 @@ class Scenario:
     randomization: RandomizationSpec
     seed: int = 0
     source: str = field(default='', compare=False)
+    look: str = 'flat'
+    realistic: RealisticSpec = DEFAULT_REALISTIC
 
     @property
     def tracked_names(self) -> tuple[str, ...]:
@@ -332,6 +381,7 @@ def _finger(name: str, section: _Section, defaults: dict[str, Any]) -> FingerSpe
         mount_angle=math.radians(section.number('mount_angle_deg', 0.0)),
         color=section.color('color'),
         strain=strain,
+        material=_material_name(section, 'rubber'),
         **values,
     )
     section.done()
@@ -363,10 +413,67 @@ def _object(name: str, section: _Section) -> ObjectSpec:
     free = kind == 'free'
     mass = section.number('mass', ... if free else 0.0, minimum=0.0, positive=free)
     friction = section.number('friction', ... if free else 0.0, minimum=0.0)
+    shape = section.text('shape', 'box')
+    if shape not in OBJECT_SHAPES:
+        section.fail(f'must be one of {", ".join(OBJECT_SHAPES)}, got {shape!r}', 'shape')
     obj = ObjectSpec(name, kind, (center[0], center[1]), (size[0], size[1]), chamfer,
-                     section.color('color'), mass, friction)
+                     section.color('color'), mass, friction, _material_name(section, 'paint'),
+                     shape)
     section.done()
     return obj
+
+
+def _material_name(section: _Section, default: str) -> str:
+    name = section.text('material', default)
+    if name not in MATERIALS:
+        section.fail(f'must be one of {", ".join(MATERIALS)}, got {name!r}', 'material')
+    return name
+
+
+def _realistic(section: _Section) -> RealisticSpec:
+    """The ``realistic`` section: every key optional (defaults: :data:`DEFAULT_REALISTIC`)."""
+    base = DEFAULT_REALISTIC
+    lit = section.section('light', {})
+    position = lit.vector('position', 3, list(base.light.position))
+    if position[2] <= 0.0:
+        lit.fail('the light must be in front of the scene (Z > 0)', 'position')
+    light = LightSpec(
+        position=(position[0], position[1], position[2]),
+        intensity=lit.number('intensity', base.light.intensity, minimum=0.0, maximum=4.0),
+        ambient=lit.number('ambient', base.light.ambient, minimum=0.0, maximum=2.0),
+        drift=lit.number('drift', base.light.drift, minimum=0.0, maximum=0.5),
+        drift_period=lit.number('drift_period', base.light.drift_period, positive=True),
+        wander=lit.number('wander', base.light.wander, minimum=0.0, maximum=0.1),
+        flicker=lit.number('flicker', base.light.flicker, minimum=0.0, maximum=0.5),
+        mains_hz=lit.number('mains_hz', base.light.mains_hz, positive=True))
+    lit.done()
+    sen = section.section('sensor', {})
+    quality = sen.integer('jpeg_quality', base.sensor.jpeg_quality, 0, 100)
+    sensor = SensorSpec(
+        read_noise=sen.number('read_noise', base.sensor.read_noise, minimum=0.0, maximum=64.0),
+        shot_noise=sen.number('shot_noise', base.sensor.shot_noise, minimum=0.0, maximum=4.0),
+        vignetting=sen.number('vignetting', base.sensor.vignetting, minimum=0.0, maximum=0.9),
+        defocus_sigma=sen.number('defocus_sigma', base.sensor.defocus_sigma, minimum=0.0,
+                                 maximum=5.0),
+        exposure=sen.number('exposure', base.sensor.exposure, minimum=0.0, maximum=0.2),
+        auto_exposure=sen.number('auto_exposure', base.sensor.auto_exposure, minimum=0.0,
+                                 maximum=0.5),
+        jpeg_quality=quality)
+    sen.done()
+    shade = section.section('shadows', {})
+    spec = RealisticSpec(
+        light=light, sensor=sensor,
+        shadow_strength=shade.number('strength', base.shadow_strength, minimum=0.0,
+                                     maximum=1.0),
+        shadow_softness=shade.number('softness', base.shadow_softness, minimum=0.0,
+                                     maximum=0.02),
+        shadow_depth=shade.number('depth', base.shadow_depth, minimum=0.0, maximum=0.05),
+        distractors=section.raw('distractors', base.distractors))
+    shade.done()
+    if not isinstance(spec.distractors, bool):
+        section.fail(f'must be true or false, got {spec.distractors!r}', 'distractors')
+    section.done()
+    return spec
 
 
 def parse_scenario(data: Any, source: str = '<scenario>') -> Scenario:
@@ -447,10 +554,14 @@ def parse_scenario(data: Any, source: str = '<scenario>') -> Scenario:
     rnd.done()
     if not 0.0 <= noise_range[0] <= noise_range[1]:
         rnd.fail('must be [low, high] with 0 ≤ low ≤ high', 'noise_std')
+    look = top.text('look', 'flat')
+    if look not in LOOKS:
+        top.fail(f'must be one of {", ".join(LOOKS)}, got {look!r}', 'look')
+    realistic = _realistic(top.section('realistic', {}))
     top.done()
 
     scenario = Scenario(name, description, camera, render, table, arm, fingers, objects,
-                        randomization, 0, source)
+                        randomization, 0, source, look, realistic)
     problem = color_problems(scenario)
     if problem:
         raise ScenarioError(f'{source}: {problem}')

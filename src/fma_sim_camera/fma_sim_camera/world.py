@@ -37,8 +37,13 @@ from fma_sim_camera.physics import (
     step_free_object,
 )
 from fma_sim_camera.projection import Projection
+from fma_sim_camera.realistic.distractors import place_distractors
+from fma_sim_camera.realistic.materials import TABLE as TABLE_MATERIAL
+from fma_sim_camera.realistic.materials import material
+from fma_sim_camera.realistic.renderer import Part, RealisticRenderer
 from fma_sim_camera.render import Layer, Renderer
 from fma_sim_camera.scenario import (
+    LOOKS,
     FingerSpec,
     Scenario,
     ScenarioError,
@@ -123,8 +128,14 @@ class World:
         if problem:
             raise ScenarioError(f'{scenario.source or scenario.name}: {problem}')
         seed = scenario.seed if noise_seed is None else int(noise_seed)
-        self.renderer = Renderer(scenario.render, self.projection.width,
-                                 self.projection.height, seed)
+        self.renderer: Renderer | RealisticRenderer
+        if scenario.look == 'realistic':
+            self.renderer = RealisticRenderer(
+                scenario.realistic, self.projection.width, self.projection.height,
+                self.projection.pixels_per_metre, seed, self._static_parts(seed))
+        else:
+            self.renderer = Renderer(scenario.render, self.projection.width,
+                                     self.projection.height, seed)
         self._rest_fingers = {
             f.name: self.scene.finger_polygon(f, FingerPose(0.0, 0.0, f.length), 0.0)
             for f in scenario.fingers
@@ -136,14 +147,21 @@ class World:
 
     @classmethod
     def from_scenario(cls, scenario: str | Path | Scenario = 'touch', seed: int = 0,
-                      image_size: tuple[int, int] | None = None) -> World:
+                      image_size: tuple[int, int] | None = None,
+                      look: str | None = None) -> World:
         """A world for a scenario name (``touch``, ``grasp_extract``, ``slip``), path or value.
 
         ``seed`` 0 is the scenario as written; any other seed a randomised variant of it
         (positions, sizes, colours, noise), the same for the same seed. The sensor noise is
         seeded with it too. ``image_size`` is (width, height); the view scales to fit.
+        ``look`` (``flat`` or ``realistic``) overrides the scenario's own.
         """
-        return cls(scenario_variant(scenario, seed, image_size), image_size, seed)
+        variant = scenario_variant(scenario, seed, image_size)
+        if look is not None and look != '':
+            if look not in LOOKS:
+                raise ScenarioError(f'look must be one of {", ".join(LOOKS)}, got {look!r}')
+            variant = replace(variant, look=look)
+        return cls(variant, image_size, seed)
 
     # ---------------------------------------------------------------- inputs
     @property
@@ -353,7 +371,96 @@ class World:
         layers += [Layer(self._fingers[f.name].polygon, f.color) for f in self.scenario.fingers]
         return layers
 
+    def parts(self) -> list[Part]:
+        """The moving parts for the realistic look, back to front, with their materials.
+
+        Objects, then the gripper (arm, palm, fingers). A cylinder object's axis runs down
+        its middle, end to end (flat ends); a finger's is its centre line, base to tip; the
+        arm's runs up from the palm, so its texture moves with it.
+        """
+        scale = self.projection.pixels_per_metre
+        parts: list[Part] = []
+        polygons = self._object_polygons()
+        for obj in self.scenario.objects:
+            polygon = polygons[obj.name]
+            stuff = material(obj.material, obj.color)
+            lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+            if obj.shape == 'cylinder':
+                cx = 0.5 * (lo[0] + hi[0])
+                axis = np.array([[cx, lo[1]], [cx, hi[1]]])
+                parts.append(Part(obj.name, polygon, stuff, axis=axis,
+                                  radius=0.5 * obj.size[0] * scale))
+            else:
+                parts.append(Part(obj.name, polygon, stuff, radius=3.0,
+                                  anchor=(float(lo[0]), float(lo[1]))))
+        arm = self.scenario.arm
+        aluminium = material('aluminium')
+        arm_polygon = self.scene.arm_polygon(self._z)
+        x = float(arm_polygon[:, 0].mean())
+        top_of_palm = float(arm_polygon[:, 1].max())
+        parts.append(Part('arm', arm_polygon, aluminium, gripper=True,
+                          axis=np.array([[x, top_of_palm], [x, -10.0]]),
+                          radius=0.5 * arm.arm_width * scale))
+        palm = self.scene.palm_polygon(self._z)
+        parts.append(Part('palm', palm, aluminium, gripper=True, radius=3.0,
+                          anchor=(float(palm[:, 0].min()), float(palm[:, 1].min()))))
+        for finger in self.scenario.fingers:
+            state = self._fingers[finger.name]
+            axis = self.scene.finger_centre_pixels(finger, state.pose, self._z)
+            radius = finger.radius * scale
+            longest = self.projection.pixels(finger.length * (1.0 + finger.strain.max_strain))
+            parts.append(Part(finger.name, state.polygon, material(finger.material), gripper=True,
+                              axis=axis, radius=radius,
+                              texture_size=(int(2 * radius) + 6, int(longest + radius) + 8)))
+        return parts
+
+    def _static_parts(self, seed: int) -> list[Part]:
+        """What never moves in the realistic look: the table and the distractors."""
+        parts: list[Part] = []
+        table_top = None
+        if self._table_polygon() is not None:
+            table = self._table_polygon()
+            assert table is not None
+            table_top = float(table[:, 1].min())
+            parts.append(Part('table', table, TABLE_MATERIAL, radius=0.0,
+                              anchor=(0.0, table_top), casts_shadow=False))
+        if self.scenario.realistic.distractors:
+            scale = self.projection.pixels_per_metre
+            sizes = [o.size for o in self.scenario.objects] or [(0.014, 0.045)]
+            widest = max(sizes, key=lambda size: size[0] * size[1])
+            radius = max(f.radius for f in self.scenario.fingers) * scale
+            parts += place_distractors(self.projection.width, self.projection.height,
+                                       self._workspace_box(), table_top,
+                                       (widest[0] * scale, widest[1] * scale), radius, seed)
+        return parts
+
+    def _table_polygon(self) -> np.ndarray | None:
+        return self.scene.table_polygon()
+
+    def _workspace_box(self) -> tuple[float, float, float, float]:
+        """A box round everything a tracked part can reach: the gripper over its whole
+        range of heights, the fingers fully bent, the objects lifted as far as the arm goes."""
+        arm = self.scenario.arm
+        boxes = []
+        for z in (arm.z_min, arm.z_max):
+            boxes.append(bounding_box(self.scene.palm_polygon(z)))
+            for finger in self.scenario.fingers:
+                # An arc of length L bent by θ ≤ 90° reaches L (1 − cos θ) / θ ≤ 2L/π sideways.
+                x, y = self.scene.finger_base(finger, z)
+                length = self.projection.pixels(finger.length * (1.0 + finger.strain.max_strain))
+                radius = self.projection.pixels(finger.radius)
+                side = 2.0 * length / math.pi + radius
+                boxes.append((x - side, y, x + side, y + length + radius))
+        lift = self.projection.pixels(arm.z_max - arm.z_min)
+        for obj in self.scenario.objects:
+            x0, y0, x1, y1 = bounding_box(self.scene.object_polygon(obj))
+            boxes.append((x0, y0 - lift, x1, y1))
+        return (min(b[0] for b in boxes), min(b[1] for b in boxes),
+                max(b[2] for b in boxes), max(b[3] for b in boxes))
+
     def render(self) -> np.ndarray:
+        if isinstance(self.renderer, RealisticRenderer):
+            return self.renderer.render(self.parts(), self._time, self._index)
         return self.renderer.render(self.layers(), self._time, self._index)
 
     @property

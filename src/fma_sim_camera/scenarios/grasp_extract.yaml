@@ -63,6 +63,11 @@ objects:
     mass: 0.02               # kg
     friction: 1.0            # coefficient between finger and bolt
     color: [230, 190, 40]
+    material: steel           # the realistic look: what it is made of
+    shape: cylinder          # the realistic look: a round bolt
+
+# look: realistic          # or flat (the default); the camera's `look` parameter overrides it
+# realistic: {...}         # light, shadows, sensor, distractors: see the package README
 
 randomization:
   position: 0.002

@@ -61,6 +61,11 @@ objects:
     mass: 0.08               # kg: four times the grasp_extract bolt
     friction: 0.4            # slippery: it needs about 2.5 times the contact pressure
     color: [230, 190, 40]
+    material: steel           # the realistic look: what it is made of
+    shape: cylinder          # the realistic look: a round bolt
+
+# look: realistic          # or flat (the default); the camera's `look` parameter overrides it
+# realistic: {...}         # light, shadows, sensor, distractors: see the package README
 
 randomization:
   position: 0.002

@@ -56,6 +56,10 @@ objects:
     center: [0.014, -0.018]
     size: [0.018, 0.02]      # 72 x 80 px
     color: [60, 190, 80]
+    material: wood           # the realistic look: what it is made of
+
+# look: realistic          # or flat (the default); the camera's `look` parameter overrides it
+# realistic: {...}         # light, shadows, sensor, distractors: see the package README
 
 randomization:               # used for seeds other than 0
   position: 0.002            # m, ± shift of the gripper and of each object

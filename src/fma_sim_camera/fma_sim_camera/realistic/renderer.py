@@ -1,0 +1,308 @@
+"""The realistic look: textured, lit and shadowed parts seen through a real sensor.
+
+Per frame, back to front (see the package's modules for each step's model):
+
+1. the **base**: the textured backdrop and table, lit by the key light's fall-off, with the
+   static distractors, made once; the lens (defocus, vignetting) applied to a copy of it once;
+2. in the window round the moving parts only: the base again, the objects' **shadows**, the
+   objects, the gripper's shadows (on the table, the backdrop and the objects), the gripper;
+   each part **shaded** from its normals and material, under a key light that drifts, and
+   **smeared** by its motion during the exposure; then the lens, as for the base;
+3. the whole frame: the **exposure** (light drift, mains flicker, auto-exposure gain), **shot
+   and read noise**, rounding to 8 bits; optionally JPEG.
+
+The coverage of each part is the exact area coverage of
+:func:`fma_sim_camera.render.area_coverages`, and nothing after it moves an outline: shading,
+highlights and shadows change colours only, the lens blurs both sides of an edge alike, and the motion smear is centred on the part's
+position at the frame's time (the middle of the exposure). So the ground truth stays exact.
+
+Deterministic: textures and distractors come from the seed, the noise of frame n from
+(seed, n) as in the flat look, the light's drift from simulated time, and the auto-exposure
+from the frames before: the same inputs give the same frames.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import math
+
+import cv2
+import numpy as np
+
+from fma_sim_camera.realistic import sensor
+from fma_sim_camera.realistic.materials import BACKDROP, POSTER, Material
+from fma_sim_camera.realistic.shading import (
+    SurfaceMaps,
+    flat_surface,
+    reflected,
+    round_surface,
+    sample_texture,
+)
+from fma_sim_camera.realistic.shadows import shadow_mask, shadow_offset
+from fma_sim_camera.realistic.textures import texture
+from fma_sim_camera.render import _noise_bank, area_coverages
+from fma_sim_camera.scenario import RealisticSpec
+
+Window = tuple[int, int, int, int]
+#: Streams of the seed: one per texture, by part name, so adding a part changes no other.
+_BACKDROP_STREAM, _POSTER_STREAM = 101, 102
+
+
+@dataclass(frozen=True)
+class Part:
+    """One thing the camera sees, with what it is made of and how it is shaped in depth."""
+
+    name: str
+    polygon: np.ndarray  # (N, 2) pixels: the exact outline (the ground truth)
+    material: Material
+    gripper: bool = False  # casts its shadow after the objects are drawn (onto them)
+    axis: np.ndarray | None = None  # round parts: the centre line, pixels
+    radius: float = 0.0  # round parts: the tube's radius; flat parts: the bevel, px
+    anchor: tuple[float, float] = (0.0, 0.0)  # flat parts: where the texture is pinned
+    texture_size: tuple[int, int] = (0, 0)  # (rows, columns) of its texture; 0: from window
+    casts_shadow: bool = True
+
+
+@dataclass
+class _PartMemory:
+    centroid: np.ndarray
+    texture: np.ndarray = field(repr=False)
+
+
+def _stream(name: str) -> int:
+    return int.from_bytes(name.encode()[:12].ljust(12, b'\0'), 'little') % (1 << 62)
+
+
+class RealisticRenderer:
+    """Frames of the realistic look: ``render(parts, time, index)`` → (H, W, 3) uint8 RGB."""
+
+    def __init__(self, spec: RealisticSpec, width: int, height: int, pixels_per_metre: float,
+                 seed: int, static_parts: Sequence[Part]) -> None:
+        self.spec = spec
+        self.width, self.height = width, height
+        self.seed = int(seed)
+        self.pixels_per_metre = pixels_per_metre
+        light = spec.light
+        self._light_home = np.array([0.5 * width + light.position[0] * pixels_per_metre,
+                                     0.5 * height - light.position[1] * pixels_per_metre,
+                                     light.position[2] * pixels_per_metre])
+        self._memory: dict[str, _PartMemory] = {}
+        self._geometry_cache: dict[str, tuple[tuple, tuple[np.ndarray, SurfaceMaps,
+                                                            np.ndarray]]] = {}
+        self._previous_time: float | None = None
+        self._exposure = sensor.AutoExposure(spec.sensor.auto_exposure)
+        self._vignette = sensor.vignette(width, height, spec.sensor.vignetting)
+        self._base_scene = self._make_base(static_parts)
+        lens = sensor.defocus(self._base_scene, spec.sensor.defocus_sigma)
+        self._base_image = np.ascontiguousarray(lens * self._vignette, dtype=np.float32)
+        self._work = np.empty_like(self._base_image)
+        # Pixels of margin round the window for blur kernels to see what is beside it.
+        self._margin = math.ceil(3.0 * spec.sensor.defocus_sigma) + 2
+
+    # ---------------------------------------------------------------- the base
+    def _make_base(self, static_parts: Sequence[Part]) -> np.ndarray:
+        h, w = self.height, self.width
+        light = self._light_home
+        xs = np.arange(w, dtype=np.float32)[None, :]
+        ys = np.arange(h, dtype=np.float32)[:, None]
+        distance = np.sqrt((xs - light[0]) ** 2 + (ys - light[1]) ** 2 + light[2] ** 2)
+        falloff = (light[2] / distance) ** 3  # n·L / r², normalised: 1 below the light
+        falloff /= np.float32(self._falloff(0.5 * w, 0.5 * h))
+        irradiance = self.spec.light.ambient + self.spec.light.intensity * falloff
+        wall = texture('speckle', (h, w), self.seed, _BACKDROP_STREAM)
+        base = (np.float32(1.0) + np.float32(BACKDROP.texture_strength) * wall)[..., None] * (
+            np.asarray(BACKDROP.albedo, dtype=np.float32))
+        # A printed poster on the wall, in a top corner away from the gripper.
+        pw, ph = int(0.22 * w), int(0.2 * h)
+        rng = np.random.default_rng([self.seed, _POSTER_STREAM])
+        px = int(rng.uniform(0.02, 0.06) * w) if rng.random() < 0.5 else int(
+            w - pw - rng.uniform(0.02, 0.06) * w)
+        py = int(rng.uniform(0.03, 0.08) * h)
+        ink = texture('printed', (ph, pw), self.seed, _POSTER_STREAM)
+        base[py:py + ph, px:px + pw] = (np.float32(1.0) + np.float32(POSTER.texture_strength)
+                                        * ink)[..., None] * np.asarray(POSTER.albedo,
+                                                                       dtype=np.float32)
+        base *= irradiance[..., None]
+        base = np.ascontiguousarray(base, dtype=np.float32)
+        for part in static_parts:
+            self._draw(base, part, (0, 0, w, h), 1.0, self._light_home, None)
+        return base
+
+    def _falloff(self, x: float, y: float, light: np.ndarray | None = None) -> float:
+        light = self._light_home if light is None else light
+        distance = math.sqrt((x - light[0]) ** 2 + (y - light[1]) ** 2 + light[2] ** 2)
+        return float((light[2] / distance) ** 3)
+
+    # ---------------------------------------------------------------- a frame
+    def light_position(self, time: float) -> np.ndarray:
+        """Where the key light is at ``time`` (pixels; z towards the camera): it wanders."""
+        wander = self.spec.light.wander * self.pixels_per_metre
+        phase = 2.0 * math.pi * time / self.spec.light.drift_period
+        return self._light_home + np.array([wander * math.sin(phase),
+                                            0.5 * wander * math.sin(1.7 * phase + 1.0), 0.0])
+
+    def exposure_gain(self, time: float) -> float:
+        """Light drift × mains flicker × the auto-exposure's gain, for the frame at ``time``."""
+        light = self.spec.light
+        drift = 1.0 + light.drift * math.sin(2.0 * math.pi * time / light.drift_period + 0.5)
+        flicker = 1.0 + light.flicker * math.sin(2.0 * math.pi * 2.0 * light.mains_hz * time)
+        return drift * flicker * self._exposure.gain
+
+    def render(self, parts: Sequence[Part], time: float, frame_index: int) -> np.ndarray:
+        dt = None if self._previous_time is None else time - self._previous_time
+        self._previous_time = time
+        light_position = self.light_position(time)
+        image = self._work
+        np.copyto(image, self._base_image)
+        window = self._window(parts, light_position)
+        if window is not None:
+            self._render_window(image, parts, window, light_position, dt)
+        noise = self._noise(frame_index)
+        out = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        sensor.sensor_output(image, self.exposure_gain(time), noise, self.spec.sensor.read_noise,
+                             self.spec.sensor.shot_noise, out)
+        self._exposure.update(float(out[::4, ::4].mean()), time)
+        if self.spec.sensor.jpeg_quality > 0:
+            out = sensor.jpeg_roundtrip(out, self.spec.sensor.jpeg_quality)
+        return out
+
+    def _render_window(self, image: np.ndarray, parts: Sequence[Part], window: Window,
+                       light_position: np.ndarray, dt: float | None) -> None:
+        x0, y0, w, h = window
+        region = self._base_scene[y0:y0 + h, x0:x0 + w].copy()
+        objects = [p for p in parts if not p.gripper]
+        gripper = [p for p in parts if p.gripper]
+        key = light_position - np.array([x0 + 0.5 * w, y0 + 0.5 * h, 0.0])
+        key /= np.linalg.norm(key)
+        offset = shadow_offset(key, self.spec.shadow_depth * self.pixels_per_metre)
+        softness = self.spec.shadow_softness * self.pixels_per_metre
+        strength = np.float32(self.spec.shadow_strength)
+        for group in (objects, gripper):
+            casters = [p.polygon for p in group if p.casts_shadow]
+            if casters:
+                shade = shadow_mask(casters, offset, softness, window)
+                cv2.multiply(region, cv2.merge([np.float32(1.0) - strength * shade] * 3),
+                             dst=region)
+            for part in group:
+                centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
+                intensity = self._falloff(centroid[0], centroid[1], light_position) / \
+                    self._falloff(0.5 * self.width, 0.5 * self.height)
+                memory = self._memory.get(part.name)
+                smear = None
+                if memory is not None and dt is not None and dt > 0.0:
+                    smear = (centroid - memory.centroid) * (self.spec.sensor.exposure / dt)
+                self._draw(region, part, window, intensity, light_position, smear)
+                self._memory[part.name].centroid = centroid
+        lens = sensor.defocus(region, self.spec.sensor.defocus_sigma)
+        m = self._margin
+        inner = (slice(m if y0 > 0 else 0, h - m if y0 + h < self.height else h),
+                 slice(m if x0 > 0 else 0, w - m if x0 + w < self.width else w))
+        ys = slice(y0 + inner[0].start, y0 + inner[0].stop)
+        xs = slice(x0 + inner[1].start, x0 + inner[1].stop)
+        cv2.multiply(lens[inner], self._vignette[ys, xs], dst=image[ys, xs])
+
+    def _window(self, parts: Sequence[Part], light_position: np.ndarray) -> Window | None:
+        """The pixels the moving parts, their shadows, smear and blur can reach."""
+        if not parts:
+            return None
+        points = np.concatenate([np.asarray(p.polygon, dtype=float) for p in parts])
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        key = light_position - np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.0])
+        offset = shadow_offset(key / np.linalg.norm(key),
+                               self.spec.shadow_depth * self.pixels_per_metre)
+        reach = (3.0 * self.spec.shadow_softness * self.pixels_per_metre + self._margin + 8.0)
+        lo = np.minimum(lo, lo + offset) - reach
+        hi = np.maximum(hi, hi + offset) + reach
+        x0, y0 = max(math.floor(lo[0]), 0), max(math.floor(lo[1]), 0)
+        x1 = min(math.ceil(hi[0]) + 1, self.width)
+        y1 = min(math.ceil(hi[1]) + 1, self.height)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return (x0, y0, x1 - x0, y1 - y0)
+
+    def _noise(self, frame_index: int) -> np.ndarray:
+        size = self.height * self.width * 3
+        bank = _noise_bank(self.seed, size + (1 << 20), 1.0)
+        state = np.random.SeedSequence([self.seed, int(frame_index)]).generate_state(1)
+        offset = int(state[0]) % ((1 << 20) + 1)
+        return bank[offset:offset + size].reshape(self.height, self.width, 3)
+
+    # ---------------------------------------------------------------- one part
+    def _draw(self, region: np.ndarray, part: Part, window: Window, intensity: float,
+              light_position: np.ndarray, smear: np.ndarray | None) -> None:
+        """Composite ``part`` onto ``region`` (the image's ``window``), in place."""
+        kernel = sensor.motion_kernel(smear) if smear is not None else None
+        pad = (kernel.shape[0] // 2 + 1) if kernel is not None else 1
+        box = self._part_box(part.polygon, window, pad)
+        if box is None:
+            self._remember(part)
+            return
+        coverage, surface, grain = self._geometry(part, box)
+        centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
+        key = light_position - np.array([centroid[0], centroid[1], 0.0])
+        key = (key / np.linalg.norm(key)).astype(np.float32)
+        colour = reflected(part.material, surface, grain, key,
+                           intensity * self.spec.light.intensity, self.spec.light.ambient)
+        alpha = coverage
+        if kernel is not None:
+            colour = cv2.filter2D(colour * coverage[..., None], -1, kernel,
+                                  borderType=cv2.BORDER_CONSTANT)
+            alpha = cv2.filter2D(coverage, -1, kernel, borderType=cv2.BORDER_CONSTANT)
+            # Back from premultiplied: the smeared colour where the smeared part is.
+            colour /= np.maximum(alpha, np.float32(1e-6))[..., None]
+        bx, by, bw, bh = box
+        wx, wy = bx - window[0], by - window[1]
+        target = region[wy:wy + bh, wx:wx + bw]  # a view: OpenCV writes into it
+        # target += α · (colour − target)
+        difference = cv2.subtract(colour, target)
+        cv2.multiply(difference, cv2.merge([alpha, alpha, alpha]), dst=difference)
+        cv2.add(target, difference, dst=target)
+
+    def _geometry(self, part: Part, box: Window) -> tuple[np.ndarray, SurfaceMaps, np.ndarray]:
+        """Coverage, surface and texture of ``part`` in ``box``: reused while it stays put."""
+        axis = part.axis.tobytes() if part.axis is not None else b''
+        key = (box, np.asarray(part.polygon, dtype=float).tobytes(), axis, part.radius)
+        cached = self._geometry_cache.get(part.name)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        coverage = area_coverages([part.polygon], [box])[0]
+        material = part.material
+        if part.axis is not None:
+            surface = round_surface(part.axis, part.radius, box, material.threads,
+                                    material.thread_pitch_px)
+        else:
+            surface = flat_surface(coverage, part.radius, part.anchor, box)
+        grain = sample_texture(self._texture(part, surface), surface)
+        self._geometry_cache[part.name] = (key, (coverage, surface, grain))
+        return coverage, surface, grain
+
+    def _part_box(self, polygon: np.ndarray, window: Window, pad: int) -> Window | None:
+        p = np.asarray(polygon, dtype=float)
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        x0w, y0w, ww, hw = window
+        x0 = max(math.floor(lo[0] + 0.5) - pad, x0w)
+        y0 = max(math.floor(lo[1] + 0.5) - pad, y0w)
+        x1 = min(math.floor(hi[0] + 0.5) + 1 + pad, x0w + ww)
+        y1 = min(math.floor(hi[1] + 0.5) + 1 + pad, y0w + hw)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return (x0, y0, x1 - x0, y1 - y0)
+
+    def _texture(self, part: Part, surface: SurfaceMaps) -> np.ndarray:
+        memory = self._memory.get(part.name)
+        if memory is None:
+            rows, columns = part.texture_size
+            if rows <= 0 or columns <= 0:
+                rows = math.ceil(float(np.max(surface.texture_v))) + 4
+                columns = math.ceil(float(np.max(surface.texture_u))) + 4
+            made = texture(part.material.texture, (rows, columns), self.seed, _stream(part.name))
+            memory = _PartMemory(np.asarray(part.polygon, dtype=float).mean(axis=0), made)
+            self._memory[part.name] = memory
+        return memory.texture
+
+    def _remember(self, part: Part) -> None:
+        if part.name not in self._memory:
+            self._memory[part.name] = _PartMemory(
+                np.asarray(part.polygon, dtype=float).mean(axis=0),
+                np.zeros((1, 1), dtype=np.float32))

@@ -1,0 +1,96 @@
+"""The camera after the lens: vignetting, defocus, exposure, shot and read noise, JPEG.
+
+A pixel that collects signal S (in output units, 0..255 at full well) has noise of variance
+σ² = σ_read² + g_shot · S: Poisson (shot) noise grows with the signal, read noise does not
+(the standard CCD/CMOS model, e.g. EMVA 1288). Vignetting darkens towards the corners as
+1 − v · (r / r_corner)² (a cos⁴-like fall-off); defocus is a Gaussian of the lens's blur.
+Auto-exposure keeps the frame's mean brightness where the first frame had it, reacting to
+changes with a lag, and its target drifts slowly: a real camera's gain is never constant.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+
+def vignette(width: int, height: int, strength: float) -> np.ndarray:
+    """(h, w, 3) float32 gain: 1 at the centre, 1 − ``strength`` in the corners."""
+    xs = (np.arange(width, dtype=np.float32) - 0.5 * (width - 1)) / (0.5 * width)
+    ys = (np.arange(height, dtype=np.float32) - 0.5 * (height - 1)) / (0.5 * height)
+    radius2 = (xs[None, :] ** 2 + ys[:, None] ** 2) / 2.0
+    gain = np.float32(1.0) - np.float32(strength) * radius2
+    return np.ascontiguousarray(np.repeat(gain[:, :, None], 3, axis=2), dtype=np.float32)
+
+
+def defocus(image: np.ndarray, sigma: float) -> np.ndarray:
+    """The image through a lens slightly out of focus (Gaussian point spread)."""
+    if sigma <= 0.0:
+        return image
+    return cv2.GaussianBlur(image, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+
+
+def motion_kernel(displacement: np.ndarray) -> np.ndarray | None:
+    """A line kernel that smears by ``displacement`` (px) centred on zero, or None if < ½ px."""
+    length = float(np.hypot(*displacement))
+    if length < 0.5:
+        return None
+    size = 2 * math.ceil(0.5 * length) + 3
+    kernel = np.zeros((size, size), dtype=np.float32)
+    centre = 0.5 * (size - 1)
+    steps = max(math.ceil(length * 4), 2)
+    for t in np.linspace(-0.5, 0.5, steps):
+        # Bilinear splat of each point of the path.
+        x, y = centre + t * displacement[0], centre + t * displacement[1]
+        ix, iy = math.floor(x), math.floor(y)
+        fx, fy = x - ix, y - iy
+        kernel[iy, ix] += (1 - fx) * (1 - fy)
+        kernel[iy, ix + 1] += fx * (1 - fy)
+        kernel[iy + 1, ix] += (1 - fx) * fy
+        kernel[iy + 1, ix + 1] += fx * fy
+    return kernel / kernel.sum()
+
+
+class AutoExposure:
+    """The camera's gain, keeping the mean brightness near a slowly drifting target."""
+
+    def __init__(self, drift: float, period_s: float = 17.0, rate: float = 0.15) -> None:
+        self.drift = drift
+        self.period_s = period_s
+        self.rate = rate
+        self.gain = 1.0
+        self._reference: float | None = None
+
+    def update(self, mean_brightness: float, time: float) -> None:
+        """Adjust the gain after a frame whose mean output was ``mean_brightness``."""
+        if self._reference is None:
+            self._reference = max(mean_brightness, 1.0)
+            return
+        target = self._reference * (1.0 + self.drift * math.sin(2.0 * math.pi * time
+                                                                 / self.period_s))
+        error = target / max(mean_brightness, 1.0)
+        self.gain = min(max(self.gain * error ** self.rate, 0.5), 2.0)
+
+
+def sensor_output(radiance: np.ndarray, gain: float, noise: np.ndarray, read_noise: float,
+                  shot_noise: float, out: np.ndarray) -> np.ndarray:
+    """``gain · radiance`` plus its noise, rounded to uint8 into ``out`` (all (h, w, 3)).
+
+    ``noise`` is unit Gaussian; it is scaled to σ = √(σ_read² + g_shot · gain · radiance).
+    """
+    variance = cv2.addWeighted(radiance, shot_noise * gain, radiance, 0.0, read_noise ** 2)
+    cv2.max(variance, 0.0, dst=variance)
+    cv2.sqrt(variance, dst=variance)
+    cv2.multiply(variance, noise, dst=variance)
+    return cv2.addWeighted(radiance, gain, variance, 1.0, 0.0, dst=out, dtype=cv2.CV_8U)
+
+
+def jpeg_roundtrip(image: np.ndarray, quality: int) -> np.ndarray:
+    """The image after JPEG compression at ``quality`` (1–100), as a camera's encoder does."""
+    bgr = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)  # the encoder's luma weights are BGR's
+    ok, data = cv2.imencode('.jpg', bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise RuntimeError('JPEG encoding failed')
+    return cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
