@@ -46,15 +46,17 @@ def grasp_extract_inputs(t: float) -> tuple[dict[str, float], float | None]:
 
 
 SAMPLES = {
-    # name: (scenario, image size, rate Hz, seconds, inputs, jpeg)
-    'touch': ('touch', (320, 240), 10.0, 3.5, touch_inputs, False),
-    'grasp_extract': ('grasp_extract', (640, 480), 15.0, 5.0, grasp_extract_inputs, True),
+    # name: (scenario, look, image size, rate Hz, seconds, inputs, JPEG quality or 0 for raw)
+    'touch': ('touch', 'flat', (320, 240), 10.0, 3.5, touch_inputs, 0),
+    'grasp_extract': ('grasp_extract', 'flat', (640, 480), 15.0, 5.0, grasp_extract_inputs, 90),
+    'grasp_extract_realistic': ('grasp_extract', 'realistic', (640, 480), 15.0, 5.0,
+                                grasp_extract_inputs, 75),
 }
 
 
 def write_sample(name: str, out: Path) -> Path:
-    scenario, size, rate, seconds, inputs, jpeg = SAMPLES[name]
-    world = World.from_scenario(scenario, seed=0, image_size=size)
+    scenario, look, size, rate, seconds, inputs, jpeg = SAMPLES[name]
+    world = World.from_scenario(scenario, seed=0, image_size=size, look=look)
     path = out / name
     with BagWriter(path, overwrite=True, compression='zstd') as bag:
         for index in range(round(seconds * rate)):
@@ -73,7 +75,7 @@ def write_sample(name: str, out: Path) -> Path:
                           serialize_message(Float64(data=z)))
             if jpeg:
                 bgr = cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR)
-                ok, data = cv2.imencode('.jpg', bgr, [cv2.IMWRITE_JPEG_QUALITY, 90])
+                ok, data = cv2.imencode('.jpg', bgr, [cv2.IMWRITE_JPEG_QUALITY, jpeg])
                 assert ok
                 image = CompressedImage(header=header, format='rgb8; jpeg compressed bgr8',
                                         data=data.tobytes())
@@ -103,6 +105,18 @@ def main() -> None:
         path = write_sample(name, args.out)
         size = sum(f.stat().st_size for f in path.iterdir())
         print(f'{path}: {size / 1e6:.1f} MB')
+        if SAMPLES[name][1] == 'realistic':
+            print(f'{name}: outlines for its tracker parameters:')
+            for part, polygon in rest_outlines(name).items():
+                print(f'  {part}: {polygon}')
+
+
+def rest_outlines(name: str) -> dict[str, list[float]]:
+    """The parts' outlines on a sample's first frame, flat, for ``<part>.polygon``."""
+    scenario, look, size, *_ = SAMPLES[name]
+    truth = World.from_scenario(scenario, seed=0, image_size=size, look=look).truth()
+    return {part: [round(float(v), 1) for v in polygon.reshape(-1)]
+            for part, polygon in truth.items()}
 
 
 if __name__ == '__main__':

@@ -5,6 +5,7 @@ camera:
     source: sim                    # sim | device | file (read-only)
     scenario: touch                # sim: touch, grasp_extract, slip, or a path to a YAML file
     seed: 0                        # sim: 0 = as written, N > 0 = randomised variant N (and noise seed)
+    look: ''                       # sim: flat | realistic; '' = the scenario's own (flat in the shipped ones)
     video_device: /dev/video0      # device: V4L2 path or OpenCV index "0"
     file: ''                       # file: video file or image folder
     loop: true                     # file: start again at the end

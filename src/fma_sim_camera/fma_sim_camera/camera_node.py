@@ -56,7 +56,7 @@ from fma_sim_camera.messages import (
     polygon_message,
 )
 from fma_sim_camera.rate_meter import RateMeter
-from fma_sim_camera.scenario import ScenarioError
+from fma_sim_camera.scenario import LOOKS, ScenarioError
 from fma_sim_camera.sim_source import SimSource, load_world
 from fma_sim_camera.world import World
 from grasp_common.chambers import CHAMBER_NAMES
@@ -80,6 +80,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
                   'YAML path'),
     ParameterSpec('seed', 0, 'sim: 0 = the scenario as written, N > 0 = randomised variant N; '
                   'also seeds the sensor noise', 0, 2**31 - 1),
+    ParameterSpec('look', '', "sim: flat (uniform colours, the paper's scene) or realistic "
+                  "(textures, light, shadows, clutter, a real sensor); '' = the scenario's own",
+                  choices=('', *LOOKS)),
     ParameterSpec('video_device', '/dev/video0', 'device: V4L2 path or OpenCV index ("0")',
                   read_only=True),
     ParameterSpec('file', '', 'file: a video file or a folder of images', read_only=True),
@@ -142,7 +145,7 @@ class CameraNode(Node):
         framerate = float(self._value('framerate'))
         if kind == 'sim':  # a bad scenario is the source's problem until a good one is set
             return SimSource(self._value('scenario'), self._value('seed'), self._image_size(),
-                             framerate)
+                             framerate, self._value('look'))
         try:
             if kind == 'file':
                 return FileSource(self._value('file'), bool(self._value('loop')), framerate,
@@ -161,11 +164,12 @@ class CameraNode(Node):
     # ------------------------------------------------------------------ parameters
     def _refuse(self, changed: Mapping[str, Any]) -> str | None:
         """A new scenario or seed is loaded before it is accepted: a bad one is refused."""
-        if isinstance(self._source, SimSource) and ('scenario' in changed or 'seed' in changed):
+        if isinstance(self._source, SimSource) and changed.keys() & {'scenario', 'seed', 'look'}:
             scenario = changed.get('scenario', self._value('scenario'))
             seed = changed.get('seed', self._value('seed'))
+            look = changed.get('look', self._value('look'))
             try:
-                self._pending_world = load_world(scenario, seed, self._image_size())
+                self._pending_world = load_world(scenario, seed, self._image_size(), look)
             except (ScenarioError, ValueError) as error:
                 return str(error)
         return None

@@ -24,9 +24,11 @@ from fma_sim_camera.scenario import ScenarioError
 from fma_sim_camera.world import World
 
 
-def load_world(scenario: str | Path, seed: int, image_size: tuple[int, int]) -> World:
-    """The world of a scenario (name or path) and seed; raises ScenarioError or ValueError."""
-    return World.from_scenario(scenario, seed, image_size)
+def load_world(scenario: str | Path, seed: int, image_size: tuple[int, int],
+               look: str = '') -> World:
+    """The world of a scenario (name or path), seed and look ('' = the scenario's);
+    raises ScenarioError or ValueError."""
+    return World.from_scenario(scenario, seed, image_size, look or None)
 
 
 class SimSource:
@@ -34,7 +36,7 @@ class SimSource:
     paced = True
 
     def __init__(self, scenario: str | Path, seed: int, image_size: tuple[int, int],
-                 framerate: float) -> None:
+                 framerate: float, look: str = '') -> None:
         self.framerate = framerate  # steps per second: each tick advances 1 / framerate
         self._lock = threading.Lock()
         self._world: World | None = None
@@ -44,7 +46,7 @@ class SimSource:
         self._deliver: FrameSink | None = None
         self._report: EventSink | None = None
         try:
-            self._world = load_world(scenario, seed, image_size)
+            self._world = load_world(scenario, seed, image_size, look)
         except (ScenarioError, ValueError) as error:
             self._problem = f'{error}; no frames until `scenario` names a valid scenario'
 
@@ -74,6 +76,7 @@ class SimSource:
             return SourceStatus(problem=self._problem)
         values: dict[str, object] = {
             'scenario': world.scenario.name, 'seed': world.scenario.seed,
+            'look': world.scenario.look,
             'sim_time': f'{state.time:.3f}', 'arm_z': f'{state.arm_z:.4f}',
             'arm_blocked': state.arm_blocked}
         for name, finger in state.fingers.items():
@@ -99,14 +102,14 @@ class SimSource:
         return world.tracked_names if world is not None else ()
 
     def label(self) -> str:
-        """``scenario <name> (variant <seed>), <w>x<h>`` for the log."""
+        """``scenario <name> (variant <seed>), <look> look, <w>x<h>`` for the log."""
         world = self._world
         if world is None:
             return 'no scenario'
         seed = world.scenario.seed
         variant = f' (variant {seed})' if seed else ''
         size = f'{world.projection.width}x{world.projection.height}'
-        return f'scenario {world.scenario.name}{variant}, {size}'
+        return f'scenario {world.scenario.name}{variant}, {world.scenario.look} look, {size}'
 
     def use_world(self, world: World) -> None:
         """Simulate ``world`` from now on (a new scenario or seed), the Z command back to 0."""

@@ -426,12 +426,9 @@ class World:
                               anchor=(0.0, table_top), casts_shadow=False))
         if self.scenario.realistic.distractors:
             scale = self.projection.pixels_per_metre
-            sizes = [o.size for o in self.scenario.objects] or [(0.014, 0.045)]
-            widest = max(sizes, key=lambda size: size[0] * size[1])
             radius = max(f.radius for f in self.scenario.fingers) * scale
             parts += place_distractors(self.projection.width, self.projection.height,
-                                       self._workspace_box(), table_top,
-                                       (widest[0] * scale, widest[1] * scale), radius, seed)
+                                       self._workspace_box(), table_top, scale, radius, seed)
         return parts
 
     def _table_polygon(self) -> np.ndarray | None:

@@ -117,7 +117,7 @@ def parser() -> argparse.ArgumentParser:
                         f'(default {DEFAULT_KEEP_RUNS})')
     p.add_argument('--headless', action='store_true', default=True,
                    help='no windows (the default and, here, the only mode): watch the report')
-    add_arguments(p)
+    add_arguments(p, {'look': ('both',)})
     p.add_argument('--no-report', action='store_true', help='record only, write no report')
     p.add_argument('--no-video', action='store_true', help='a report without debug.mp4 (faster)')
     p.add_argument('--linger', type=float, default=1.0,
@@ -147,7 +147,7 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
 
     from grasp_bringup.supervisor_watch import SupervisorWatch
 
-    tag = f'[{plan.scenario}]'
+    tag = f'[{out_dir.name}]'
     out_dir.mkdir(parents=True, exist_ok=True)
     group = ProcessGroup(out_dir / 'logs')
     watch = SupervisorWatch(context=context)
@@ -155,7 +155,8 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     executor.add_node(watch)
     started = time.monotonic()
     load_at_start = load_average()
-    outcome = {'scenario': plan.scenario, 'seed': plan.seed, 'phase': None, 'reason': '',
+    outcome = {'scenario': plan.scenario, 'look': plan.options.look, 'run': out_dir.name,
+               'seed': plan.seed, 'phase': None, 'reason': '',
                'seconds': None, 'problems': [], 'phases': [],
                'commands': {}, 'pids': {}, 'exit_codes': {}, 'objects': list(plan.objects)}
     reported = 0
@@ -257,21 +258,34 @@ def _run_scenarios(args: argparse.Namespace, scenarios: list[str], share_of: dic
     from rclpy.signals import SignalHandlerOptions
 
     with graph_domain() as domain:
-        say(f'demo: run {run_dir} (scenarios {", ".join(scenarios)}, seed {args.seed}, '
+        say(f'demo: run {run_dir} (scenarios {", ".join(scenarios)}, look {args.look}, '
+            f'seed {args.seed}, '
             f'ROS_DOMAIN_ID {domain}, ROS_AUTOMATIC_DISCOVERY_RANGE '
             f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
         context = Context()
         rclpy.init(context=context, domain_id=domain,
                    signal_handler_options=SignalHandlerOptions.NO)
         try:
-            for scenario in scenarios:
-                out_dir = run_dir / scenario
-                plan = build_plan(scenario, args.seed, share_of.__getitem__,
-                                  out_dir / 'bag', from_arguments(args))
-                outcomes.append(run_scenario(plan, out_dir, context, args.timeout,
-                                             args.linger, stop))
+            for look in looks_of(args):
+                options = from_arguments(args, {'look': look})
+                for scenario in scenarios:
+                    out_dir = run_dir / run_name(scenario, look)
+                    plan = build_plan(scenario, args.seed, share_of.__getitem__,
+                                      out_dir / 'bag', options)
+                    outcomes.append(run_scenario(plan, out_dir, context, args.timeout,
+                                                 args.linger, stop))
         finally:
             rclpy.try_shutdown(context=context)
+
+
+def looks_of(args: argparse.Namespace) -> tuple[str, ...]:
+    """The looks to run each scenario in: ``--look both`` is flat, then realistic."""
+    return ('flat', 'realistic') if args.look == 'both' else (args.look,)
+
+
+def run_name(scenario: str, look: str) -> str:
+    """A run's folder: the scenario's name, and the look's when it is not the flat one."""
+    return scenario if look == 'flat' else f'{scenario}_{look}'
 
 
 def _say_sizes(run_dir: Path, scenarios: list[str], root: Path) -> None:
@@ -290,7 +304,8 @@ def _say_sizes(run_dir: Path, scenarios: list[str], root: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        from_arguments(args)  # a bad choice is an error before anything starts
+        for look in looks_of(args):  # a bad choice is an error before anything starts
+            from_arguments(args, {'look': look})
         scenarios = scenario_names(args.scenario)
         share_of = {p: _share_of(p) for p in ('grasp_bringup', 'fma_sim_camera',
                                               'fma_gripper_driver', 'grasp_vision_snakes',
@@ -331,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             from grasp_bringup.reporting.report import write_reports
 
-            summary = write_reports([run_dir / o['scenario'] / 'bag' for o in outcomes],
+            summary = write_reports([run_dir / o['run'] / 'bag' for o in outcomes],
                                     run_dir, video=not args.no_video, say=say, joint=True)
             say(f'demo: report {run_dir / "report.md"}')
             for line in summary:
@@ -343,9 +358,9 @@ def main(argv: list[str] | None = None) -> int:
             say(f'demo: error: the report failed: {type(error).__name__}: {error}')
             status = status or 1
     for o in outcomes:
-        say(f'demo: {o["scenario"]}: {o["phase"] or "no phase"} after {o["seconds"]} s'
+        say(f'demo: {o["run"]}: {o["phase"] or "no phase"} after {o["seconds"]} s'
             + (f' ({"; ".join(o["problems"])})' if o['problems'] else ''))
-    _say_sizes(run_dir, [o['scenario'] for o in outcomes], args.output)
+    _say_sizes(run_dir, [o['run'] for o in outcomes], args.output)
     say(f'demo: {"success" if status == 0 else "FAILED"} ({run_dir})')
     say.close()
     return status

@@ -50,6 +50,11 @@ CHOICES: tuple[Choice, ...] = (
     Choice('record_raw', 'false',
            "record the camera's raw frames (/camera/image_raw, 900 KB each) instead of its "
            'JPEG stream (/camera/image_raw/compressed, about 25 KB)', flag=True),
+    Choice('look', 'flat',
+           "how the simulated camera draws the world: flat colours (the paper's idealised "
+           'scene, the tracker given colour ranges) or realistic (textures, light, shadows, '
+           'clutter, a real sensor; the tracker given outlines and its histogram model)',
+           ('flat', 'realistic')),
     Choice('record_debug_image', 'false',
            'also publish and record /snakes/debug_image live (costs the loop frames on a '
            'small machine; the report draws the same picture from the bag)', flag=True),
@@ -63,6 +68,7 @@ class GraphOptions:
     compression: str
     recorder_nice: int
     record_raw: bool
+    look: str
     record_debug_image: bool
 
 
@@ -110,8 +116,11 @@ def parse_options(values: Mapping[str, str] | None = None) -> GraphOptions:
 DEFAULTS = parse_options()
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The choices as the demo's options, with the defaults of the table."""
+def add_arguments(parser: argparse.ArgumentParser,
+                  extra_values: Mapping[str, tuple[str, ...]] | None = None) -> None:
+    """The choices as the demo's options, with the defaults of the table; ``extra_values``
+    are values the demo takes beyond the table's (``--look both``: each look in turn)."""
+    extra_values = extra_values or {}
     for choice in CHOICES:
         if choice.flag:
             if _flag(choice, choice.default):
@@ -120,11 +129,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             parser.add_argument(choice.option, dest=choice.name, action='store_true',
                                 help=choice.description)
         else:
+            values = (*choice.values, *extra_values.get(choice.name, ())) or None
             parser.add_argument(choice.option, dest=choice.name, default=choice.default,
-                                choices=choice.values or None,
+                                choices=values,
                                 help=f'{choice.description} (default {choice.default})')
 
 
-def from_arguments(args: argparse.Namespace) -> GraphOptions:
-    """The options the demo's command line chose."""
-    return parse_options({c.name: str(getattr(args, c.name)) for c in CHOICES})
+def from_arguments(args: argparse.Namespace,
+                   overrides: Mapping[str, str] | None = None) -> GraphOptions:
+    """The options the demo's command line chose (``overrides`` replace some of them)."""
+    values = {c.name: str(getattr(args, c.name)) for c in CHOICES}
+    values.update(overrides or {})
+    return parse_options(values)

@@ -160,6 +160,20 @@ def tracked_objects(scenario: str, seed: int = 0) -> tuple[tuple[str, ...], dict
     return tuple(variant.tracked_names), variant.color_ranges()
 
 
+def initial_outlines(scenario: str, seed: int = 0) -> dict[str, list[float]]:
+    """Each tracked part's outline at rest, flat ``[x0, y0, x1, y1, ...]`` pixels (0.01 px).
+
+    What a user gives the tracker on a real scene (its ``<object>.polygon``): the realistic
+    look has no colour the user could name, so the tracker learns each part's appearance
+    inside its outline on the first frame.
+    """
+    from fma_sim_camera.world import World
+
+    truth = World.from_scenario(scenario, seed).truth()
+    return {name: [round(float(v), 2) for v in polygon.reshape(-1)]
+            for name, polygon in truth.items()}
+
+
 def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
                options: GraphOptions = DEFAULTS) -> ScenarioPlan:
     """The graph of one scenario; ``share_of(package)`` is its ``share/<package>`` dir."""
@@ -176,9 +190,15 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
 
     scenario_file = config('grasp_bringup', f'{scenario}.yaml')
     objects, colour_ranges = tracked_objects(scenario, seed)
-    camera_parameters: dict[str, Any] = {'seed': seed}
+    camera_parameters: dict[str, Any] = {'seed': seed, 'look': options.look}
     tracker_parameters: dict[str, Any] = {'publish_debug_image': options.record_debug_image}
-    if seed:
+    if options.look == 'realistic':
+        # The outline, not the colour: the default model for a polygon alone is the histogram
+        # one, and the scenario file's colour ranges would choose the paper's HSV box.
+        for name, outline in initial_outlines(scenario, seed).items():
+            tracker_parameters[f'{name}.polygon'] = outline
+            tracker_parameters[f'{name}.appearance'] = 'histogram'
+    elif seed:
         tracker_parameters.update(
             {f'{name}.color_range': list(colour_ranges[name]) for name in objects})
     camera_topic = RAW_CAMERA_TOPIC if options.record_raw else COMPRESSED_CAMERA_TOPIC

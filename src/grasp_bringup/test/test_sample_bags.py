@@ -26,6 +26,9 @@ SAMPLES = {
     'touch': ('/camera/image_raw', 'sensor_msgs/msg/Image', 35, ['finger1', 'block']),
     'grasp_extract': ('/camera/image_raw/compressed', 'sensor_msgs/msg/CompressedImage', 75,
                       ['finger1', 'finger2', 'bolt']),
+    'grasp_extract_realistic': ('/camera/image_raw/compressed',
+                                'sensor_msgs/msg/CompressedImage', 75,
+                                ['finger1', 'finger2', 'bolt']),
 }
 
 

@@ -44,36 +44,45 @@ def _bezier(points: np.ndarray, count: int) -> np.ndarray:
 
 
 def place_distractors(width: int, height: int, workspace: Box, table_top: float | None,
-                      bolt_size_px: tuple[float, float], finger_radius_px: float,
-                      seed: int, gap_px: float = 24.0) -> list[Part]:
-    """A grey part on the table and a beige cable down the backdrop, beside ``workspace``."""
+                      pixels_per_metre: float, finger_radius_px: float, seed: int,
+                      gap_px: float = 24.0) -> list[Part]:
+    """A grey part on the table and a beige cable down the backdrop, beside ``workspace``.
+
+    Each goes to a side of the workspace with room for it (the two to different sides when
+    both have room); a side too narrow for either gets neither.
+    """
     rng = np.random.default_rng([int(seed), 0x64697374])
-    left_room = (8.0, workspace[0] - gap_px)
-    right_room = (workspace[2] + gap_px, width - 8.0)
-    rooms = [left_room, right_room]
+    rooms = [(8.0, workspace[0] - gap_px), (workspace[2] + gap_px, width - 8.0)]
     if rng.random() < 0.5:
         rooms.reverse()
-    parts: list[Part] = []
-    # The grey part: a shorter bolt standing on the table (or on the image's bottom).
-    low, high = rooms[0]
-    radius = min(0.5 * bolt_size_px[0] * float(rng.uniform(0.7, 0.9)), 0.5 * (high - low) - 4.0)
     floor = min(table_top if table_top is not None else height - 8.0, height - 2.0)
-    tall = min(bolt_size_px[1] * float(rng.uniform(0.4, 0.6)), floor - 10.0)
-    if radius >= 4.0 and tall > 2 * radius:
+    parts: list[Part] = []
+    # The grey part: a short steel bolt standing on the table (or on the image's bottom).
+    radius = 0.005 * pixels_per_metre * float(rng.uniform(0.8, 1.1))
+    tall = min(0.02 * pixels_per_metre * float(rng.uniform(0.8, 1.2)), 0.5 * floor)
+    part_room = next((room for room in rooms if room[1] - room[0] >= 2 * radius + 4), None)
+    part_top = floor
+    if part_room is not None:
+        low, high = part_room
         x = float(rng.uniform(low + radius, high - radius))
-        top = floor - tall
-        outline = np.array([[x - radius, top], [x - radius, floor], [x + radius, floor],
-                            [x + radius, top]])
+        part_top = floor - tall
+        outline = np.array([[x - radius, part_top], [x - radius, floor], [x + radius, floor],
+                            [x + radius, part_top]])
         parts.append(Part('distractor_part', outline, MATERIALS['steel'],
-                          axis=np.array([[x, top], [x, floor]]), radius=radius))
+                          axis=np.array([[x, part_top], [x, floor]]), radius=radius))
     # The cable: a beige tube hanging from the top edge, curving down the backdrop.
-    low, high = rooms[1]
     radius = finger_radius_px * float(rng.uniform(0.5, 0.7))
-    if high - low > 6 * radius:
-        lo_x, hi_x = low + 2 * radius, high - 2 * radius
-        xs = rng.uniform(lo_x, hi_x, size=4)
-        bottom = (table_top if table_top is not None else height) - 3 * radius
-        ys = np.array([-3 * radius, 0.3 * bottom, 0.65 * bottom, bottom * rng.uniform(0.8, 0.95)])
+    others = [room for room in rooms if room is not part_room] + [part_room]
+    cable_room = next((room for room in others
+                       if room is not None and room[1] - room[0] > 6 * radius), None)
+    if cable_room is not None:
+        low, high = cable_room
+        xs = rng.uniform(low + 2 * radius, high - 2 * radius, size=4)
+        bottom = floor - 3 * radius
+        if cable_room is part_room:  # above the part, not through it
+            bottom = part_top - 3 * radius - 10.0
+        ys = np.array([-3 * radius, 0.3 * bottom, 0.65 * bottom,
+                       bottom * float(rng.uniform(0.8, 0.95))])
         axis = _bezier(np.column_stack((xs, ys)), 64)
         parts.append(Part('distractor_cable', tube_outline(axis, radius), MATERIALS['rubber'],
                           axis=axis, radius=radius))

@@ -13,8 +13,9 @@ Per frame, back to front (see the package's modules for each step's model):
 
 The coverage of each part is the exact area coverage of
 :func:`fma_sim_camera.render.area_coverages`, and nothing after it moves an outline: shading,
-highlights and shadows change colours only, the lens blurs both sides of an edge alike, and the motion smear is centred on the part's
-position at the frame's time (the middle of the exposure). So the ground truth stays exact.
+highlights and shadows change colours only, the lens blurs both sides of an edge alike, and
+the motion smear is centred on the part's position at the frame's time (the middle of the
+exposure). So the ground truth stays exact.
 
 Deterministic: textures and distractors come from the seed, the noise of frame n from
 (seed, n) as in the flat look, the light's drift from simulated time, and the auto-exposure
@@ -34,10 +35,12 @@ from fma_sim_camera.realistic import sensor
 from fma_sim_camera.realistic.materials import BACKDROP, POSTER, Material
 from fma_sim_camera.realistic.shading import (
     SurfaceMaps,
+    TextureGains,
     flat_surface,
     reflected,
     round_surface,
     sample_texture,
+    texture_gains,
 )
 from fma_sim_camera.realistic.shadows import shadow_mask, shadow_offset
 from fma_sim_camera.realistic.textures import texture
@@ -65,6 +68,22 @@ class Part:
 
 
 @dataclass
+class _Geometry:
+    """What a part needs to be drawn in its box, while it stays put (see _geometry)."""
+
+    coverage: np.ndarray
+    surface: SurfaceMaps
+    gains: TextureGains
+    light_key: tuple | None = None  # the light the colour below was shaded under
+    colour: np.ndarray | None = None
+
+
+#: The light moves less than this (px) or changes by less than this share: shading kept.
+_LIGHT_STEP_PX = 1.0
+_INTENSITY_STEP = 1e-3
+
+
+@dataclass
 class _PartMemory:
     centroid: np.ndarray
     texture: np.ndarray = field(repr=False)
@@ -88,15 +107,17 @@ class RealisticRenderer:
                                      0.5 * height - light.position[1] * pixels_per_metre,
                                      light.position[2] * pixels_per_metre])
         self._memory: dict[str, _PartMemory] = {}
-        self._geometry_cache: dict[str, tuple[tuple, tuple[np.ndarray, SurfaceMaps,
-                                                            np.ndarray]]] = {}
+        self._geometry_cache: dict[str, tuple[tuple, _Geometry]] = {}
         self._previous_time: float | None = None
         self._exposure = sensor.AutoExposure(spec.sensor.auto_exposure)
         self._vignette = sensor.vignette(width, height, spec.sensor.vignetting)
+        self._static_parts = tuple(static_parts)
         self._base_scene = self._make_base(static_parts)
         lens = sensor.defocus(self._base_scene, spec.sensor.defocus_sigma)
         self._base_image = np.ascontiguousarray(lens * self._vignette, dtype=np.float32)
         self._work = np.empty_like(self._base_image)
+        self._sigma_base = sensor.noise_sigma(self._base_image, spec.sensor.read_noise,
+                                              spec.sensor.shot_noise)
         # Pixels of margin round the window for blur kernels to see what is beside it.
         self._margin = math.ceil(3.0 * spec.sensor.defocus_sigma) + 2
 
@@ -156,19 +177,24 @@ class RealisticRenderer:
         image = self._work
         np.copyto(image, self._base_image)
         window = self._window(parts, light_position)
+        changed, window_sigma = None, None
         if window is not None:
-            self._render_window(image, parts, window, light_position, dt)
+            changed = self._render_window(image, parts, window, light_position, dt)
+            window_sigma = sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
+                                              self.spec.sensor.shot_noise)
         noise = self._noise(frame_index)
         out = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        sensor.sensor_output(image, self.exposure_gain(time), noise, self.spec.sensor.read_noise,
-                             self.spec.sensor.shot_noise, out)
+        sensor.sensor_output(image, self.exposure_gain(time), noise, self._sigma_base, out,
+                             changed, window_sigma)
         self._exposure.update(float(out[::4, ::4].mean()), time)
         if self.spec.sensor.jpeg_quality > 0:
             out = sensor.jpeg_roundtrip(out, self.spec.sensor.jpeg_quality)
         return out
 
     def _render_window(self, image: np.ndarray, parts: Sequence[Part], window: Window,
-                       light_position: np.ndarray, dt: float | None) -> None:
+                       light_position: np.ndarray, dt: float | None) -> tuple[slice, slice]:
+        """Draw the moving parts into ``image`` within ``window``; the rows and columns
+        of ``image`` it changed."""
         x0, y0, w, h = window
         region = self._base_scene[y0:y0 + h, x0:x0 + w].copy()
         objects = [p for p in parts if not p.gripper]
@@ -201,6 +227,7 @@ class RealisticRenderer:
         ys = slice(y0 + inner[0].start, y0 + inner[0].stop)
         xs = slice(x0 + inner[1].start, x0 + inner[1].stop)
         cv2.multiply(lens[inner], self._vignette[ys, xs], dst=image[ys, xs])
+        return ys, xs
 
     def _window(self, parts: Sequence[Part], light_position: np.ndarray) -> Window | None:
         """The pixels the moving parts, their shadows, smear and blur can reach."""
@@ -238,15 +265,22 @@ class RealisticRenderer:
         if box is None:
             self._remember(part)
             return
-        coverage, surface, grain = self._geometry(part, box)
-        centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
-        key = light_position - np.array([centroid[0], centroid[1], 0.0])
-        key = (key / np.linalg.norm(key)).astype(np.float32)
-        colour = reflected(part.material, surface, grain, key,
-                           intensity * self.spec.light.intensity, self.spec.light.ambient)
+        geometry = self._geometry(part, box)
+        coverage = geometry.coverage
+        light_key = (tuple(np.round(light_position / _LIGHT_STEP_PX).astype(int)),
+                     round(intensity / _INTENSITY_STEP))
+        if geometry.colour is None or geometry.light_key != light_key:
+            centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
+            key = light_position - np.array([centroid[0], centroid[1], 0.0])
+            key = (key / np.linalg.norm(key)).astype(np.float32)
+            geometry.colour = reflected(part.material, geometry.surface, geometry.gains, key,
+                                        intensity * self.spec.light.intensity,
+                                        self.spec.light.ambient)
+            geometry.light_key = light_key
+        colour = geometry.colour
         alpha = coverage
         if kernel is not None:
-            colour = cv2.filter2D(colour * coverage[..., None], -1, kernel,
+            colour = cv2.filter2D(cv2.multiply(colour, cv2.merge([coverage] * 3)), -1, kernel,
                                   borderType=cv2.BORDER_CONSTANT)
             alpha = cv2.filter2D(coverage, -1, kernel, borderType=cv2.BORDER_CONSTANT)
             # Back from premultiplied: the smeared colour where the smeared part is.
@@ -259,8 +293,9 @@ class RealisticRenderer:
         cv2.multiply(difference, cv2.merge([alpha, alpha, alpha]), dst=difference)
         cv2.add(target, difference, dst=target)
 
-    def _geometry(self, part: Part, box: Window) -> tuple[np.ndarray, SurfaceMaps, np.ndarray]:
-        """Coverage, surface and texture of ``part`` in ``box``: reused while it stays put."""
+    def _geometry(self, part: Part, box: Window) -> _Geometry:
+        """Coverage, surface and texture of ``part`` in ``box``, and its shading under a
+        light: reused while it stays put (and the shading while the light does)."""
         axis = part.axis.tobytes() if part.axis is not None else b''
         key = (box, np.asarray(part.polygon, dtype=float).tobytes(), axis, part.radius)
         cached = self._geometry_cache.get(part.name)
@@ -274,8 +309,9 @@ class RealisticRenderer:
         else:
             surface = flat_surface(coverage, part.radius, part.anchor, box)
         grain = sample_texture(self._texture(part, surface), surface)
-        self._geometry_cache[part.name] = (key, (coverage, surface, grain))
-        return coverage, surface, grain
+        geometry = _Geometry(coverage, surface, texture_gains(material, grain))
+        self._geometry_cache[part.name] = (key, geometry)
+        return geometry
 
     def _part_box(self, polygon: np.ndarray, window: Window, pad: int) -> Window | None:
         p = np.asarray(polygon, dtype=float)

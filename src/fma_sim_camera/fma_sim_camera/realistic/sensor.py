@@ -74,17 +74,29 @@ class AutoExposure:
         self.gain = min(max(self.gain * error ** self.rate, 0.5), 2.0)
 
 
-def sensor_output(radiance: np.ndarray, gain: float, noise: np.ndarray, read_noise: float,
-                  shot_noise: float, out: np.ndarray) -> np.ndarray:
+def noise_sigma(radiance: np.ndarray, read_noise: float, shot_noise: float,
+                out: np.ndarray | None = None) -> np.ndarray:
+    """σ = √(σ_read² + g_shot · radiance) per pixel and channel, at unit gain."""
+    variance = cv2.addWeighted(radiance, shot_noise, radiance, 0.0, read_noise ** 2, dst=out)
+    cv2.max(variance, 0.0, dst=variance)
+    return cv2.sqrt(variance, dst=variance)
+
+
+def sensor_output(radiance: np.ndarray, gain: float, noise: np.ndarray, sigma: np.ndarray,
+                  out: np.ndarray, window: tuple[slice, slice] | None = None,
+                  window_sigma: np.ndarray | None = None) -> np.ndarray:
     """``gain · radiance`` plus its noise, rounded to uint8 into ``out`` (all (h, w, 3)).
 
-    ``noise`` is unit Gaussian; it is scaled to σ = √(σ_read² + g_shot · gain · radiance).
+    ``noise`` is unit Gaussian, ``sigma`` the noise's σ at unit gain (:func:`noise_sigma`),
+    except in ``window`` where it is ``window_sigma``. At gain g the σ is taken as √g · σ
+    (exact for shot noise; read noise is amplified by g, within a few per cent of √g for
+    the gains auto-exposure reaches here, 0.9–1.1).
     """
-    variance = cv2.addWeighted(radiance, shot_noise * gain, radiance, 0.0, read_noise ** 2)
-    cv2.max(variance, 0.0, dst=variance)
-    cv2.sqrt(variance, dst=variance)
-    cv2.multiply(variance, noise, dst=variance)
-    return cv2.addWeighted(radiance, gain, variance, 1.0, 0.0, dst=out, dtype=cv2.CV_8U)
+    root_gain = math.sqrt(max(gain, 0.0))
+    scaled = cv2.multiply(noise, sigma, scale=root_gain)
+    if window is not None and window_sigma is not None:
+        cv2.multiply(noise[window], window_sigma, dst=scaled[window], scale=root_gain)
+    return cv2.addWeighted(radiance, gain, scaled, 1.0, 0.0, dst=out, dtype=cv2.CV_8U)
 
 
 def jpeg_roundtrip(image: np.ndarray, quality: int) -> np.ndarray:

@@ -63,24 +63,30 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
     # Each seed pixel has its own label; map labels to the samples they came from.
     lookup = np.zeros(int(labels.max()) + 1, dtype=np.intp)
     lookup[labels.reshape(-1)[flat]] = chosen
-    nearest = lookup[labels]
-    xs = np.arange(x0, x0 + width, dtype=np.float64)[None, :]
-    ys = np.arange(y0, y0 + height, dtype=np.float64)[:, None]
-    dx = (xs - samples[nearest, 0]).astype(np.float32)
-    dy = (ys - samples[nearest, 1]).astype(np.float32)
-    tx = tangents[nearest, 0].astype(np.float32)
-    ty = tangents[nearest, 1].astype(np.float32)
+    # One gather for everything known at the nearest sample: x, y, arc length, tangent.
+    table = np.column_stack((samples - (x0, y0), arc, tangents)).astype(np.float32)
+    near = table[lookup[labels]]  # (h, w, 5)
+    xs = np.arange(width, dtype=np.float32)[None, :]
+    ys = np.arange(height, dtype=np.float32)[:, None]
+    dx = xs - near[..., 0]
+    dy = ys - near[..., 1]
+    tx, ty = near[..., 3], near[..., 4]
     across = tx * dy - ty * dx  # signed: left of the axis positive
     inv_r = np.float32(1.0 / max(radius, 1e-6))
     nx, ny = dx * inv_r, dy * inv_r
-    lateral = np.minimum(nx * nx + ny * ny, np.float32(1.0))
-    nz = np.sqrt(np.float32(1.0) - lateral)
-    u = arc[nearest].astype(np.float32)
+    lateral = nx * nx + ny * ny
+    # Past the tube (pixels the outline only grazes) the normal lies in the image plane.
+    beyond = np.sqrt(np.maximum(lateral, np.float32(1.0)))
+    nx /= beyond
+    ny /= beyond
+    nz = np.sqrt(np.maximum(np.float32(1.0) - lateral, np.float32(0.0)))
+    u = np.ascontiguousarray(near[..., 2])
     if threads > 0.0:
         tilt = np.float32(threads) * np.sin(
             np.float32(2.0 * np.pi / pitch) * (u + np.float32(0.25) * across))
-        nx, ny = nx + tilt * tx, ny + tilt * ty
-    normal = _normalised(nx, ny, nz)
+        normal = _normalised(nx + tilt * tx, ny + tilt * ty, nz)
+    else:
+        normal = np.stack((nx, ny, nz))
     return SurfaceMaps(normal, u, across + np.float32(radius))
 
 
@@ -106,30 +112,42 @@ def flat_surface(coverage: np.ndarray, bevel: float,
                        np.broadcast_to(ys[:, None], (height, width)))
 
 
-def reflected(material: Material, surface: SurfaceMaps, grain: np.ndarray,
+@dataclass(frozen=True)
+class TextureGains:
+    """A part's texture in a window as the gains the lighting takes, computed once."""
+
+    albedo: np.ndarray  # (h, w) float32: 1 + strength · texture
+    highlight: np.ndarray  # (h, w) float32: 1 + strength / 2 · texture (a rough spot shines less)
+
+
+def texture_gains(material: Material, grain: np.ndarray) -> TextureGains:
+    """The gains of ``grain`` (the texture sampled in a window) for ``material``."""
+    return TextureGains(
+        cv2.addWeighted(grain, material.texture_strength, grain, 0.0, 1.0),
+        cv2.addWeighted(grain, 0.5 * material.texture_strength, grain, 0.0, 1.0))
+
+
+def reflected(material: Material, surface: SurfaceMaps, gains: TextureGains,
               light: np.ndarray, intensity: float, ambient: float) -> np.ndarray:
     """The colour each pixel of the window reflects: (h, w, 3) float32, 0..255 scale.
 
-    ``light`` is the unit vector towards the key light (x right, y down, z to the camera);
-    ``grain`` the part's texture sampled at the window's pixels (:func:`sample_texture`).
+    ``light`` is the unit vector towards the key light (x right, y down, z to the camera).
     The module's equation per pixel, as two maps (the albedo's gain and the highlight's)
     mixed into the three channels by one matrix product.
     """
     n = surface.normal
     n_dot_l = light[0] * n[0] + light[1] * n[1] + light[2] * n[2]
     wrap = float(material.wrap)
-    # max(0, (n·L + w) / (1 + w)) · diffuse · intensity + ambient
+    # (ambient + environment + diffuse · intensity · max(0, (n·L + w) / (1 + w))) · texture
     scale = material.diffuse * intensity / (1.0 + wrap)
     gain = cv2.max(n_dot_l + np.float32(wrap), 0.0)
     gain = cv2.addWeighted(gain, scale, gain, 0.0, ambient + material.environment)
-    textured = cv2.addWeighted(grain, material.texture_strength, grain, 0.0, 1.0)
-    cv2.multiply(gain, textured, dst=gain)
+    cv2.multiply(gain, gains.albedo, dst=gain)
     half = light + np.array([0.0, 0.0, 1.0])
     half = (half / np.linalg.norm(half)).astype(np.float32)
     n_dot_h = cv2.max(half[0] * n[0] + half[1] * n[1] + half[2] * n[2], 0.0)
     highlight = cv2.pow(n_dot_h, material.shininess)
-    shine = cv2.addWeighted(grain, 0.5 * material.texture_strength, grain, 0.0, 1.0)
-    cv2.multiply(highlight, shine, dst=highlight, scale=material.specular * intensity)
+    cv2.multiply(highlight, gains.highlight, dst=highlight, scale=material.specular * intensity)
     albedo = np.asarray(material.albedo, dtype=np.float32)
     tint = albedo / np.float32(max(float(albedo.max()), 1.0)) if material.metallic else (
         np.ones(3, dtype=np.float32))

@@ -106,6 +106,14 @@ class RunData:
         return None
 
     @property
+    def look(self) -> str | None:
+        """The simulated camera's look (``flat``, ``realistic``); None before it said."""
+        for values in reversed(self.camera):
+            if values.get('look'):
+                return values['look']
+        return None
+
+    @property
     def seed(self) -> str | None:
         for values in reversed(self.camera):
             if 'seed' in values:

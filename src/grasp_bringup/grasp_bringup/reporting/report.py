@@ -150,6 +150,8 @@ def write_scenario_report(bag: Path, out_dir: Path | None = None,
     figures, details = compute(data, threshold)
     figures['load'] = read_load(bag)  # what the machine was doing meanwhile
     name = data.scenario or (bag.parent.name if bag.name == 'bag' else bag.name)
+    if data.scenario and data.look not in (None, 'flat'):
+        name = f'{name} ({data.look})'  # the looks side by side in one report
     origin = data.start_ns() or 0
     end = max([*data.states.log_ns, *(t for t, _ in data.phases),
                *data.image_stamps.values()], default=origin)
