@@ -1,4 +1,4 @@
-"""The realistic look: deterministic per seed, exact ground truth, light that never moves an edge."""
+"""The realistic look: deterministic per seed, exact truth, light that never moves an edge."""
 
 from __future__ import annotations
 
@@ -113,7 +113,7 @@ def test_distractors_stay_clear_of_everything_the_gripper_and_objects_can_reach(
                                 [box[2], box[1]]])
             for part in statics:
                 assert not polygons_overlap(part.polygon, corners), (name, seed, part.name)
-                x0, y0, x1, y1 = bounding_box(part.polygon)
+                _, _, x1, y1 = bounding_box(part.polygon)
                 assert x1 <= world.projection.width and y1 <= world.projection.height
 
 

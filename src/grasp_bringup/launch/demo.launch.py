@@ -6,7 +6,7 @@
 Starts what ``demo`` starts, from the same plan (``grasp_bringup.plan``): the same command
 lines (executables, arguments, parameter files and parameters), the same choices with the same
 defaults (``grasp_bringup.graph_options``: ``compression``, ``recorder_nice``, ``record_raw``,
-``record_debug_image``) and the same DDS environment: camera (sim), driver (sim),
+``look``, ``record_debug_image``) and the same DDS environment: camera (sim), driver (sim),
 snake_tracker, contact_monitor, supervisor and, with ``record:=true``, bag_record into
 ``bag``. The supervisor starts by itself (autostart); watch ``ros2 topic echo
 /supervisor/phase``. When it ends (done, failed or aborted) the graph keeps holding; Ctrl-C

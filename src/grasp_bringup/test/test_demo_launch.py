@@ -144,15 +144,19 @@ def test_every_choice_reaches_launch_and_demo_alike(fake_launch, tmp_path):
     bag = tmp_path / 'bag'
     launched = fake_launch_processes(fake_launch, {
         'scenario': 'slip', 'seed': '2', 'bag': str(bag), 'compression': 'zstd',
-        'recorder_nice': '5', 'record_raw': 'true', 'record_debug_image': 'true'})
+        'recorder_nice': '5', 'record_raw': 'true', 'record_debug_image': 'true',
+        'look': 'realistic'})
     expected = demo_commands('slip', bag, '--seed', '2', '--compression', 'zstd',
-                             '--recorder-nice', '5', '--record-raw', '--record-debug-image')
+                             '--recorder-nice', '5', '--record-raw', '--record-debug-image',
+                             '--look', 'realistic')
     assert {name: p.kwargs['cmd'] for name, p in launched.items()} == expected
     recorder = expected['bag_record']
     assert recorder[:3] == ['nice', '-n', '5']
     assert '/camera/image_raw' in recorder and '/snakes/debug_image' in recorder
     assert '/camera/image_raw/compressed' not in recorder
     assert 'publish_debug_image:=true' in expected['snake_tracker']
+    assert 'look:=realistic' in expected['camera']
+    assert 'bolt.appearance:=histogram' in expected['snake_tracker']
 
 
 def test_without_recording_the_launch_file_starts_the_rest(fake_launch, tmp_path):

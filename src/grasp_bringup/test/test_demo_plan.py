@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
+import numpy as np
 import pytest
 import yaml
 
@@ -53,7 +54,7 @@ def test_every_node_gets_its_defaults_then_the_scenario_file(scenario, tmp_path)
     assert [p.name for p in supervisor] == ['supervisor.yaml', f'{scenario}.yaml',
                                             f'{scenario}.yaml']
     assert section(mine, 'camera')['scenario'] == scenario
-    assert plan.node('camera').parameters == {'seed': 0}
+    assert plan.node('camera').parameters == {'seed': 0, 'look': 'flat'}
     assert plan.node('driver').parameters == {'backend': 'sim'}
 
 
@@ -83,7 +84,7 @@ def test_a_randomised_variant_gets_its_own_colours(tmp_path):
     tracker = plan.node('snake_tracker').parameters
     assert {k: v for k, v in tracker.items() if k.endswith('.color_range')} == {
         f'{name}.color_range': ranges[name] for name in plan.objects}
-    assert plan.node('camera').parameters == {'seed': 3}
+    assert plan.node('camera').parameters == {'seed': 3, 'look': 'flat'}
 
 
 def test_the_recorder_records_the_experiment_into_the_bag(tmp_path):
@@ -134,7 +135,7 @@ def test_command_lines_are_the_executables_with_arguments_and_parameters(tmp_pat
     assert commands['camera'] == ['/prefix/lib/fma_sim_camera/camera', '--ros-args',
                                   '--params-file', str(camera.params_files[0]),
                                   '--params-file', str(camera.params_files[1]),
-                                  '-p', 'seed:=0']
+                                  '-p', 'seed:=0', '-p', 'look:=flat']
 
 
 def test_choices_are_parsed_from_text_with_one_clear_error():
@@ -188,3 +189,25 @@ def test_the_demo_and_bag_record_compress_recordings_alike():
     demo_default = demo.parser().parse_args([]).compression
     recorder_default = bag_record.parser().parse_args(['/t', '-o', 'bag']).compression
     assert demo_default == recorder_default == 'lz4'
+
+
+def test_the_realistic_look_gives_the_tracker_outlines_and_the_histogram_model(tmp_path):
+    """In the realistic look no part has a colour a user could name: the camera is told the
+    look, and the tracker gets each part's outline at rest and the histogram model (the
+    scenario file's colour ranges would otherwise choose the paper's HSV box)."""
+    from fma_sim_camera.world import World
+
+    flat = build_plan('grasp_extract', 0, share_of, tmp_path / 'bag')
+    assert flat.node('camera').parameters['look'] == 'flat'
+    assert not any(key.endswith('.polygon') for key in flat.node('snake_tracker').parameters)
+    plan = build_plan('grasp_extract', 0, share_of, tmp_path / 'bag',
+                      parse_options({'look': 'realistic'}))
+    assert plan.node('camera').parameters['look'] == 'realistic'
+    tracker = plan.node('snake_tracker').parameters
+    truth = World.from_scenario('grasp_extract', 0).truth()
+    for name in ('finger1', 'finger2', 'bolt'):
+        assert tracker[f'{name}.appearance'] == 'histogram'
+        outline = np.array(tracker[f'{name}.polygon']).reshape(-1, 2)
+        np.testing.assert_allclose(outline, truth[name], atol=0.006)
+    with pytest.raises(OptionError, match='look'):
+        parse_options({'look': 'shiny'})

@@ -284,7 +284,8 @@ class RealisticRenderer:
                                   borderType=cv2.BORDER_CONSTANT)
             alpha = cv2.filter2D(coverage, -1, kernel, borderType=cv2.BORDER_CONSTANT)
             # Back from premultiplied: the smeared colour where the smeared part is.
-            colour /= np.maximum(alpha, np.float32(1e-6))[..., None]
+            colour = np.asarray(colour, dtype=np.float32) / np.maximum(
+                alpha, np.float32(1e-6))[..., None]
         bx, by, bw, bh = box
         wx, wy = bx - window[0], by - window[1]
         target = region[wy:wy + bh, wx:wx + bw]  # a view: OpenCV writes into it

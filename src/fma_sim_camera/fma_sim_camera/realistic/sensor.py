@@ -105,4 +105,7 @@ def jpeg_roundtrip(image: np.ndarray, quality: int) -> np.ndarray:
     ok, data = cv2.imencode('.jpg', bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     if not ok:
         raise RuntimeError('JPEG encoding failed')
-    return cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    decoded = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    if decoded is None:
+        raise RuntimeError('JPEG decoding failed')
+    return cv2.cvtColor(decoded, cv2.COLOR_BGR2RGB)

@@ -65,7 +65,7 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
     lookup[labels.reshape(-1)[flat]] = chosen
     # One gather for everything known at the nearest sample: x, y, arc length, tangent.
     table = np.column_stack((samples - (x0, y0), arc, tangents)).astype(np.float32)
-    near = table[lookup[labels]]  # (h, w, 5)
+    near = table[lookup[np.asarray(labels)]]  # (h, w, 5)
     xs = np.arange(width, dtype=np.float32)[None, :]
     ys = np.arange(height, dtype=np.float32)[:, None]
     dx = xs - near[..., 0]

@@ -41,7 +41,7 @@ def shadow_mask(polygons: Sequence[np.ndarray], offset: np.ndarray, softness_px:
     if shapes:
         cv2.fillPoly(coarse, shapes, 1.0, lineType=cv2.LINE_AA, shift=_SHIFT)
     sigma = max(softness_px / SCALE, 0.3)
-    coarse = cv2.GaussianBlur(coarse, (0, 0), sigma)
-    full = cv2.resize(coarse, (columns * SCALE, rows * SCALE), interpolation=cv2.INTER_LINEAR)
+    blurred = cv2.GaussianBlur(coarse, (0, 0), sigma)
+    full = cv2.resize(blurred, (columns * SCALE, rows * SCALE), interpolation=cv2.INTER_LINEAR)
     # resize maps coarse centres onto (j + 0.5) · SCALE − 0.5: the grid used above.
     return np.ascontiguousarray(full[:height, :width])
