@@ -85,8 +85,10 @@ _INTENSITY_STEP = 1e-3
 
 @dataclass
 class _PartMemory:
-    centroid: np.ndarray
-    texture: np.ndarray = field(repr=False)
+    """What the renderer keeps of a part between frames."""
+
+    centroid: np.ndarray  # where it was in the last frame (its motion smears the next)
+    texture: np.ndarray | None = field(default=None, repr=False)
 
 
 def _stream(name: str) -> int:
@@ -115,7 +117,9 @@ class RealisticRenderer:
         self._base_scene = self._make_base(static_parts)
         lens = sensor.defocus(self._base_scene, spec.sensor.defocus_sigma)
         self._base_image = np.ascontiguousarray(lens * self._vignette, dtype=np.float32)
-        self._work = np.empty_like(self._base_image)
+        # The frame before the sensor; only the window of the last frame differs from the base.
+        self._work = self._base_image.copy()
+        self._dirty: tuple[slice, slice] | None = None
         self._sigma_base = sensor.noise_sigma(self._base_image, spec.sensor.read_noise,
                                               spec.sensor.shot_noise)
         # Pixels of margin round the window for blur kernels to see what is beside it.
@@ -146,8 +150,7 @@ class RealisticRenderer:
                                                                        dtype=np.float32)
         base *= irradiance[..., None]
         base = np.ascontiguousarray(base, dtype=np.float32)
-        for part in static_parts:
-            self._draw(base, part, (0, 0, w, h), 1.0, self._light_home, None)
+        self._draw_group(base, static_parts, (0, 0, w, h), self._light_home, None)
         return base
 
     def _falloff(self, x: float, y: float, light: np.ndarray | None = None) -> float:
@@ -175,18 +178,21 @@ class RealisticRenderer:
         self._previous_time = time
         light_position = self.light_position(time)
         image = self._work
-        np.copyto(image, self._base_image)
+        if self._dirty is not None:  # back to the base where the last frame drew
+            np.copyto(image[self._dirty], self._base_image[self._dirty])
+            self._dirty = None
         window = self._window(parts, light_position)
         changed, window_sigma = None, None
         if window is not None:
             changed = self._render_window(image, parts, window, light_position, dt)
+            self._dirty = changed
             window_sigma = sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
                                               self.spec.sensor.shot_noise)
         noise = self._noise(frame_index)
         out = np.empty((self.height, self.width, 3), dtype=np.uint8)
         sensor.sensor_output(image, self.exposure_gain(time), noise, self._sigma_base, out,
                              changed, window_sigma)
-        self._exposure.update(float(out[::4, ::4].mean()), time)
+        self._exposure.update(float(np.mean(cv2.mean(out)[:3])), time)
         if self.spec.sensor.jpeg_quality > 0:
             out = sensor.jpeg_roundtrip(out, self.spec.sensor.jpeg_quality)
         return out
@@ -210,16 +216,7 @@ class RealisticRenderer:
                 shade = shadow_mask(casters, offset, softness, window)
                 cv2.multiply(region, cv2.merge([np.float32(1.0) - strength * shade] * 3),
                              dst=region)
-            for part in group:
-                centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
-                intensity = self._falloff(centroid[0], centroid[1], light_position) / \
-                    self._falloff(0.5 * self.width, 0.5 * self.height)
-                memory = self._memory.get(part.name)
-                smear = None
-                if memory is not None and dt is not None and dt > 0.0:
-                    smear = (centroid - memory.centroid) * (self.spec.sensor.exposure / dt)
-                self._draw(region, part, window, intensity, light_position, smear)
-                self._memory[part.name].centroid = centroid
+            self._draw_group(region, group, window, light_position, dt)
         lens = sensor.defocus(region, self.spec.sensor.defocus_sigma)
         m = self._margin
         inner = (slice(m if y0 > 0 else 0, h - m if y0 + h < self.height else h),
@@ -255,22 +252,44 @@ class RealisticRenderer:
         offset = int(state[0]) % ((1 << 20) + 1)
         return bank[offset:offset + size].reshape(self.height, self.width, 3)
 
-    # ---------------------------------------------------------------- one part
-    def _draw(self, region: np.ndarray, part: Part, window: Window, intensity: float,
-              light_position: np.ndarray, smear: np.ndarray | None) -> None:
-        """Composite ``part`` onto ``region`` (the image's ``window``), in place."""
-        kernel = sensor.motion_kernel(smear) if smear is not None else None
-        pad = (kernel.shape[0] // 2 + 1) if kernel is not None else 1
-        box = self._part_box(part.polygon, window, pad)
-        if box is None:
+    # ---------------------------------------------------------------- the parts
+    def _draw_group(self, region: np.ndarray, parts: Sequence[Part], window: Window,
+                    light_position: np.ndarray, dt: float | None) -> None:
+        """Composite ``parts`` in order onto ``region`` (the image's ``window``), in place.
+
+        The coverage of every part that moved is computed in one batch (numpy's cost per
+        call, not the arithmetic, is what a coverage costs at these sizes).
+        """
+        drawn = []
+        for part in parts:
+            centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
+            intensity = self._falloff(centroid[0], centroid[1], light_position) / \
+                self._falloff(0.5 * self.width, 0.5 * self.height)
+            memory = self._memory.get(part.name)
+            kernel = None
+            if memory is not None and dt is not None and dt > 0.0:
+                smear = (centroid - memory.centroid) * (self.spec.sensor.exposure / dt)
+                kernel = sensor.motion_kernel(smear)
+            pad = (kernel.shape[0] // 2 + 1) if kernel is not None else 1
+            box = self._part_box(part.polygon, window, pad)
             self._remember(part)
-            return
-        geometry = self._geometry(part, box)
+            self._memory[part.name].centroid = centroid
+            if box is not None:
+                drawn.append((part, box, kernel, intensity, centroid))
+        geometries = self._geometries([(part, box) for part, box, *_ in drawn])
+        for (part, box, kernel, intensity, centroid), geometry in zip(drawn, geometries,
+                                                                      strict=True):
+            self._draw(region, part, window, box, geometry, kernel, intensity, centroid,
+                       light_position)
+
+    def _draw(self, region: np.ndarray, part: Part, window: Window, box: Window,
+              geometry: _Geometry, kernel: np.ndarray | None, intensity: float,
+              centroid: np.ndarray, light_position: np.ndarray) -> None:
+        """Composite one part, shaded and smeared, onto ``region``, in place."""
         coverage = geometry.coverage
         light_key = (tuple(np.round(light_position / _LIGHT_STEP_PX).astype(int)),
                      round(intensity / _INTENSITY_STEP))
         if geometry.colour is None or geometry.light_key != light_key:
-            centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
             key = light_position - np.array([centroid[0], centroid[1], 0.0])
             key = (key / np.linalg.norm(key)).astype(np.float32)
             geometry.colour = reflected(part.material, geometry.surface, geometry.gains, key,
@@ -294,25 +313,33 @@ class RealisticRenderer:
         cv2.multiply(difference, cv2.merge([alpha, alpha, alpha]), dst=difference)
         cv2.add(target, difference, dst=target)
 
-    def _geometry(self, part: Part, box: Window) -> _Geometry:
-        """Coverage, surface and texture of ``part`` in ``box``, and its shading under a
+    def _geometries(self, items: Sequence[tuple[Part, Window]]) -> list[_Geometry]:
+        """Coverage, surface and texture of each part in its box, and its shading under a
         light: reused while it stays put (and the shading while the light does)."""
-        axis = part.axis.tobytes() if part.axis is not None else b''
-        key = (box, np.asarray(part.polygon, dtype=float).tobytes(), axis, part.radius)
-        cached = self._geometry_cache.get(part.name)
-        if cached is not None and cached[0] == key:
-            return cached[1]
-        coverage = area_coverages([part.polygon], [box])[0]
-        material = part.material
-        if part.axis is not None:
-            surface = round_surface(part.axis, part.radius, box, material.threads,
-                                    material.thread_pitch_px)
-        else:
-            surface = flat_surface(coverage, part.radius, part.anchor, box)
-        grain = sample_texture(self._texture(part, surface), surface)
-        geometry = _Geometry(coverage, surface, texture_gains(material, grain))
-        self._geometry_cache[part.name] = (key, geometry)
-        return geometry
+        keys, found, missing = [], [], []
+        for index, (part, box) in enumerate(items):
+            axis = part.axis.tobytes() if part.axis is not None else b''
+            key = (box, np.asarray(part.polygon, dtype=float).tobytes(), axis, part.radius)
+            cached = self._geometry_cache.get(part.name)
+            keys.append(key)
+            found.append(cached[1] if cached is not None and cached[0] == key else None)
+            if found[-1] is None:
+                missing.append(index)
+        coverages = area_coverages([items[i][0].polygon for i in missing],
+                                   [items[i][1] for i in missing]) if missing else []
+        for index, coverage in zip(missing, coverages, strict=True):
+            part, box = items[index]
+            material = part.material
+            if part.axis is not None:
+                surface = round_surface(part.axis, part.radius, box, material.threads,
+                                        material.thread_pitch_px)
+            else:
+                surface = flat_surface(coverage, part.radius, part.anchor, box)
+            grain = sample_texture(self._texture(part, surface), surface)
+            geometry = _Geometry(coverage, surface, texture_gains(material, grain))
+            self._geometry_cache[part.name] = (keys[index], geometry)
+            found[index] = geometry
+        return [g for g in found if g is not None]
 
     def _part_box(self, polygon: np.ndarray, window: Window, pad: int) -> Window | None:
         p = np.asarray(polygon, dtype=float)
@@ -327,19 +354,19 @@ class RealisticRenderer:
         return (x0, y0, x1 - x0, y1 - y0)
 
     def _texture(self, part: Part, surface: SurfaceMaps) -> np.ndarray:
-        memory = self._memory.get(part.name)
-        if memory is None:
+        """The part's texture, made on its first draw (sized to its surface, or as asked)."""
+        self._remember(part)
+        memory = self._memory[part.name]
+        if memory.texture is None:
             rows, columns = part.texture_size
             if rows <= 0 or columns <= 0:
                 rows = math.ceil(float(np.max(surface.texture_v))) + 4
                 columns = math.ceil(float(np.max(surface.texture_u))) + 4
-            made = texture(part.material.texture, (rows, columns), self.seed, _stream(part.name))
-            memory = _PartMemory(np.asarray(part.polygon, dtype=float).mean(axis=0), made)
-            self._memory[part.name] = memory
+            memory.texture = texture(part.material.texture, (rows, columns), self.seed,
+                                     _stream(part.name))
         return memory.texture
 
     def _remember(self, part: Part) -> None:
         if part.name not in self._memory:
             self._memory[part.name] = _PartMemory(
-                np.asarray(part.polygon, dtype=float).mean(axis=0),
-                np.zeros((1, 1), dtype=np.float32))
+                np.asarray(part.polygon, dtype=float).mean(axis=0))
