@@ -68,12 +68,14 @@ def test_sample_masks_are_disjoint_and_leave_excluded_pixels_out():
 def test_updates_follow_the_light_but_refuse_an_inside_that_is_not_the_object():
     image = two_colour_image()
     model = HistogramAppearance.learn(image, SQUARE, margin_px=10)
-    darker = (image * 0.6).astype(np.uint8)
-    assert model.posterior(darker)[60, 60] < 200  # the darker red was never seen
+    # Warmer, dimmer light: the red turns orange (a darkening alone keeps its hue and
+    # saturation, and the brightness back-off already knows it).
+    lit = np.clip(image * np.array([0.7, 2.2, 1.0]), 0, 255).astype(np.uint8)
+    assert model.posterior(lit)[60, 60] < 200  # the orange was never seen
     followed = model
     for _ in range(30):
-        followed = followed.updated(darker, SQUARE, rate=0.2, margin_px=10)
-    assert followed.posterior(darker)[60, 60] > 200
+        followed = followed.updated(lit, SQUARE, rate=0.2, margin_px=10)
+    assert followed.posterior(lit)[60, 60] > 200
     # A snake that slid onto the background teaches nothing.
     off = SQUARE + np.array([50.0, 0.0])
     assert model.updated(image, off, rate=0.5, margin_px=10) is model

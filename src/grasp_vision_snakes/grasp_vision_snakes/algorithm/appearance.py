@@ -37,6 +37,9 @@ _RANGES = [0, 256, 0, 256, 0, 256]
 #: Posterior (× 255) above which a pixel is object-like: strictly more likely the object's
 #: than the surroundings' (a colour seen in neither histogram has 128, one half: unknown).
 OBJECT_LIKE = 128
+#: The brightness back-off (:func:`brightness_backoff`) fills unseen bins of this saturation
+#: bin and above only (2 of 16: S ≥ 32 of 255).
+BACKOFF_MIN_SATURATION_BIN = 2
 #: Objects larger than this (px, √ of the bounding box) learn from a half-size image.
 SAMPLE_DETAIL_PX = 80.0
 #: Pseudo-count added to every bin of both histograms (as a share of the total): a colour
@@ -124,9 +127,15 @@ class HistogramAppearance:
 
     @cached_property
     def _posterior_table(self) -> np.ndarray:
-        """(BINS) float32 equation (1) for every bin (computed once: the model is frozen)."""
-        o = self.object_histogram + _PRIOR
-        b = self.background_histogram + _PRIOR
+        """(BINS) float32 equation (1) for every bin (computed once: the model is frozen).
+
+        A colour seen in neither histogram takes the posterior of its own hue and saturation
+        at the nearest brightness that was seen (:func:`brightness_backoff`): the shaded rim
+        of a round part, or a shadow on it, is the object's colour darkened.
+        """
+        o, b = brightness_backoff(self.object_histogram, self.background_histogram)
+        o = o + _PRIOR
+        b = b + _PRIOR
         return (o / (o + b)).astype(np.float32)
 
     def updated(self, rgb: np.ndarray, polygon: Points, rate: float, margin_px: int = 24,
@@ -160,6 +169,33 @@ class HistogramAppearance:
         """How well the colours tell object from surroundings: 1 − the Bhattacharyya
         coefficient of the two histograms (0: the same colours, 1: no colour in common)."""
         return float(1.0 - np.sqrt(self.object_histogram * self.background_histogram).sum())
+
+
+def brightness_backoff(object_histogram: np.ndarray, background_histogram: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Both histograms with their empty bins (a colour seen in neither) filled from the bins
+    of the same hue and saturation at other brightnesses, each weighing half as much as one a
+    value bin nearer: P of an unseen colour is that of its chromaticity at the nearest seen
+    brightness. HSV's hue and saturation do not change when a colour is uniformly darkened
+    or brightened (V scales), so a shadow on an object, or the shading of its rim away from
+    the light, keeps the object's posterior instead of one half ("unknown", not object-like).
+    Bins either histogram has seen keep their values, and so do greyish ones (saturation
+    below ``BACKOFF_MIN_SATURATION_BIN``)."""
+    o = np.asarray(object_histogram, np.float64)
+    b = np.asarray(background_histogram, np.float64)
+    unseen = (o + b) <= 0
+    # Only colours with a chromaticity: a grey's hue is noise, and between greys brightness
+    # is all there is to tell them apart.
+    unseen[:, :BACKOFF_MIN_SATURATION_BIN] = False
+    if not unseen.any():
+        return object_histogram, background_histogram
+    values = BINS[2]
+    # weights[v, v'] = ½^|v − v'|, zero on the diagonal (an unseen bin has nothing there).
+    distance = np.abs(np.arange(values)[:, None] - np.arange(values)[None])
+    weights = np.where(distance > 0, 0.5 ** distance, 0.0)
+    filled_o = np.where(unseen, o @ weights, o)
+    filled_b = np.where(unseen, b @ weights, b)
+    return filled_o.astype(np.float32), filled_b.astype(np.float32)
 
 
 def smoothed(posterior: np.ndarray) -> np.ndarray:
