@@ -31,6 +31,7 @@ PaperObject = partial(ObjectSpec, appearance='hsv_box')
 BACKGROUND = np.array([45.0, 47.0, 53.0])
 BOLT = np.array([230.0, 190.0, 40.0])
 FINGER = np.array([50.0, 100.0, 230.0])
+FINGER_BEIGE = np.array([215.0, 190.0, 155.0])
 SIZE = (240, 200)  # (height, width)
 #: The coverage is computed on a 16× finer grid: an edge is where it says to 1/32 px,
 #: and noise (σ 2 levels against contrasts of 200) adds about as much again.
@@ -107,6 +108,31 @@ def test_a_point_off_its_edge_by_a_pixel_still_lands_on_it():
         moved[right, 0] += shift
         refined = refine_outline(image, moved, true_mask(outline), (0, 0))
         assert np.abs(refined[right, 0] - 80.4).max() < EDGE_TOLERANCE
+
+
+@pytest.mark.parametrize('edge', [60.0, 60.8])
+def test_a_shaded_rim_whose_mask_ends_early_is_refined_onto_its_edge(edge):
+    # The right side of a round part away from the light: its colour falls by a third over
+    # the last four pixels before the edge (against a dark background), and its colour mask
+    # (a threshold above the dark colours) ends two pixels early. The edge is the steepest
+    # step, not the mask's change.
+    outline = box(20.0, 30.0, edge, 200.0)
+    columns = np.arange(SIZE[1]) + 0.5
+    shade = 1.0 - 0.35 * np.clip((columns - (edge - 4.0)) / 4.0, 0.0, 1.0)
+    share = coverage(outline, SIZE, supersample=16)[..., None]
+    lit = FINGER_BEIGE * shade[None, :, None]
+    image = BACKGROUND * (1 - share) + lit * share
+    image = np.clip(np.rint(image + np.random.default_rng(0).normal(0, 2.0, image.shape)),
+                    0, 255).astype(np.uint8)
+    mask = true_mask(box(20.0, 30.0, edge - 2.0, 200.0))
+    snake = pixel_snake(box(20.0, 30.0, edge - 2.0, 200.0))
+    refined = refine_outline(image, snake, mask, (0, 0))
+    right = (np.abs(snake[:, 0] - (edge - 2.0)) <= 1.0) & (snake[:, 1] > 40) & (snake[:, 1] < 190)
+    assert right.sum() > 10
+    # Unmixed around the mask's change they stayed 1–1.5 px inside; around the steepest step
+    # about half a pixel (the rim's pixels are darker than the object's colour two pixels
+    # in, so they count as partly background).
+    assert np.abs(refined[right, 0] - edge).mean() < 0.7
 
 
 @pytest.mark.parametrize('gap', [0.5, 0.9, 1.0, 1.1, 1.5, 1.8, 2.0, 2.6, 4.0])

@@ -196,6 +196,10 @@ def plain_refine_outlines(rgb, snakes, masks, mask_origins, min_contrast=24.0):
         inside = (mx >= 0) & (my >= 0) & (mx < w) & (my < h)
         is_object[rows] = inside & (masks[i][np.clip(my, 0, h - 1), np.clip(mx, 0, w - 1)] > 0)
     found, j = plain_last_object_pixel(is_object)
+    for p in np.flatnonzero(found):  # on to the steepest step away from O, up to 2 px past
+        away = np.abs(colours[p] - colours[p, j[p] - 2]).sum(axis=1)
+        options = [k for k in range(j[p], j[p] + 3) if k <= len(t) - 4]
+        j[p] = max(options, key=lambda k: (away[k + 1] - away[k], -k))
     rows = np.arange(count)
     inside_colour = colours[rows, j - 2]
     beyond = colours[rows, j + 3]

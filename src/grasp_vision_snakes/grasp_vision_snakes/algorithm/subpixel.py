@@ -20,8 +20,12 @@ either way); the four pixels around that change are unmixed into their shares of
   strip of background between them. Each pixel is then ``a·O + g·G + n·N``, ``a + g + n = 1``,
   solved by least squares over the three channels.
 
-Reading the colours from the image around each point makes it work under shading. Where the
-contrast is too low, or the colour does not change near the point, the point stays.
+The four pixels are taken around the steepest colour step from the mask's change to two
+pixels past it (:func:`_steepest_step`): under shading (a round part's rim away from the
+light, a cast shadow) the object's colour darkens before its edge, and the mask ends a pixel
+or two early. Reading the colours from the image around each point makes it work under
+shading. Where the contrast is too low, or the colour does not change near the point, the
+point stays.
 """
 
 from __future__ import annotations
@@ -163,6 +167,42 @@ def _outward_steps(points: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
     return np.where((size[0] >= size[1]) == _X_AXIS[:, None], away, 0.0)
 
 
+#: The steepest step is looked for from the mask's change to this many pixels past it.
+STEEP_SEARCH_PX = 2
+_J_HIGH = len(_T) - 4  # the last j the edge's pixels fit around (three past it)
+_STEP_CANDIDATES = np.arange(0, STEEP_SEARCH_PX + 1)[:, None]
+
+
+def _steepest_step(rgb: np.ndarray, profile: np.ndarray, width: int, j: np.ndarray,
+                   found: np.ndarray) -> np.ndarray:
+    """j moved onto the pixel before the steepest step away from the object's colour (that
+    of pixel j − 2, as the unmixing takes it), from the mask's change up to
+    ``STEEP_SEARCH_PX`` past it; the innermost on a tie, so j itself when it is as steep.
+
+    The mask says where the colour turns *unlike the object*; on a round part's rim away
+    from the light, or where a shadow falls, the object's own colour darkens first and the
+    mask ends a pixel or two before the outline. The outline is where the colour changes
+    fastest: the pixels' integration and the lens spread an edge over a pixel or two,
+    shading over many. On exact-coverage edges the two agree (the step beside the mask's
+    change is the edge's own).
+    """
+    if not found.any():
+        return j
+    count = j.shape[0]
+    points = np.arange(count)
+    flat = profile[1] * width + profile[0]  # (T, P)
+    colours = np.take(rgb.reshape(-1, 3), flat, axis=0).astype(np.int32)  # (T, P, 3)
+    reference = colours[np.maximum(j - 2, 0), points]  # O (P, 3)
+    away = np.abs(colours - reference[None]).sum(axis=2)  # (T, P), L1 from O
+    steps = away[1:] - away[:-1]  # step k: from pixel k to pixel k + 1
+    candidates = j[None] + _STEP_CANDIDATES  # (C, P)
+    valid = candidates <= _J_HIGH
+    strength = np.where(valid, steps[np.minimum(candidates, _J_HIGH), points],
+                        np.iinfo(np.int32).min)
+    best = candidates[np.argmax(strength, axis=0), points]
+    return np.where(found, best, j)
+
+
 def _padded_masks(masks: list[np.ndarray], origins: list[tuple[int, int]]
                   ) -> tuple[np.ndarray, np.ndarray]:
     """The masks, each with a border of one 0 pixel, in one flat buffer; and per mask (as
@@ -247,6 +287,8 @@ def refine_outlines(
     # of the searched pixels' object bits); 0, no edge found.
     j = np.take(_LAST_OBJECT, _BITS @ is_object)
     found = j > 0
+    # Moved on to the steepest step past it (shading darkens the object before its edge).
+    j = _steepest_step(rgb, profile, width, j, found)
     # The colours of pixels j − 2 … j + 3 (3, 6, P). Where no edge was found (j = 0), j − 2
     # and j − 1 wrap round to the profile's end; of those points only pixels j + 2 and
     # j + 3 are used, by _surround.
