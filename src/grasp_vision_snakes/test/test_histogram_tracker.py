@@ -149,6 +149,26 @@ def test_a_pulled_back_snake_says_so():
     assert any('pulled back' in m for m in messages), messages
 
 
+def test_a_reference_area_that_shrank_by_mistake_does_not_hold_the_snake_back_for_ever():
+    # A wrong motion scale (Lucas-Kanade fooled for a frame, as when a bolt slips past a
+    # finger) can shrink the reference area; the snake is then pulled back although nothing
+    # around it looks like the object. The reference must follow such frames back.
+    rng = np.random.default_rng(3)
+    ground = blobs(rng, [(60, 90, 160), (70, 100, 170)], [0.5, 0.5], blob=8)
+    polygon = ellipse((130, 120), (30, 24))
+    tracker = SnakeTracker([ObjectSpec('object', polygon=polygon, appearance='histogram')])
+    for _ in range(8):  # settled
+        tracker.process(render(ground, polygon, (200, 40, 40), rng))
+    state = tracker._states['object']
+    state.reference_area *= 0.7
+    results = [tracker.process(render(ground, polygon, (200, 40, 40), rng))[0]
+               for _ in range(40)]
+    assert any('pulled back' in r.message for r in results[:3])
+    # Without that, every frame stays pulled back (the reference never moves while it is).
+    assert sum(r.level == TrackLevel.OK for r in results[-20:]) >= 10
+    assert min(iou(r.polygon, mask_of(polygon)) for r in results[-10:]) > 0.9
+
+
 def test_an_object_in_front_of_another_keeps_the_snakes_apart_and_the_models_unmixed():
     rng = np.random.default_rng(3)
     ground = blobs(rng, [(60, 110, 60), (70, 120, 70)], [0.5, 0.5], blob=8)

@@ -648,7 +648,12 @@ class SnakeTracker:
             previous, state.snake_centre = state.snake_centroid(), centroid(snake)
             state.velocity = (1 - rate) * state.velocity + rate * (state.snake_centre - previous)
             state.snake = snake
-            if level == TrackLevel.OK:
+            # A good frame's area teaches the reference; so does a pulled-back one that is
+            # good otherwise (its surroundings do not look like the object: nothing to leak
+            # onto), or a reference that shrank by mistake (a wrong motion scale) would hold
+            # the snake pulled back for ever.
+            if level == TrackLevel.OK or (pulled_back is not None
+                                          and assessment.level == TrackLevel.OK):
                 rate = params.reference_area_rate
                 state.reference_area += rate * (area - state.reference_area)
         if note:
