@@ -107,7 +107,7 @@ class RealisticSpec:
 
 
 DEFAULT_REALISTIC = RealisticSpec(
-    light=LightSpec((-0.05, 0.07, 0.12), 1.0, 0.32, 0.05, 14.0, 0.006, 0.0, 50.0),
+    light=LightSpec((-0.05, 0.07, 0.12), 1.0, 0.4, 0.05, 14.0, 0.006, 0.0, 50.0),
     sensor=SensorSpec(1.2, 0.05, 0.3, 0.6, 0.012, 0.03, 0),
     shadow_strength=0.45, shadow_softness=0.0015, shadow_depth=0.003, distractors=True)
 

@@ -38,7 +38,7 @@ class Material:
 #: The materials a scenario may name (``material:`` of a finger or object).
 MATERIALS: dict[str, Material] = {
     # The paper's fingers: translucent beige silicone rubber, a faint moulding pattern.
-    'rubber': Material((206, 182, 150), 'rubber', 0.07, 0.85, 0.45, 40.0, 10.0),
+    'rubber': Material((206, 182, 150), 'rubber', 0.07, 0.85, 0.6, 40.0, 10.0),
     # A turned steel bolt: grey, a bright streak along its axis, dark and bright threads.
     'steel': Material((138, 141, 148), 'brushed', 0.05, 0.55, 0.0, 210.0, 24.0,
                       metallic=True, threads=0.35, thread_pitch_px=5.0, environment=0.3),
