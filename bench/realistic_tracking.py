@@ -1,7 +1,7 @@
 """The tracker on the simulator's realistic look, open loop: how well it follows the truth.
 
     python bench/realistic_tracking.py [--scenarios touch grasp_extract slip]
-        [--modes tracker hsv_box] [--look realistic] [--seed 0] [--json out.json]
+        [--modes tracker hsv_box hsv_box_learned] [--look realistic] [--seed 0] [--json out.json]
         [--save PREFIX]
 
 Each scenario runs its scripted experiment (the pressures and arm commands of
@@ -10,6 +10,9 @@ look)``; the tracker sees every frame and nothing it does feeds back (open loop)
 
 - ``tracker``: ``SnakeTracker`` with its default parameters, every object given by the
   polygon of frame 0's truth (so appearance ``auto``: the histogram model);
+- ``hsv_box_learned``: the paper's HSV box as the paper made it, learned inside frame 0's
+  true outline of each object (what a user of that mode gets on a scene without names for
+  its colours);
 - ``hsv_box``: the paper's HSV box, every object given by the scenario's colour range
   (``Scenario.color_ranges``) and initialised from it.
 
@@ -60,6 +63,9 @@ def _specs(world: World, first_truth: dict[str, np.ndarray], mode: str) -> list[
     if mode == 'hsv_box':
         ranges = world.scenario.color_ranges()
         return [ObjectSpec(n, colour=HsvRange.from_list(ranges[n]), appearance='hsv_box')
+                for n in world.tracked_names]
+    if mode == 'hsv_box_learned':
+        return [ObjectSpec(n, polygon=first_truth[n], appearance='hsv_box')
                 for n in world.tracked_names]
     return [ObjectSpec(n, polygon=first_truth[n]) for n in world.tracked_names]
 
@@ -170,7 +176,7 @@ def main() -> None:
     parser.add_argument('--scenarios', nargs='+', default=['grasp_extract', 'touch', 'slip'],
                         choices=sorted(SCENARIOS))
     parser.add_argument('--modes', nargs='+', default=['tracker', 'hsv_box'],
-                        choices=['tracker', 'hsv_box'])
+                        choices=['tracker', 'hsv_box', 'hsv_box_learned'])
     parser.add_argument('--look', default='realistic')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--json', type=Path, help='write the figures here')

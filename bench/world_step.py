@@ -15,8 +15,10 @@ bank, once per seed). Per step it times:
   step (not included in ``step``).
 
 In the realistic look the render is also split into its stages (each a median over the
-steps): ``shadows`` (both shadow masks), each part's shading and compositing (``part
-<name>``: coverage, normals, texture, light, motion smear), ``lens`` (defocus of the window),
+steps): ``shadows`` (both shadow masks), ``geometry`` (coverage, normals and texture of the
+parts that moved, in one batch per group), each part's shading and compositing (``part
+<name>``: light, motion smear, blending; the shading is kept while the part and the light
+stay put), ``lens`` (defocus of the window),
 ``sensor`` (exposure, shot and read noise, rounding to 8 bits for the whole frame) and
 ``rest`` (the base copied, the window's bookkeeping, vignetting, auto-exposure). The issue's
 target is the realistic render within 8 ms median on one core.
@@ -120,6 +122,7 @@ def stage_clock() -> StageClock:
     clock = StageClock()
     cls = realistic_renderer.RealisticRenderer
     clock.wrap(cls, '_draw', lambda self, region, part, *rest: f'part {part.name}')
+    clock.wrap(cls, '_geometries', lambda *args: 'geometry')
     clock.wrap(cls, '_render_window', lambda *args: 'window')
     clock.wrap(realistic_renderer, 'shadow_mask', lambda *args: 'shadows')
     clock.wrap(realistic_sensor, 'defocus', lambda *args: 'lens')
@@ -163,7 +166,7 @@ def _run_phase(world: World, inputs: Inputs, parts: bool,
             spent = clock.take()
             window = spent.pop('window', 0.0)
             inside = sum(v for k, v in spent.items() if k.startswith('part ')) + \
-                spent.get('shadows', 0.0) + spent.get('lens', 0.0)
+                spent.get('shadows', 0.0) + spent.get('lens', 0.0) + spent.get('geometry', 0.0)
             spent['window bookkeeping'] = max(window - inside, 0.0)
             spent['rest'] = 1000.0 * (end - middle) - spent.get('sensor', 0.0) - window
             for key, value in spent.items():
