@@ -22,6 +22,16 @@ time: it runs on ``command_clock`` (the node gives its ROS clock, which follows
 ``use_sim_time``; without one, on ``now``). A command clock that does not run yet (None:
 ``use_sim_time`` before the first ``/clock``) makes commands be ignored; one that jumps back
 vents, as a time-out does.
+
+Stale commands. A command carries the stamp of the camera frame that caused it. One whose
+stamp is older than ``command_timeout_s`` (or that far in the future) is ignored, counted
+(``stale_commands``, ``future_commands``) and logged once per kind every 5 s: it is a command
+the driver would already have timed out, delivered late, such as the reliable messages queued
+while the network link to the supervisor was down, and it must not inflate anything again.
+The age is measured on ``stamp_clock``, the clock the stamps are made on: the node's ROS clock
+(system time, or ``/clock`` with ``use_sim_time``, where it is also the time-out's clock);
+without one, on the command clock. A command without a stamp (0, as ``ros2 topic pub`` sends
+it) has no age and is taken as before (``unstamped_commands``).
 """
 
 from __future__ import annotations
@@ -132,6 +142,7 @@ class DriverDiagnostics:
     board_flags: int | None
     last_error: str
     last_rejection: str
+    last_ignored: str = ''  # why the last command that was valid was not taken
     counts: dict[str, int] = field(default_factory=dict)
 
 
@@ -142,12 +153,15 @@ class DriverCore:
         config: DriverConfig,
         logger: Logger | None = None,
         command_clock: Callable[[], float | None] | None = None,
+        stamp_clock: Callable[[], float | None] | None = None,
     ) -> None:
         config.validate()
         self.backend = backend
         self.config = config
         # seconds the command time-out runs on; None: that clock does not run yet
         self._command_clock = command_clock
+        # seconds on the clock of the commands' header stamps (default: the command clock)
+        self._stamp_clock = stamp_clock
         self.log: Logger = logger or logging.getLogger('fma_gripper_driver')
         self.link = LinkState.DISCONNECTED
         self.enabled = config.start_enabled
@@ -159,6 +173,7 @@ class DriverCore:
         self.holding_vented: str | None = 'start-up'
         self.last_error = ''
         self.last_rejection = ''
+        self.last_ignored = ''
         self.counts: Counter = Counter()
         self._next_attempt = 0.0
         self._ready_since = 0.0
@@ -264,8 +279,14 @@ class DriverCore:
 
     # ---- inputs --------------------------------------------------------------------------
 
-    def handle_command(self, names: Sequence[str], values: Sequence[float], now: float) -> bool:
-        """Take a command if it is valid and the driver accepts commands; never raises."""
+    def handle_command(self, names: Sequence[str], values: Sequence[float], now: float,
+                       stamp_s: float | None = None) -> bool:
+        """Take a command if it is valid, fresh and the driver accepts commands; never raises.
+
+        ``stamp_s`` is the command's header stamp in seconds on the stamp clock (None: not
+        stamped); a command stamped more than ``command_timeout_s`` before (or after) the
+        stamp clock's now is ignored.
+        """
         try:
             updated = apply_command(self.target, names, values)
         except CommandError as error:
@@ -281,10 +302,23 @@ class DriverCore:
             why = ('link not ready' if self.link is not LinkState.READY
                    else 'disabled (/fma/enable)' if not self.enabled
                    else 'no ROS time yet (use_sim_time: waiting for /clock)')
+            self.last_ignored = why
             line = self._ignored.line(why, f'command ignored: {why}; holding vented', now)
             if line is not None:
                 self.log.warning(line)
             return False
+        stale = self._stale(stamp_s, now)
+        if stale is not None:
+            kind, why = stale
+            self.counts[kind] += 1
+            self.last_ignored = why
+            line = self._ignored.line(kind, f'command ignored: {why}; the previous command '
+                                      'stands and its time-out runs on', now)
+            if line is not None:
+                self.log.warning(line)
+            return False
+        if stamp_s is None:
+            self.counts['unstamped_commands'] += 1
         clamped, outside = clamp_setpoints(updated, self.effective_max_pa)
         if outside:
             self.counts['clamped_values'] += outside
@@ -376,6 +410,26 @@ class DriverCore:
     def _command_now(self, now: float) -> float | None:
         return now if self._command_clock is None else self._command_clock()
 
+    def _stale(self, stamp_s: float | None, now: float) -> tuple[str, str] | None:
+        """(count name, reason) when a command stamped ``stamp_s`` is too old or too far in
+        the future to be taken; None when it is fresh or not stamped."""
+        if stamp_s is None:
+            return None
+        stamp_now = self._command_now(now) if self._stamp_clock is None else self._stamp_clock()
+        if stamp_now is None:
+            return None  # only with use_sim_time before /clock: refused as such before this
+        age = stamp_now - stamp_s
+        limit = self.config.command_timeout_s
+        if age > limit:
+            return 'stale_commands', (f'its stamp is {age:.3f} s old, more than command_timeout '
+                                      f'({limit:g} s): delivered late (queued while a link '
+                                      'was down?)')
+        if age < -limit:
+            return 'future_commands', (f'its stamp is {-age:.3f} s in the future, more than '
+                                       f'command_timeout ({limit:g} s): the clocks of the '
+                                       'camera and of this driver disagree')
+        return None
+
     def _command_timeout(self, now: float) -> str | None:
         """Why the pending command has run out (on the command clock), or None."""
         if self.timeout.last_command is None:
@@ -455,5 +509,6 @@ class DriverCore:
             board_flags=None if state is None else state.flags,
             last_error=self.last_error,
             last_rejection=self.last_rejection,
+            last_ignored=self.last_ignored,
             counts=counts,
         )

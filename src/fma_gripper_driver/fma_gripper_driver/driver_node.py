@@ -11,6 +11,9 @@ the core's ``now`` is ``time.monotonic()``, because they serve the physical boar
 heartbeat, the link time-out) and a paused ``/clock`` must not stop them. The command
 time-out runs on the node's ROS clock, which follows ``use_sim_time``: a bag replayed on its
 own clock, slower or paused, holds its commands as long as they are fresh in ROS time.
+A command's header stamp is compared with the ROS clock (the clock the camera stamps its
+frames on: system time, or ``/clock`` with ``use_sim_time``): one older than
+``command_timeout`` is ignored (see :mod:`fma_gripper_driver.driver_core`, "Stale commands").
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from fma_gripper_driver.driver_core import (
 from fma_gripper_driver.emulator.board_model import BoardConfig
 from fma_gripper_driver.protocol.flags import describe_flags
 from grasp_common.chambers import CHAMBER_NAMES
+from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import run_node
 from grasp_runtime.node_parameters import NodeParameters, ParameterError
 from grasp_runtime.parameter_spec import ParameterSpec, build_config, field_parameter
@@ -122,7 +126,8 @@ class DriverNode(Node):
         values = self.parameters.values
         self.backend = create_backend(settings)
         self.core = DriverCore(self.backend, config, logger=self.get_logger(),
-                               command_clock=self._command_seconds)
+                               command_clock=self._command_seconds,
+                               stamp_clock=self._ros_seconds)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.state_publisher = self.create_publisher(JointState, 'fma/state', 10)
@@ -155,6 +160,11 @@ class DriverNode(Node):
         if not clock.ros_time_is_active:
             return time.monotonic()
         nanoseconds = clock.now().nanoseconds
+        return None if nanoseconds == 0 else nanoseconds / 1e9
+
+    def _ros_seconds(self) -> float | None:
+        """The ROS clock, on which header stamps are made (None while it reads 0)."""
+        nanoseconds = self.get_clock().now().nanoseconds
         return None if nanoseconds == 0 else nanoseconds / 1e9
 
     # ---- parameters ----------------------------------------------------------------------
@@ -219,7 +229,9 @@ class DriverNode(Node):
         return guarded
 
     def _on_command(self, message: JointState) -> None:
-        self.core.handle_command(list(message.name), list(message.effort), time.monotonic())
+        stamp_ns = stamp_to_ns(message.header.stamp)
+        self.core.handle_command(list(message.name), list(message.effort), time.monotonic(),
+                                 stamp_ns / 1e9 if stamp_ns else None)
 
     def _on_control(self) -> None:
         self.core.step(time.monotonic())
@@ -321,6 +333,7 @@ def diagnostic_status(snapshot: DriverDiagnostics, name: str) -> DiagnosticStatu
         'board_flags': describe_flags(snapshot.board_flags),
         'last_error': snapshot.last_error,
         'last_rejection': snapshot.last_rejection,
+        'last_ignored': snapshot.last_ignored,
     }
     values.update(sorted(snapshot.counts.items()))
     for i, chamber in enumerate(CHAMBER_NAMES):

@@ -212,6 +212,102 @@ def test_no_command_clock_yet_ignores_commands_and_a_jump_back_vents():
             'the next one') in log.lines
 
 
+def test_a_command_stamped_longer_ago_than_the_timeout_is_ignored_and_counted():
+    clock = Clock()
+    core, backend, log = _core(clock, command_timeout_s=1.0, max_rate_pa_per_s=1e9)
+    clock.now = 10.0
+    assert not core.handle_command(ALL, [80_000.0] * 9, clock.now, stamp_s=8.9)
+    assert not core.handle_command(ALL, [80_000.0] * 9, clock.now, stamp_s=8.5)
+    _run(core, clock, 0.1)
+    assert not core.target.any() and not backend.board.setpoints.any()
+    assert core.counts['stale_commands'] == 2 and core.counts['accepted_commands'] == 0
+    assert core.holding_vented == 'start-up'  # still waiting for a command it can take
+    warnings = [text for level, text in log.lines if level == 'warning']
+    assert warnings == ['command ignored: its stamp is 1.100 s old, more than command_timeout '
+                        '(1 s): delivered late (queued while a link was down?); the previous '
+                        'command stands and its time-out runs on']  # once per 5 s
+    snapshot = core.diagnostics(clock.now)
+    assert snapshot.counts['stale_commands'] == 2
+    assert snapshot.last_ignored.startswith('its stamp is 1.500 s old')
+    assert core.handle_command(ALL, [80_000.0] * 9, clock.now, stamp_s=clock.now - 0.9)
+    _run(core, clock, 0.1)
+    assert backend.board.setpoints[0] == 80_000.0
+
+
+def test_commands_queued_during_a_cut_link_do_not_inflate_again():
+    """The supervisor's last commands, queued by reliable QoS while the network was down,
+    arrive in a burst when it comes back: the driver has vented on its time-out and stays
+    vented; the first fresh command is taken."""
+    clock = Clock()
+    core, backend, _ = _core(clock, command_timeout_s=1.0, max_rate_pa_per_s=1e9)
+    for _ in range(50):  # 1 s of commands at 50 Hz, each with the stamp of its frame
+        core.handle_command(ALL, [90_000.0] * 9, clock.now, stamp_s=clock.now - 0.02)
+        _run(core, clock, 0.02)
+    assert backend.board.setpoints[0] == 90_000.0
+    cut_at = clock.now
+    _run(core, clock, 3.0)  # the link is down: no command arrives
+    assert core.counts['command_timeouts'] == 1 and not backend.board.setpoints.any()
+    # back: keep-alives re-sent during the cut (their frame's stamp), then the last frames
+    queued = [cut_at - 0.02] * 5 + [cut_at - 0.02 + 0.2 * k for k in range(1, 5)]
+    for stamp in queued:
+        assert not core.handle_command(ALL, [90_000.0] * 9, clock.now, stamp_s=stamp)
+    _run(core, clock, 0.5)
+    assert core.counts['stale_commands'] == len(queued)
+    assert not core.target.any() and not backend.board.setpoints.any()
+    assert core.holding_vented == 'command timeout'
+    assert core.handle_command(ALL, [20_000.0] * 9, clock.now, stamp_s=clock.now - 0.03)
+    _run(core, clock, 0.1)
+    assert backend.board.setpoints[0] == 20_000.0
+
+
+def test_stale_commands_do_not_hold_off_the_timeout():
+    clock = Clock()
+    core, backend, _ = _core(clock, command_timeout_s=0.5, max_rate_pa_per_s=1e9)
+    clock.now = 2.0
+    assert core.handle_command(ALL, [60_000.0] * 9, clock.now, stamp_s=clock.now)
+    for _ in range(30):  # 0.6 s of late commands, stamped before the fresh one
+        clock.now += 0.02
+        assert not core.handle_command(ALL, [60_000.0] * 9, clock.now, stamp_s=1.4)
+        core.step(clock.now)
+    assert core.counts['command_timeouts'] == 1 and not backend.board.setpoints.any()
+
+
+def test_a_command_stamped_in_the_future_is_ignored():
+    clock = Clock()
+    core, _, _ = _core(clock, command_timeout_s=1.0)
+    clock.now = 5.0
+    assert not core.handle_command(ALL, [10_000.0] * 9, clock.now, stamp_s=6.5)
+    assert core.counts['future_commands'] == 1
+    assert 'in the future' in core.last_ignored
+    assert core.handle_command(ALL, [10_000.0] * 9, clock.now, stamp_s=5.9)  # within 1 s
+
+
+def test_an_unstamped_command_is_taken_and_counted():
+    clock = Clock()
+    core, _, _ = _core(clock)
+    clock.now = 1000.0
+    assert core.handle_command(ALL, [10_000.0] * 9, clock.now)
+    assert core.counts['unstamped_commands'] == 1 and core.counts['stale_commands'] == 0
+
+
+def test_the_stamp_age_is_measured_on_the_stamp_clock():
+    """Stamps are made on the ROS clock (epoch seconds, or /clock with use_sim_time), not
+    on the steady clock the board runs on: the node gives that clock, and with use_sim_time
+    it is also the time-out's clock, so a paused replay does not age its commands."""
+    clock = Clock()
+    ros = Clock()
+    ros.now = 1_700_000_000.0
+    core = DriverCore(SimBackend(BoardConfig(), clock=clock), DriverConfig(command_timeout_s=1.0),
+                      command_clock=ros, stamp_clock=ros)
+    assert core.start(clock.now)
+    clock.now = 12.0  # steady time says nothing about stamps
+    assert core.handle_command(ALL, [10_000.0] * 9, clock.now, stamp_s=ros.now - 0.5)
+    assert not core.handle_command(ALL, [10_000.0] * 9, clock.now, stamp_s=ros.now - 1.5)
+    clock.now += 30.0  # a paused /clock: thirty seconds of steady time, no sim time
+    assert core.handle_command(ALL, [10_000.0] * 9, clock.now, stamp_s=ros.now - 0.5)
+    assert core.counts['stale_commands'] == 1 and core.counts['accepted_commands'] == 2
+
+
 def test_disable_vents_and_holds_vented():
     clock = Clock()
     core, backend, _ = _core(clock, max_rate_pa_per_s=1e9)

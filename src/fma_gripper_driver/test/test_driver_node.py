@@ -199,6 +199,40 @@ def test_command_timeout_vents(ros_graph):
     assert node.core.holding_vented == 'command timeout'
 
 
+def test_a_command_stamped_longer_ago_than_the_timeout_is_ignored(ros_graph):
+    """The stamp is judged on the node's ROS clock: a command of a frame 1.5 s old (a
+    reliable message queued while the network was down) is ignored and counted on
+    /diagnostics; a command of a frame 0.1 s old is taken."""
+    states = ros_graph.record(JointState, '/fma/state')
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    node = _start(ros_graph, backend='sim', command_timeout=1.0, time_constant=0.05)
+    states.wait_for(1, timeout=10.0)
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher)
+
+    def stamped(age_s: float) -> JointState:
+        message = _command({'finger2_b': 70_000.0})
+        now_ns = node.get_clock().now().nanoseconds
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(
+            now_ns - int(age_s * 1e9), 1_000_000_000)
+        return message
+
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        publisher.publish(stamped(1.5))
+        time.sleep(0.05)
+    latest = diagnostics.wait_for(1, timeout=5.0, predicate=lambda m: int(
+        _values(m).get('stale_commands', '0')) >= 10)[-1]
+    assert _values(latest)['last_ignored'].startswith('its stamp is 1.5')
+    assert max(_latest(states).effort) == 0.0 and node.core.counts['accepted_commands'] == 0
+    deadline = time.monotonic() + 8.0
+    while not ((s := _latest(states)) and s.effort[4] > 65_000.0):
+        assert time.monotonic() < deadline, 'the fresh command was not taken'
+        publisher.publish(stamped(0.1))
+        time.sleep(0.05)
+    assert node.core.counts['unstamped_commands'] == 0
+
+
 def test_an_exception_in_the_loop_vents(ros_graph):
     states = ros_graph.record(JointState, '/fma/state')
     node = _start(ros_graph, backend='sim', time_constant=0.05)

@@ -71,3 +71,48 @@ def test_a_paused_clock_holds_the_command_and_sim_time_trips_the_timeout(
     assert _values(tripped)['holding_vented'] == 'command timeout'
     count = len(states.messages)
     states.wait_for(count + 1, timeout=5.0, predicate=lambda m: m.effort[0] < 1000.0)
+
+
+def test_command_stamps_are_judged_on_the_sim_clock(node_processes, ros_graph, sim_clock):
+    """With use_sim_time the stamps of a replay are bag time: a command stamped with the
+    paused /clock stays fresh however long the pause lasts in wall time; once /clock has
+    moved more than command_timeout past a stamp, a command with it is ignored."""
+    states = ros_graph.record(JointState, '/fma/state')
+    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
+    node_processes.start('fma_gripper_driver', 'driver', parameters={
+        'backend': 'sim', 'use_sim_time': True, 'command_timeout': TIMEOUT_S,
+        'time_constant': 0.05, 'max_rate_pa_per_s': 1e7, 'diagnostics_rate': 10.0})
+    publisher = ros_graph.publisher(JointState, '/fma/command')
+    ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+    sim_clock.start()
+    ros_graph.wait_for_subscribers(sim_clock.publisher, timeout=10.0)
+    frame_ns = sim_clock.now_ns()  # the stamp of "the frame" (100 s, /clock paused)
+
+    def command(pressure: float) -> JointState:
+        message = JointState(name=['finger1_a'], effort=[pressure])
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(frame_ns, 10**9)
+        return message
+
+    deadline = time.monotonic() + 10.0
+    while not (states.messages and states.messages[-1].effort[0] > 55_000.0):
+        assert time.monotonic() < deadline, 'a command of the current sim time was not taken'
+        publisher.publish(command(60_000.0))
+        time.sleep(0.05)
+    time.sleep(4 * TIMEOUT_S)  # wall time passes, sim time does not: still fresh
+    publisher.publish(command(40_000.0))
+    deadline = time.monotonic() + 5.0
+    while not 39_000.0 < states.messages[-1].effort[0] < 41_000.0:
+        assert time.monotonic() < deadline, 'a command of the paused frame was not taken'
+        time.sleep(0.02)
+    sim_clock.advance(2 * TIMEOUT_S)  # now the stamp is 1.0 s old in sim time
+    since = len(states.messages)
+    deadline = time.monotonic() + 5.0
+    while True:
+        publisher.publish(command(60_000.0))
+        values = _values(diagnostics.wait_for(len(diagnostics.messages) + 1, timeout=5.0)[-1])
+        if int(values.get('stale_commands', '0')) > 0:
+            break
+        assert time.monotonic() < deadline, values
+    assert values['last_ignored'].startswith('its stamp is 1.0'), values
+    time.sleep(0.5)
+    assert max(m.effort[0] for m in states.messages[since:]) < 45_000.0  # no stale 60 kPa
