@@ -8,9 +8,19 @@ _grasp_ws="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Camera frames need a shared-memory segment larger than Fast DDS's default (docs/dds.md).
+# GRASP_DDS_PROFILE chooses the profile: single_host (the default: UDP on loopback only) or
+# multi_host (UDP between hosts too, for a graph split over hosts: docs/deployment.md).
 if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ] && [ -z "${FASTDDS_DEFAULT_PROFILES_FILE:-}" ]; then
-  export FASTRTPS_DEFAULT_PROFILES_FILE="$_grasp_ws/src/grasp_bringup/config/fastdds_shm.xml"
+  case "${GRASP_DDS_PROFILE:-single_host}" in
+    single_host|'') _grasp_profile=fastdds_shm.xml ;;
+    multi_host) _grasp_profile=fastdds_multihost.xml ;;
+    *) echo "tools/env.sh: GRASP_DDS_PROFILE=$GRASP_DDS_PROFILE: choose single_host or multi_host;" \
+         "using single_host" >&2
+       _grasp_profile=fastdds_shm.xml ;;
+  esac
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$_grasp_ws/src/grasp_bringup/config/$_grasp_profile"
   export FASTDDS_DEFAULT_PROFILES_FILE="$FASTRTPS_DEFAULT_PROFILES_FILE"
+  unset _grasp_profile
 fi
 
 if [ -f "$_grasp_ws/.venv/bin/activate" ]; then

@@ -301,10 +301,11 @@ def main(argv: list[str] | None = None) -> int:
                              ('grasp_vision_snakes', 'contact_monitor'),
                              ('grasp_supervisor', 'supervisor')):
             installed_executable(package, exe)
-    except (PlanError, OptionError, ExecutableNotFoundError) as error:
+        environment = graph_environment(share_of.__getitem__, os.environ)
+    except (PlanError, OptionError, ExecutableNotFoundError, ValueError) as error:
         print(f'demo: error: {error}', file=sys.stderr)
         return 2
-    os.environ.update(graph_environment(share_of.__getitem__, os.environ))
+    os.environ.update(environment)
     run_dir = new_run_directory(args.output)
     point_latest(args.output, run_dir)
     say.open(run_dir / 'demo.log')

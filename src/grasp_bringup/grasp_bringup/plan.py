@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_bringup.graph_options import DEFAULTS, GraphOptions
-from grasp_common.dds import apply_dds_defaults
+from grasp_common.dds import apply_dds_defaults, profile_name
 
 SCENARIOS = ('touch', 'grasp_extract', 'slip')
 DEFAULT_SCENARIOS = ('touch', 'grasp_extract')
@@ -104,9 +104,10 @@ class ScenarioPlan:
 
 def graph_environment(share_of: ShareOf, env: Mapping[str, str]) -> dict[str, str]:
     """The variables the graph's processes get on top of ``env``: discovery on this machine,
-    Fast DDS and the workspace's shared-memory profile for camera frames, each unless ``env``
-    sets it already (docs/dds.md)."""
-    profile = share_of('grasp_bringup') / 'config' / 'fastdds_shm.xml'
+    Fast DDS and the workspace's profile for camera frames (the one ``GRASP_DDS_PROFILE``
+    chooses: single_host, or multi_host for a graph split over hosts), each unless ``env``
+    sets it already (docs/dds.md, docs/deployment.md). ValueError for an unknown choice."""
+    profile = share_of('grasp_bringup') / 'config' / profile_name(env)
     merged = dict(env)
     apply_dds_defaults(merged, profile)
     return {name: value for name, value in merged.items() if env.get(name) != value}

@@ -188,3 +188,15 @@ def test_the_demo_and_bag_record_compress_recordings_alike():
     demo_default = demo.parser().parse_args([]).compression
     recorder_default = bag_record.parser().parse_args(['/t', '-o', 'bag']).compression
     assert demo_default == recorder_default == 'lz4'
+
+
+def test_grasp_dds_profile_chooses_the_multi_host_profile():
+    added = graph_environment(share_of, {'GRASP_DDS_PROFILE': 'multi_host'})
+    profile = share_of('grasp_bringup') / 'config' / 'fastdds_multihost.xml'
+    assert profile.is_file()
+    assert added['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(profile)
+    assert added['FASTDDS_DEFAULT_PROFILES_FILE'] == str(profile)
+    assert added['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'  # discovery is set apart
+    with pytest.raises(ValueError, match="GRASP_DDS_PROFILE='two_hosts': choose one of "
+                                         'single_host, multi_host'):
+        graph_environment(share_of, {'GRASP_DDS_PROFILE': 'two_hosts'})

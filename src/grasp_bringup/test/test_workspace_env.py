@@ -49,3 +49,15 @@ def test_the_dds_defaults_stay_on_this_machine_and_what_the_user_set_wins():
     chosen = _sourced('echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"',
                       {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}).strip()
     assert chosen == 'SUBNET'
+
+
+def test_grasp_dds_profile_chooses_the_profile_file():
+    single = _sourced('echo "$FASTRTPS_DEFAULT_PROFILES_FILE"').strip()
+    assert single.endswith('src/grasp_bringup/config/fastdds_shm.xml')
+    multi = _sourced('echo "$FASTRTPS_DEFAULT_PROFILES_FILE $FASTDDS_DEFAULT_PROFILES_FILE"',
+                     {'GRASP_DDS_PROFILE': 'multi_host'}).split()
+    assert multi[0] == multi[1] and multi[0].endswith('config/fastdds_multihost.xml')
+    assert Path(multi[0]).is_file()
+    assert _sourced('echo "$FASTRTPS_DEFAULT_PROFILES_FILE"',
+                    {'GRASP_DDS_PROFILE': 'multi_host',
+                     'FASTRTPS_DEFAULT_PROFILES_FILE': '/mine.xml'}).strip() == '/mine.xml'
