@@ -19,6 +19,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>fma_sim_camera</exec_depend>
   <exec_depend>fma_gripper_driver</exec_depend>
@@ -30,6 +31,9 @@
        requirements.txt). Optional at run time: without it (nor an ffmpeg on PATH) the report
        is written without the video and says so. -->
   <exec_depend>python3-imageio-ffmpeg</exec_depend>
+  <!-- the two-host test bed (two_hosts/, bench/two_hosts.py): network namespaces and veth
+       pairs are made with iproute2's ip (as root); nothing else needs it. -->
+  <exec_depend>iproute2</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
