@@ -131,3 +131,56 @@ def test_stale_beds_are_removed_and_live_ones_kept(namespaces_possible):
     finally:
         for name in (stale, live):
             netns.ip('netns', 'del', name, check=False)
+
+
+COUNT_CHATTER = """
+import time
+import rclpy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node('count_chatter')
+heard = []
+node.create_subscription(String, 'chatter', heard.append, 10)
+deadline = time.monotonic() + 15.0
+while time.monotonic() < deadline and len(heard) < 20:
+    rclpy.spin_once(node, timeout_sec=0.1)
+print(len(heard))
+"""
+
+
+def test_the_static_peer_finds_the_other_host_where_multicast_does_not_cross(
+        namespaces_possible, tmp_path, ros_domain_id):
+    """Why ROS_STATIC_PEERS beside SUBNET: on a link that carries no multicast (the
+    emulator drops it) SUBNET alone discovers nothing, the static peer does."""
+    from grasp_bringup.two_hosts.bed import bed_profile
+    from grasp_bringup.two_hosts.split import host_environment
+    from grasp_runtime.processes import installed_executable
+
+    profile = bed_profile('udp_only', tmp_path)
+    heard = {}
+    for peers in (False, True):
+        with netns.TwoHosts(netns.LinkEmulation(drop_multicast=True), log_dir=tmp_path) as bed:
+            env = {host.role: host_environment(os.environ, other.address, profile,
+                                               ros_domain_id)
+                   for host, other in ((bed.robot, bed.workstation),
+                                       (bed.workstation, bed.robot))}
+            if not peers:
+                for role_env in env.values():
+                    del role_env['ROS_STATIC_PEERS']
+            talker = subprocess.Popen(
+                bed.robot.command([installed_executable('grasp_testing', 'talker')]),
+                env=env['robot'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                start_new_session=True)
+            try:
+                out = subprocess.run(bed.workstation.command([sys.executable, '-c',
+                                                              COUNT_CHATTER]),
+                                     env=env['workstation'], capture_output=True, text=True,
+                                     timeout=40, check=True)
+            finally:
+                talker.send_signal(2)
+                talker.wait(timeout=10)
+            counts = json.loads(bed.stop_emulator().strip().splitlines()[-1])
+            heard[peers] = int(out.stdout.strip())
+            assert all(way['multicast_dropped'] > 0 for way in counts['ways'].values())
+        assert bed.leftovers() == []
+    assert heard == {False: 0, True: 20}, heard

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import json
 import os
 from pathlib import Path
+import re
 import sys
 import time
 from typing import Any
@@ -37,7 +38,7 @@ from grasp_bringup.two_hosts.netns import LinkEmulation, TwoHosts
 from grasp_bringup.two_hosts.split import ROBOT, WORKSTATION, host_environment, split_plan
 from grasp_common.dds import PROFILES, without_shared_memory
 
-PROFILE_CHOICES = ('udp_only', 'multi_host')
+PROFILE_CHOICES = ('udp_only', 'multi_host', 'udp_default_buffers')
 
 
 @dataclass(frozen=True)
@@ -84,15 +85,20 @@ def _share_of(package: str) -> Path:
 
 
 def bed_profile(profile: str, out_dir: Path) -> Path:
-    """The Fast DDS profile both sides run with: the shipped multi-host one, without shared
-    memory (``udp_only``, written into ``out_dir``) or as it is (``multi_host``)."""
+    """The Fast DDS profile both sides run with: the shipped multi-host one without shared
+    memory (``udp_only``, written into ``out_dir``), as it is (``multi_host``), or without
+    shared memory and with the system's socket buffers (``udp_default_buffers``, to measure
+    what the profile's buffers are for)."""
     if profile not in PROFILE_CHOICES:
         raise ValueError(f'profile {profile!r}: choose one of {", ".join(PROFILE_CHOICES)}')
     shipped = _share_of('grasp_bringup') / 'config' / PROFILES['multi_host']
     if profile == 'multi_host':
         return shipped
-    path = out_dir / 'fastdds_two_hosts_udp.xml'
-    path.write_text(without_shared_memory(shipped.read_text()))
+    text = without_shared_memory(shipped.read_text())
+    if profile == 'udp_default_buffers':
+        text = re.sub(r'\s*<(send|receive)BufferSize>\d+</(send|receive)BufferSize>', '', text)
+    path = out_dir / f'fastdds_two_hosts_{profile}.xml'
+    path.write_text(text)
     return path
 
 

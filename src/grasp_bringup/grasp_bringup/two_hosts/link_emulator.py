@@ -1,7 +1,7 @@
 """Delay and loss on a link where the kernel has no ``netem`` (no ROS here).
 
     python -m grasp_bringup.two_hosts.link_emulator forward IF_A IF_B [--delay-ms 2]
-        [--loss 0.01] [--seed 1]
+        [--loss 0.01] [--seed 1] [--drop-multicast]
     python -m grasp_bringup.two_hosts.link_emulator check-server [--port 47999]
     python -m grasp_bringup.two_hosts.link_emulator check-client ADDRESS [--port 47999]
         [--count 2000] [--interval-ms 1]
@@ -12,6 +12,12 @@ out of the other interface ``delay`` later, in order. The test bed runs it in a 
 its own between the robot and the workstation (:class:`~grasp_bringup.two_hosts.netns.
 TwoHosts` with a :class:`~grasp_bringup.two_hosts.netns.LinkEmulation`), so both directions
 see the delay and the loss, as ``tc qdisc add ... netem delay 2ms loss 1%`` on both ends would.
+``--drop-multicast`` drops every multicast frame (broadcast, which ARP needs, passes): a
+network that does not carry multicast, as many Wi-Fi and switched networks do not, where
+DDS's multicast discovery finds nothing.
+It runs at real-time priority (``SCHED_FIFO``, when allowed; it uses a few per cent of a core):
+a wire does not wait for the CPU, and on a busy machine a bridge at normal priority waited
+several milliseconds for it at every frame, which is delay nobody asked for.
 It prints ``forwarding ...`` once ready and, when stopped (SIGINT, SIGTERM), one JSON line of
 counts: frames forwarded and dropped each way, send errors, and the frames the kernel dropped
 because this process was too slow (``kernel_drops``, which would be loss beyond the one asked
@@ -29,6 +35,7 @@ from __future__ import annotations
 import argparse
 from collections import deque
 import json
+import os
 import random
 import select
 import signal
@@ -70,6 +77,7 @@ class Direction:
         self.forwarded = 0
         self.dropped = 0
         self.send_errors = 0
+        self.multicast_dropped = 0
 
 
 def _packet_socket(interface: str) -> socket.socket:
@@ -93,18 +101,30 @@ def _kernel_drops(sock: socket.socket) -> int:
     return drops
 
 
+def is_multicast(frame: bytes) -> bool:
+    """Whether the frame goes to a multicast MAC address (not broadcast)."""
+    return len(frame) >= 6 and bool(frame[0] & 1) and frame[:6] != b'\xff' * 6
+
+
 def forward(interface_a: str, interface_b: str, delay_s: float, loss: float,
-            seed: int) -> dict:
+            seed: int, drop_multicast: bool = False) -> dict:
     """Bridge the two interfaces until SIGINT or SIGTERM; the counts."""
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))
+    priority = 'normal priority'
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+        priority = 'SCHED_FIFO 10'
+    except (AttributeError, OSError) as error:
+        priority = f'normal priority ({error})'
     a, b = _packet_socket(interface_a), _packet_socket(interface_b)
     ways = {a.fileno(): Direction(f'{interface_a}>{interface_b}', a, b),
             b.fileno(): Direction(f'{interface_b}>{interface_a}', b, a)}
     rng = random.Random(seed)
     print(f'forwarding {interface_a} <-> {interface_b}: {delay_s * 1000:g} ms delay, '
-          f'{loss:.2%} loss each way', flush=True)
+          f'{loss:.2%} loss each way{", no multicast" if drop_multicast else ""}, {priority}',
+          flush=True)
     while not stop:
         now = time.monotonic()
         due = min((w.queue[0][0] for w in ways.values() if w.queue), default=now + 0.1)
@@ -122,6 +142,9 @@ def forward(interface_a: str, interface_b: str, delay_s: float, loss: float,
                     break
                 if address[2] == PACKET_OUTGOING:  # what this process sent on it
                     continue
+                if drop_multicast and is_multicast(frame):
+                    way.multicast_dropped += 1
+                    continue
                 if loss and rng.random() < loss:
                     way.dropped += 1
                     continue
@@ -137,8 +160,10 @@ def forward(interface_a: str, interface_b: str, delay_s: float, loss: float,
                     way.send_errors += 1
     kernel_drops = sum(max(_kernel_drops(s), 0) for s in (a, b))
     return {'delay_ms': delay_s * 1000, 'loss': loss, 'kernel_drops': kernel_drops,
+            'priority': priority,
             'ways': {w.name: {'forwarded': w.forwarded, 'dropped': w.dropped,
-                              'send_errors': w.send_errors, 'queued_at_stop': len(w.queue)}
+                              'send_errors': w.send_errors, 'queued_at_stop': len(w.queue),
+                              'multicast_dropped': w.multicast_dropped}
                      for w in ways.values()}}
 
 
@@ -207,6 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     bridge.add_argument('--delay-ms', type=float, default=0.0)
     bridge.add_argument('--loss', type=float, default=0.0)
     bridge.add_argument('--seed', type=int, default=1)
+    bridge.add_argument('--drop-multicast', action='store_true')
     server = commands.add_parser('check-server', help='echo UDP datagrams')
     server.add_argument('--port', type=int, default=CHECK_PORT)
     client = commands.add_parser('check-client', help='measure loss and round trips')
@@ -219,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.delay_ms < 0 or not 0 <= args.loss < 1:
             parser.error('need --delay-ms >= 0 and 0 <= --loss < 1')
         counts = forward(args.interface_a, args.interface_b, args.delay_ms / 1000, args.loss,
-                         args.seed)
+                         args.seed, args.drop_multicast)
         print(json.dumps(counts), flush=True)
     elif args.command == 'check-server':
         check_server(args.port)

@@ -142,11 +142,13 @@ class Host:
 
 @dataclass(frozen=True)
 class LinkEmulation:
-    """Delay (each way) and loss (each way, per Ethernet frame) on the link."""
+    """Delay (each way) and loss (each way, per Ethernet frame) on the link; with
+    ``drop_multicast`` no multicast frame crosses it."""
 
     delay_ms: float = 0.0
     loss: float = 0.0
     seed: int = 1
+    drop_multicast: bool = False
 
     def __post_init__(self) -> None:
         if self.delay_ms < 0 or not 0.0 <= self.loss < 1.0:
@@ -154,7 +156,8 @@ class LinkEmulation:
                              'and 0 <= loss < 1')
 
     def describe(self) -> str:
-        return f'{self.delay_ms:g} ms delay and {self.loss:.1%} loss each way'
+        text = f'{self.delay_ms:g} ms delay and {self.loss:.1%} loss each way'
+        return text + (', no multicast' if self.drop_multicast else '')
 
 
 class TwoHosts:
@@ -237,7 +240,8 @@ class TwoHosts:
         command = ['ip', 'netns', 'exec', self.link_netns, sys.executable, '-m',
                    'grasp_bringup.two_hosts.link_emulator', 'forward', left, right,
                    '--delay-ms', str(self.emulation.delay_ms),
-                   '--loss', str(self.emulation.loss), '--seed', str(self.emulation.seed)]
+                   '--loss', str(self.emulation.loss), '--seed', str(self.emulation.seed),
+                   *(['--drop-multicast'] if self.emulation.drop_multicast else [])]
         with open(self.emulator_log, 'wb') as log:
             self.emulator = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
                                              stdin=subprocess.DEVNULL, start_new_session=True)

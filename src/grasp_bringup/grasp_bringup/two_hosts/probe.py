@@ -96,7 +96,8 @@ def window_figures(frames: dict[int, int], processed: set[int],
                if samples.size else {'median': None, 'p95': None, 'samples': 0})
     return {'fps': rate['fps'], 'camera_fps': rate['camera_fps'],
             'camera_frames': rate['camera_frames'], 'frames_processed': rate['frames_processed'],
-            'dropped_frames': rate['dropped_frames'], 'latency_ms': latency}
+            'dropped_frames': rate['dropped_frames'], 'latency_ms': latency,
+            'latency_samples_ms': [round(float(v), 1) for v in samples]}
 
 
 def _make_probe(objects: list[str], compressed: bool, **kwargs: Any) -> Any:
