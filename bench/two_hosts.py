@@ -33,7 +33,8 @@ carries every frame twice: why the deployment uses SUBNET); ``shm``: raw frames 
 shipped multi-host profile, shared memory on, between the namespaces; ``raw-default-buffers``:
 raw frames with the system's socket buffers instead of the profile's 4 MB; ``no-multicast``:
 compressed through the emulator dropping every multicast frame (no delay, no loss): discovery
-by the static peers alone.
+by the static peers alone; ``compressed-lossy-frag30``: as compressed-lossy, but with the
+kernel's ``net.ipv4.ipfrag_time`` of 30 s instead of the 2 s the bed sets (docs/deployment.md).
 
     sudo -E bash -c 'source tools/env.sh && python bench/two_hosts.py [--runs compressed raw
         compressed-lossy cut] [--repeat 2] [--delay-ms 2] [--loss 0.01] [--domain-id 150]'
@@ -62,7 +63,7 @@ from grasp_bringup.two_hosts.bed import BedOptions, Cut, run
 OUT = Path(__file__).resolve().parent / 'out'
 DEFAULT_RUNS = ('compressed', 'raw', 'compressed-lossy', 'cut')
 ALL_RUNS = ('compressed', 'raw', 'compressed-lossy', 'raw-lossy', 'cut', 'localhost', 'shm',
-            'raw-default-buffers', 'no-multicast')
+            'raw-default-buffers', 'no-multicast', 'compressed-lossy-frag30')
 
 
 def options_of(name: str, args: argparse.Namespace) -> BedOptions:
@@ -70,6 +71,10 @@ def options_of(name: str, args: argparse.Namespace) -> BedOptions:
     common: dict[str, Any] = {'domain_id': args.domain_id, 'timeout_s': args.timeout}
     if args.jpeg_quality is not None:
         common['overrides'] = {'camera': {'jpeg_quality': args.jpeg_quality}}
+    if args.ipfrag_time is not None:
+        common['sysctls'] = {'net.ipv4.ipfrag_time': str(args.ipfrag_time)}  # default: 2 s
+    if args.max_message is not None:
+        common['udp_max_message'] = args.max_message
     return {
         'compressed': BedOptions(**common),
         'raw': BedOptions(image_transport='raw', **common),
@@ -82,6 +87,8 @@ def options_of(name: str, args: argparse.Namespace) -> BedOptions:
         'raw-default-buffers': BedOptions(image_transport='raw', profile='udp_default_buffers',
                                           **common),
         'no-multicast': BedOptions(emulation=netns.LinkEmulation(drop_multicast=True), **common),
+        'compressed-lossy-frag30': BedOptions(emulation=emulation, **{
+            **common, 'sysctls': {'net.ipv4.ipfrag_time': '30'}}),
     }[name]
 
 
@@ -166,6 +173,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--seed', type=int, default=1, help="the emulator's loss seed")
     parser.add_argument('--domain-id', type=int, default=150)
     parser.add_argument('--timeout', type=float, default=90.0)
+    parser.add_argument('--ipfrag-time', type=int, default=None,
+                        help='net.ipv4.ipfrag_time in both namespaces (the kernel: 30 s)')
+    parser.add_argument('--max-message', type=int, default=None,
+                        help="the UDP transport's maxMessageSize (Fast DDS: 65500 bytes)")
     parser.add_argument('--jpeg-quality', type=int, default=None,
                         help="the camera's jpeg_quality (default: its configuration's, 90)")
     args = parser.parse_args(argv)

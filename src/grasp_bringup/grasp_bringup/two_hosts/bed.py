@@ -16,7 +16,8 @@ and the link) plus ``ROS_STATIC_PEERS`` with the other host's address, and the m
 profile without its shared-memory transport (:func:`grasp_common.dds.without_shared_memory`):
 the namespaces share this machine's ``/dev/shm``, so with shared memory on, a cut link might
 cut nothing. ``profile='multi_host'`` runs the shipped profile as it is, to see what Fast DDS
-does with it between two namespaces.
+does with it between two namespaces. Both namespaces get the host settings of
+docs/deployment.md that are per namespace (:data:`HOST_SYSCTLS`: ``net.ipv4.ipfrag_time``).
 """
 
 from __future__ import annotations
@@ -39,6 +40,11 @@ from grasp_bringup.two_hosts.split import ROBOT, WORKSTATION, host_environment, 
 from grasp_common.dds import PROFILES, without_shared_memory
 
 PROFILE_CHOICES = ('udp_only', 'multi_host', 'udp_default_buffers')
+#: Set in both namespaces, as docs/deployment.md asks of real hosts: an IP datagram whose
+#: fragments are not all there after 2 s is dropped (the kernel keeps them 30 s; on a lossy
+#: link the orphans of lost JPEG frames then filled the 4 MB reassembly memory in about 20 s
+#: and every later frame was lost).
+HOST_SYSCTLS = {'net.ipv4.ipfrag_time': '2'}
 
 
 @dataclass(frozen=True)
@@ -64,6 +70,9 @@ class BedOptions:
     timeout_s: float = 120.0
     command_timeout_s: float = 1.0
     overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    # in both namespaces: what docs/deployment.md asks of real hosts (kernel default 30 s)
+    sysctls: Mapping[str, str] = field(default_factory=lambda: dict(HOST_SYSCTLS))
+    udp_max_message: int | None = None  # the UDP transport's maxMessageSize, bytes
 
     def describe(self) -> str:
         parts = [self.scenario, f'{self.image_transport} images',
@@ -75,6 +84,10 @@ class BedOptions:
             parts.append(f'profile {self.profile}')
         if self.discovery != 'subnet':
             parts.append(f'discovery {self.discovery} + static peers')
+        if self.udp_max_message:
+            parts.append(f'UDP datagrams of at most {self.udp_max_message} bytes')
+        parts += [f'{name}={value}' for name, value in self.sysctls.items()
+                  if HOST_SYSCTLS.get(name) != value]
         return ', '.join(parts)
 
 
@@ -84,7 +97,7 @@ def _share_of(package: str) -> Path:
     return Path(get_package_share_directory(package))
 
 
-def bed_profile(profile: str, out_dir: Path) -> Path:
+def bed_profile(profile: str, out_dir: Path, udp_max_message: int | None = None) -> Path:
     """The Fast DDS profile both sides run with: the shipped multi-host one without shared
     memory (``udp_only``, written into ``out_dir``), as it is (``multi_host``), or without
     shared memory and with the system's socket buffers (``udp_default_buffers``, to measure
@@ -92,9 +105,14 @@ def bed_profile(profile: str, out_dir: Path) -> Path:
     if profile not in PROFILE_CHOICES:
         raise ValueError(f'profile {profile!r}: choose one of {", ".join(PROFILE_CHOICES)}')
     shipped = _share_of('grasp_bringup') / 'config' / PROFILES['multi_host']
-    if profile == 'multi_host':
+    if profile == 'multi_host' and udp_max_message is None:
         return shipped
-    text = without_shared_memory(shipped.read_text())
+    text = shipped.read_text()
+    if profile != 'multi_host':
+        text = without_shared_memory(text)
+    if udp_max_message is not None:
+        text = re.sub(r'(<type>UDPv4</type>)',
+                      rf'\1<maxMessageSize>{int(udp_max_message)}</maxMessageSize>', text)
     if profile == 'udp_default_buffers':
         text = re.sub(r'\s*<(send|receive)BufferSize>\d+</(send|receive)BufferSize>', '', text)
     path = out_dir / f'fastdds_two_hosts_{profile}.xml'
@@ -122,7 +140,7 @@ def run(options: BedOptions, out_dir: Path, say: Callable[[str], None] = print,
                                        'grasp_vision_snakes', 'grasp_supervisor')}
     plan = build_plan(options.scenario, options.seed, share.__getitem__, out_dir / 'bag',
                       DEFAULTS)
-    profile = bed_profile(options.profile, out_dir)
+    profile = bed_profile(options.profile, out_dir, options.udp_max_message)
     base = dict(os.environ)
     base.update(graph_environment(share.__getitem__, base))
     board_link = out_dir / 'board'
@@ -140,6 +158,9 @@ def run(options: BedOptions, out_dir: Path, say: Callable[[str], None] = print,
                WORKSTATION: host_environment(base, bed.robot.address, profile,
                                              options.domain_id, options.discovery)}
         hosts = {ROBOT: bed.robot, WORKSTATION: bed.workstation}
+        for host in hosts.values():
+            for name, value in options.sysctls.items():
+                bed.sysctl(host, name, value)
         groups = {role: ProcessGroup(out_dir / 'logs', env[role]) for role in hosts}
 
         def start(role: str, name: str, argv: list[str]) -> Any:

@@ -287,6 +287,15 @@ class TwoHosts:
         mine = [n for n in namespaces() if n.startswith(f'{NETNS_PREFIX}{self.tag}-')]
         return mine + [n for n in links() if n.startswith(f'{LINK_PREFIX}{self.tag}')]
 
+    def sysctl(self, host: Host, name: str, value: str) -> None:
+        """Set a network sysctl of one host's namespace (``net.ipv4.ipfrag_time`` ...):
+        only namespaced ones, which leave this machine's own settings alone."""
+        path = '/proc/sys/' + name.replace('.', '/')
+        result = subprocess.run(host.command(['sh', '-c', f'echo {value} > {path}']),
+                                capture_output=True, text=True, check=False, timeout=20)
+        if result.returncode != 0:
+            raise NetnsError(f'sysctl {name}={value} in {host.netns}: {result.stderr.strip()}')
+
     # ---- the link ------------------------------------------------------------------------
 
     def set_link(self, up: bool) -> None:
