@@ -106,9 +106,11 @@ def graph_environment(share_of: ShareOf, env: Mapping[str, str]) -> dict[str, st
     """The variables the graph's processes get on top of ``env``: discovery on this machine,
     Fast DDS and the workspace's profile for camera frames (the one ``GRASP_DDS_PROFILE``
     chooses: single_host, or multi_host for a graph split over hosts), each unless ``env``
-    sets it already (docs/dds.md, docs/deployment.md). ValueError for an unknown choice."""
-    profile = share_of('grasp_bringup') / 'config' / profile_name(env)
+    sets it already (docs/dds.md, docs/deployment.md). ValueError for an unknown choice
+    (not read when ``env`` names a profile file: that wins)."""
     merged = dict(env)
+    own_file = 'FASTRTPS_DEFAULT_PROFILES_FILE' in env or 'FASTDDS_DEFAULT_PROFILES_FILE' in env
+    profile = None if own_file else share_of('grasp_bringup') / 'config' / profile_name(env)
     apply_dds_defaults(merged, profile)
     return {name: value for name, value in merged.items() if env.get(name) != value}
 

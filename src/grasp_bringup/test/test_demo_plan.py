@@ -200,3 +200,16 @@ def test_grasp_dds_profile_chooses_the_multi_host_profile():
     with pytest.raises(ValueError, match="GRASP_DDS_PROFILE='two_hosts': choose one of "
                                          'single_host, multi_host'):
         graph_environment(share_of, {'GRASP_DDS_PROFILE': 'two_hosts'})
+
+
+def test_the_demo_refuses_an_unknown_profile_choice_before_starting_anything(
+        tmp_path, monkeypatch, capsys):
+    from grasp_bringup.demo import main
+
+    monkeypatch.setenv('GRASP_DDS_PROFILE', 'two_hosts')
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
+    monkeypatch.delenv('FASTDDS_DEFAULT_PROFILES_FILE', raising=False)
+    assert main(['--scenario', 'touch', '--output', str(tmp_path / 'runs')]) == 2
+    assert "GRASP_DDS_PROFILE='two_hosts': choose one of single_host, multi_host" in \
+        capsys.readouterr().err
+    assert not (tmp_path / 'runs').exists()
