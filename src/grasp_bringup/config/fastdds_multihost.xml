@@ -21,8 +21,10 @@
     is a participant, and the workstation runs at least four (tracker, contact monitor,
     supervisor, a tool): 16 leaves room.
 
-  Discovery (which hosts are found) is not in this file: ROS_AUTOMATIC_DISCOVERY_RANGE and
-  ROS_STATIC_PEERS say it (docs/deployment.md).
+  Discovery (which hosts are found) is not in this file: ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+  and ROS_STATIC_PEERS with the other host say it; nor are the host settings that frames
+  across a network need (net.core.rmem_max / wmem_max, net.ipv4.ipfrag_time): see
+  docs/deployment.md.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
