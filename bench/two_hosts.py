@@ -16,7 +16,9 @@ Each run is the grasp_extract scenario to its end; measured on the robot side:
 - ``latency``: image stamp (the camera, robot) to the receipt of the first valve command of
   that frame (robot): median and p95, ms; both on the robot's clock;
 - ``image age``: image stamp to its arrival at the tracker (workstation), median, ms (the
-  tracker's own figure: one clock here; on two hosts it needs them in step);
+  tracker's own figure: one clock here; on two hosts it needs them in step); ``contacts``:
+  image stamp to the receipt of its ``/contacts`` back on the robot (the loop without the
+  supervisor), median, ms;
 - ``MB/s``: bytes robot → workstation over the link (veth counters / duration) and the image
   bytes of the processed frames / duration;
 - with ``cut``: the link is taken down 2 s into grasp for 3 s: the time until the measured
@@ -127,6 +129,7 @@ def row(name: str, result: dict[str, Any]) -> dict[str, Any]:
         'frames': f'{figures.get("frames_processed")}/{figures.get("camera_frames")}',
         'latency_median_ms': latency.get('median'),
         'latency_p95_ms': latency.get('p95'),
+        'contacts_ms': (figures.get('contacts_latency_ms') or {}).get('median'),
         'image_age_ms': (probe.get('tracker') or {}).get('image_age_ms_median'),
         'link_mb_s': link.get('robot_to_workstation_mb_s'),
         'images_mb_s': (round(probe.get('image_bytes_processed', 0) / seconds / 1e6, 3)
@@ -148,7 +151,8 @@ def row(name: str, result: dict[str, Any]) -> dict[str, Any]:
 
 COLUMNS = (('run', '{}'), ('result', '{}'), ('fps', '{}'), ('dropped', '{}'),
            ('frames', '{}'), ('latency_median_ms', '{}'), ('latency_p95_ms', '{}'),
-           ('image_age_ms', '{}'), ('link_mb_s', '{}'), ('images_mb_s', '{}'),
+           ('contacts_ms', '{}'), ('image_age_ms', '{}'), ('link_mb_s', '{}'),
+           ('images_mb_s', '{}'),
            ('link_per_image_byte', '{}'), ('vent_s', '{}'), ('stale_ignored', '{}'),
            ('max_pa_after_link_up', '{}'), ('restart', '{}'))
 

@@ -73,9 +73,12 @@ def pressure_stats(samples: list[tuple[float, float]], since: float,
 
 
 def window_figures(frames: dict[int, int], processed: set[int],
-                   commands: dict[int, int], since_ns: int, until_ns: int) -> dict[str, Any]:
+                   commands: dict[int, int], since_ns: int, until_ns: int,
+                   contacts: dict[int, int] | None = None) -> dict[str, Any]:
     """Frame rate, dropped frames and latency of the frames stamped in [since, until], as
-    the demo's report computes them from a recorded run (:mod:`reporting.figures`)."""
+    the demo's report computes them from a recorded run (:mod:`reporting.figures`); with
+    ``contacts`` (receipts of ``/contacts``) also the latency to them, the loop's part before
+    the supervisor."""
     import numpy as np
 
     from grasp_bringup.reporting.bag_data import RunData
@@ -88,16 +91,24 @@ def window_figures(frames: dict[int, int], processed: set[int],
                    image_stamps={s: r for s, r in frames.items() if inside(s)},
                    tracker_levels={s: {} for s in processed if inside(s)},
                    probe={'/fma/command': sorted((s, r) for s, r in commands.items()
-                                                 if inside(s))})
+                                                 if inside(s)),
+                          '/contacts': sorted((s, r) for s, r in (contacts or {}).items()
+                                              if inside(s))})
     rate = frame_rate(data)
-    samples = np.array(latency_samples(data)['command'], dtype=float)
-    latency = ({'median': round(float(np.median(samples)), 2),
+    stages = latency_samples(data)
+
+    def stats(values: list[float]) -> dict[str, Any]:
+        samples = np.array(values, dtype=float)
+        if not samples.size:
+            return {'median': None, 'p95': None, 'samples': 0}
+        return {'median': round(float(np.median(samples)), 2),
                 'p95': round(float(np.percentile(samples, 95)), 2), 'samples': int(samples.size)}
-               if samples.size else {'median': None, 'p95': None, 'samples': 0})
+
     return {'fps': rate['fps'], 'camera_fps': rate['camera_fps'],
             'camera_frames': rate['camera_frames'], 'frames_processed': rate['frames_processed'],
-            'dropped_frames': rate['dropped_frames'], 'latency_ms': latency,
-            'latency_samples_ms': [round(float(v), 1) for v in samples]}
+            'dropped_frames': rate['dropped_frames'], 'latency_ms': stats(stages['command']),
+            'contacts_latency_ms': stats(stages['contacts_probe']),
+            'latency_samples_ms': [round(float(v), 1) for v in stages['command']]}
 
 
 def _make_probe(objects: list[str], compressed: bool, **kwargs: Any) -> Any:
@@ -256,7 +267,8 @@ class Experiment:
                 after: dict[str, int], seconds: float) -> dict[str, Any]:
         probe = self.probe
         figures = window_figures(probe.frames, probe.processed,
-                                 probe.received['/fma/command'], since_ns, until_ns)
+                                 probe.received['/fma/command'], since_ns, until_ns,
+                                 probe.received['/contacts'])
         processed = [s for s in probe.processed if since_ns <= s <= until_ns]
         if self.args.compressed:
             image_bytes = sum(probe.jpeg_bytes.get(s, 0) for s in processed)
