@@ -184,3 +184,12 @@ def test_the_static_peer_finds_the_other_host_where_multicast_does_not_cross(
             assert all(way['multicast_dropped'] > 0 for way in counts['ways'].values())
         assert bed.leftovers() == []
     assert heard == {False: 0, True: 20}, heard
+
+
+def test_where_namespaces_cannot_be_made_the_reason_is_given(monkeypatch):
+    monkeypatch.setattr(netns.sys, 'platform', 'linux')
+    monkeypatch.setattr(netns.os, 'geteuid', lambda: 1000)
+    assert netns.unavailable() == 'making network namespaces needs root (ip netns add)'
+    monkeypatch.setattr(netns.os, 'geteuid', lambda: 0)
+    monkeypatch.setattr(netns.shutil, 'which', lambda name: None)
+    assert netns.unavailable() == 'no ip command (iproute2) on PATH'
