@@ -44,7 +44,7 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
     plus ``radius`` (so 0 .. 2r over the tube).
     """
     x0, y0, width, height = window
-    samples, arc, tangents = _dense_axis(np.asarray(axis, dtype=np.float64), 0.5)
+    samples, arc, tangents = _dense_axis(np.asarray(axis, dtype=np.float64), 1.0)
     cells = np.round(samples - (x0, y0)).astype(np.intp)
     inside = ((cells[:, 0] >= 0) & (cells[:, 0] < width) & (cells[:, 1] >= 0)
               & (cells[:, 1] < height))
@@ -63,28 +63,34 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
     # Each seed pixel has its own label; map labels to the samples they came from.
     lookup = np.zeros(int(labels.max()) + 1, dtype=np.intp)
     lookup[labels.reshape(-1)[flat]] = chosen
-    # One gather for everything known at the nearest sample: x, y, arc length, tangent.
-    table = np.column_stack((samples - (x0, y0), arc, tangents)).astype(np.float32)
-    near = table[lookup[np.asarray(labels)]]  # (h, w, 5)
-    xs = np.arange(width, dtype=np.float32)[None, :]
-    ys = np.arange(height, dtype=np.float32)[:, None]
-    dx = xs - near[..., 0]
-    dy = ys - near[..., 1]
-    tx, ty = near[..., 3], near[..., 4]
-    across = tx * dy - ty * dx  # signed: left of the axis positive
+    nearest = lookup[np.asarray(labels)]
+    last = len(samples) - 1
+    columns = [np.ascontiguousarray(c, dtype=np.float32) for c in (
+        samples[:, 0] - x0, samples[:, 1] - y0, arc, tangents[:, 0], tangents[:, 1])]
+    sx, sy, sarc, stx, sty = (np.take(c, nearest) for c in columns)
+    dx = np.arange(width, dtype=np.float32)[None, :] - sx
+    dy = np.arange(height, dtype=np.float32)[:, None] - sy
+    # The offset along the axis makes the texture coordinate continuous between samples;
+    # inside the axis' length only the offset across it tilts the normal, past its ends
+    # (a finger's round tip) all of it does.
+    along = dx * stx + dy * sty
+    past_end = ((nearest == 0) & (along < 0)) | ((nearest == last) & (along > 0))
+    along_inside = np.where(past_end, np.float32(0.0), along)
+    dx -= along_inside * stx
+    dy -= along_inside * sty
+    u = sarc + along_inside
+    across = stx * dy - sty * dx  # signed: left of the axis positive
+    distance = cv2.magnitude(dx, dy)
     inv_r = np.float32(1.0 / max(radius, 1e-6))
-    nx, ny = dx * inv_r, dy * inv_r
-    lateral = nx * nx + ny * ny
-    # Past the tube (pixels the outline only grazes) the normal lies in the image plane.
-    beyond = np.sqrt(np.maximum(lateral, np.float32(1.0)))
-    nx /= beyond
-    ny /= beyond
-    nz = np.sqrt(np.maximum(np.float32(1.0) - lateral, np.float32(0.0)))
-    u = np.ascontiguousarray(near[..., 2])
+    # n = (d / r, √(1 − |d|²/r²)); past the tube (pixels the outline grazes) in the image plane
+    scale = np.float32(1.0) / np.maximum(distance, np.float32(max(radius, 1e-6)))
+    nx, ny = dx * scale, dy * scale
+    reach = np.minimum(distance * inv_r, np.float32(1.0))
+    nz = np.sqrt(np.float32(1.0) - reach * reach)
     if threads > 0.0:
         tilt = np.float32(threads) * np.sin(
             np.float32(2.0 * np.pi / pitch) * (u + np.float32(0.25) * across))
-        normal = _normalised(nx + tilt * tx, ny + tilt * ty, nz)
+        normal = _normalised(nx + tilt * stx, ny + tilt * sty, nz)
     else:
         normal = np.stack((nx, ny, nz))
     return SurfaceMaps(normal, u, across + np.float32(radius))
