@@ -23,8 +23,8 @@ def _values(array: DiagnosticArray) -> dict[str, str]:
     return {kv.key: kv.value for kv in array.status[0].values}
 
 
-def test_a_paused_clock_holds_the_command_and_sim_time_trips_the_timeout(
-        node_processes, ros_graph, sim_clock):
+def _sim_time_driver(node_processes, ros_graph):
+    """A sim driver on /clock; its /fma/state and /diagnostics recorded, a command publisher."""
     states = ros_graph.record(JointState, '/fma/state')
     diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
     node_processes.start('fma_gripper_driver', 'driver', parameters={
@@ -32,6 +32,12 @@ def test_a_paused_clock_holds_the_command_and_sim_time_trips_the_timeout(
         'time_constant': 0.05, 'max_rate_pa_per_s': 1e7, 'diagnostics_rate': 10.0})
     publisher = ros_graph.publisher(JointState, '/fma/command')
     ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+    return states, diagnostics, publisher
+
+
+def test_a_paused_clock_holds_the_command_and_sim_time_trips_the_timeout(
+        node_processes, ros_graph, sim_clock):
+    states, diagnostics, publisher = _sim_time_driver(node_processes, ros_graph)
     command = JointState(name=['finger1_a'], effort=[60_000.0])
 
     # no /clock yet: ROS time does not run, a command would never time out: it is ignored
@@ -77,13 +83,7 @@ def test_command_stamps_are_judged_on_the_sim_clock(node_processes, ros_graph, s
     """With use_sim_time the stamps of a replay are bag time: a command stamped with the
     paused /clock stays fresh however long the pause lasts in wall time; once /clock has
     moved more than command_timeout past a stamp, a command with it is ignored."""
-    states = ros_graph.record(JointState, '/fma/state')
-    diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
-    node_processes.start('fma_gripper_driver', 'driver', parameters={
-        'backend': 'sim', 'use_sim_time': True, 'command_timeout': TIMEOUT_S,
-        'time_constant': 0.05, 'max_rate_pa_per_s': 1e7, 'diagnostics_rate': 10.0})
-    publisher = ros_graph.publisher(JointState, '/fma/command')
-    ros_graph.wait_for_subscribers(publisher, timeout=20.0)
+    states, diagnostics, publisher = _sim_time_driver(node_processes, ros_graph)
     sim_clock.start()
     ros_graph.wait_for_subscribers(sim_clock.publisher, timeout=10.0)
     frame_ns = sim_clock.now_ns()  # the stamp of "the frame" (100 s, /clock paused)
