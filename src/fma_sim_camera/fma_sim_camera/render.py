@@ -200,6 +200,20 @@ def _noise_bank(seed: int, length: int, std: float) -> np.ndarray:
     return bank
 
 
+def frame_noise(seed: int, frame_index: int, height: int, width: int,
+                std: float) -> np.ndarray:
+    """Gaussian noise of σ ``std`` for frame ``frame_index``, (H, W, 3) float32, read-only.
+
+    A function of (seed, index) only: a run of the seed's noise bank at an offset drawn
+    from (seed, index) (see the module doc).
+    """
+    size = height * width * 3
+    bank = _noise_bank(int(seed), size + _BANK_EXTRA, float(std))
+    state = np.random.SeedSequence([int(seed), int(frame_index)]).generate_state(1)
+    offset = int(state[0]) % (_BANK_EXTRA + 1)
+    return bank[offset:offset + size].reshape(height, width, 3)
+
+
 def _layer_key(layer: Layer) -> tuple:
     polygon = np.asarray(layer.polygon, dtype=float)
     return (polygon.shape, polygon.tobytes(), tuple(float(c) for c in layer.color),
@@ -295,14 +309,10 @@ class Renderer:
     def noise(self, frame_index: int) -> np.ndarray:
         """Gaussian sensor noise of frame ``frame_index``, (H, W, 3) float32, read-only.
 
-        A function of (seed, index) only: a run of the seed's noise bank at an offset drawn
-        from (seed, index) (see the module doc).
+        See :func:`frame_noise`.
         """
-        size = self.height * self.width * 3
-        bank = _noise_bank(int(self.seed), size + _BANK_EXTRA, float(self.spec.noise_std))
-        state = np.random.SeedSequence([int(self.seed), int(frame_index)]).generate_state(1)
-        offset = int(state[0]) % (_BANK_EXTRA + 1)
-        return bank[offset:offset + size].reshape(self.height, self.width, 3)
+        return frame_noise(self.seed, frame_index, self.height, self.width,
+                           self.spec.noise_std)
 
     def _window(self, polygon: np.ndarray) -> Window | None:
         """The pixels the polygon's bounding box reaches (pixel i covers [i-0.5, i+0.5])."""

@@ -418,9 +418,8 @@ class World:
         """What never moves in the realistic look: the table and the distractors."""
         parts: list[Part] = []
         table_top = None
-        if self._table_polygon() is not None:
-            table = self._table_polygon()
-            assert table is not None
+        table = self.scene.table_polygon()
+        if table is not None:
             table_top = float(table[:, 1].min())
             parts.append(Part('table', table, TABLE_MATERIAL, radius=0.0,
                               anchor=(0.0, table_top), casts_shadow=False))
@@ -430,9 +429,6 @@ class World:
             parts += place_distractors(self.projection.width, self.projection.height,
                                        self._workspace_box(), table_top, scale, radius, seed)
         return parts
-
-    def _table_polygon(self) -> np.ndarray | None:
-        return self.scene.table_polygon()
 
     def _workspace_box(self) -> tuple[float, float, float, float]:
         """A box round everything a tracked part can reach: the gripper over its whole

@@ -106,7 +106,7 @@ def test_distractors_stay_clear_of_everything_the_gripper_and_objects_can_reach(
     for name in ('touch', 'grasp_extract', 'slip'):
         for seed in range(6):
             world = World.from_scenario(name, seed, look='realistic')
-            statics = [p for p in world.renderer._static_parts if p.name.startswith('distractor')]
+            statics = [p for p in world.renderer.static_parts if p.name.startswith('distractor')]
             assert len(statics) == 2, f'{name} seed {seed}: {[p.name for p in statics]}'
             box = world._workspace_box()
             corners = np.array([[box[0], box[1]], [box[0], box[3]], [box[2], box[3]],

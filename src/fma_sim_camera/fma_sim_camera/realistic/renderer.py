@@ -44,7 +44,7 @@ from fma_sim_camera.realistic.shading import (
 )
 from fma_sim_camera.realistic.shadows import shadow_mask, shadow_offset
 from fma_sim_camera.realistic.textures import texture
-from fma_sim_camera.render import _noise_bank, area_coverages
+from fma_sim_camera.render import area_coverages, frame_noise
 from fma_sim_camera.scenario import RealisticSpec
 
 Window = tuple[int, int, int, int]
@@ -69,7 +69,7 @@ class Part:
 
 @dataclass
 class _Geometry:
-    """What a part needs to be drawn in its box, while it stays put (see _geometry)."""
+    """What a part needs to be drawn in its box, while it stays put (see _geometries)."""
 
     coverage: np.ndarray
     surface: SurfaceMaps
@@ -108,12 +108,14 @@ class RealisticRenderer:
         self._light_home = np.array([0.5 * width + light.position[0] * pixels_per_metre,
                                      0.5 * height - light.position[1] * pixels_per_metre,
                                      light.position[2] * pixels_per_metre])
+        # The key light's fall-off at the image centre: brightness 1 there.
+        self._falloff_centre = self._falloff(0.5 * width, 0.5 * height)
         self._memory: dict[str, _PartMemory] = {}
         self._geometry_cache: dict[str, tuple[tuple, _Geometry]] = {}
         self._previous_time: float | None = None
         self._exposure = sensor.AutoExposure(spec.sensor.auto_exposure)
         self._vignette = sensor.vignette(width, height, spec.sensor.vignetting)
-        self._static_parts = tuple(static_parts)
+        self.static_parts = tuple(static_parts)  # table, distractors: in the base
         self._base_scene = self._make_base(static_parts)
         lens = sensor.defocus(self._base_scene, spec.sensor.defocus_sigma)
         self._base_image = np.ascontiguousarray(lens * self._vignette, dtype=np.float32)
@@ -133,7 +135,7 @@ class RealisticRenderer:
         ys = np.arange(h, dtype=np.float32)[:, None]
         distance = np.sqrt((xs - light[0]) ** 2 + (ys - light[1]) ** 2 + light[2] ** 2)
         falloff = (light[2] / distance) ** 3  # n·L / r², normalised: 1 below the light
-        falloff /= np.float32(self._falloff(0.5 * w, 0.5 * h))
+        falloff /= np.float32(self._falloff_centre)
         irradiance = self.spec.light.ambient + self.spec.light.intensity * falloff
         wall = texture('speckle', (h, w), self.seed, _BACKDROP_STREAM)
         base = (np.float32(1.0) + np.float32(BACKDROP.texture_strength) * wall)[..., None] * (
@@ -188,7 +190,7 @@ class RealisticRenderer:
             self._dirty = changed
             window_sigma = sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
                                               self.spec.sensor.shot_noise)
-        noise = self._noise(frame_index)
+        noise = frame_noise(self.seed, frame_index, self.height, self.width, 1.0)
         out = np.empty((self.height, self.width, 3), dtype=np.uint8)
         sensor.sensor_output(image, self.exposure_gain(time), noise, self._sigma_base, out,
                              changed, window_sigma)
@@ -245,13 +247,6 @@ class RealisticRenderer:
             return None
         return (x0, y0, x1 - x0, y1 - y0)
 
-    def _noise(self, frame_index: int) -> np.ndarray:
-        size = self.height * self.width * 3
-        bank = _noise_bank(self.seed, size + (1 << 20), 1.0)
-        state = np.random.SeedSequence([self.seed, int(frame_index)]).generate_state(1)
-        offset = int(state[0]) % ((1 << 20) + 1)
-        return bank[offset:offset + size].reshape(self.height, self.width, 3)
-
     # ---------------------------------------------------------------- the parts
     def _draw_group(self, region: np.ndarray, parts: Sequence[Part], window: Window,
                     light_position: np.ndarray, dt: float | None) -> None:
@@ -264,7 +259,7 @@ class RealisticRenderer:
         for part in parts:
             centroid = np.asarray(part.polygon, dtype=float).mean(axis=0)
             intensity = self._falloff(centroid[0], centroid[1], light_position) / \
-                self._falloff(0.5 * self.width, 0.5 * self.height)
+                self._falloff_centre
             memory = self._memory.get(part.name)
             kernel = None
             if memory is not None and dt is not None and dt > 0.0:

@@ -98,27 +98,25 @@ class RunData:
         names = list(self.snakes)
         return names + [n for n in self.truth if n not in names]
 
+    def _camera_value(self, key: str, empty_counts: bool = False) -> str | None:
+        """The camera's latest ``key`` on /diagnostics (an empty one too if ``empty_counts``)."""
+        for values in reversed(self.camera):
+            if values.get(key) or (empty_counts and key in values):
+                return values[key]
+        return None
+
     @property
     def scenario(self) -> str | None:
-        for values in reversed(self.camera):
-            if values.get('scenario'):
-                return values['scenario']
-        return None
+        return self._camera_value('scenario')
 
     @property
     def look(self) -> str | None:
         """The simulated camera's look (``flat``, ``realistic``); None before it said."""
-        for values in reversed(self.camera):
-            if values.get('look'):
-                return values['look']
-        return None
+        return self._camera_value('look')
 
     @property
     def seed(self) -> str | None:
-        for values in reversed(self.camera):
-            if 'seed' in values:
-                return values['seed']
-        return None
+        return self._camera_value('seed', empty_counts=True)
 
     def start_ns(self) -> int | None:
         """The log time of the first message (the time origin of the plots)."""
