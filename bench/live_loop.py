@@ -1,42 +1,46 @@
 #!/usr/bin/env python3
-"""The running graph: frames per second sustained and latency from image stamp to valve command.
+"""The running graph under load: frames sustained and latency from image stamp to valve command.
 
-Starts the installed executables as ``ros2 run`` would (the simulated camera at 640×480 with
-``scenario:=grasp_extract`` and ``framerate:=RATE``, the driver on its simulated board, the
-snake tracker and contact monitor with the scenario's objects, the supervisor with the
-grasp-and-extract task), waits for the first valve command and then listens for DURATION
-seconds, for each RATE (30 and 60 Hz). Every process is stopped at the end, also on failure.
+Starts the demo's graph of grasp_extract (``grasp_bringup.plan.build_plan``, the installed
+executables as ``ros2 run`` would: camera at 640×480 and ``framerate:=RATE``, driver on its
+simulated board, and the vision and control nodes, as one process (``--vision one_process``,
+``vision_control``) or three (``separate``: snake_tracker, contact_monitor, supervisor)),
+optionally with the demo's recorder (``--record``: bag_record of the JPEG stream and the
+rest, at the plan's niceness, into a temporary bag) and ``--background-load N`` busy-loop
+processes of this bench's own (one core each, bounded in time, started before the graph and
+stopped after it). Waits for the first valve command, then listens for DURATION seconds.
+Every run is each combination of ``--vision``, ``--background-load``, ``--rates``; every
+process is stopped at the end, also on failure.
 
 What is measured, in the listening window (by receipt time here):
 
 - ``camera_hz``: frames the camera made (unique stamps of ``/camera/camera_info``, a small
   reliable message with the image's stamp), and ``images_hz``: ``/camera/image_raw`` frames
-  this best-effort subscriber received (a subscriber of its own, as a viewer would be);
-- ``tracker_hz``: ``/snakes/bolt`` polygons (one per tracked frame) and their latency;
+  this best-effort subscriber received (with ``--images``: a subscriber of its own, as a
+  viewer would be; it costs this process a deserialised frame per message);
 - ``command_hz``: ``/fma/command`` messages with a stamp not seen before (the supervisor
   stamps each command with the image that caused it; its keep-alive repeats are left out);
 - ``dropped``: camera frames of the window (up to the last command's stamp) that caused no
   command, i.e. frames the loop skipped;
-- ``tracker ms``: image stamp to the receipt of its ``/snakes/bolt`` here; ``process ms``:
-  the tracker's own median time per frame (``process_ms_median`` of ``/snakes/status``);
-- ``latency_ms``: receipt of the command here − its header stamp (the image's stamp, set by
-  the camera when it made the frame): camera → tracker → contact monitor → supervisor.
+- ``latency_ms`` median / p95 / p99: receipt of the command here − its header stamp (the
+  image's stamp, set by the camera when it publishes the frame);
+- per hop, medians from the image stamp: ``in`` (the frame's arrival in the tracker, its
+  ``image_age_ms`` on ``/snakes/status``), ``out`` (``/snakes/bolt`` received here),
+  ``contacts`` (``/contacts`` received here) and ``command`` (``/fma/command`` here);
+  ``process ms``: the tracker's own time per frame (``process_ms``).
 
-The simulated camera steps the world and renders each frame (median 1.5-3 ms, p95 3-6 ms a
-step, see ``bench/world_step.py``; about half a core at 60 Hz with rclpy's
-executor) and may not keep 60 Hz on a busy machine. So the
-vision part of the loop is also measured on its own (``--source replay``, run after the
-``sim`` rows by default): a publisher of this script's (a child process) sends 640×480 frames
-of the grasp_extract scenario, rendered beforehand, at RATE, and ``snake_tracker`` and
-``contact_monitor`` process them; there ``latency_ms`` is from the image stamp to
-``/contacts`` (no supervisor: the replayed world would not answer its commands).
+The vision part of the loop is also measured on its own (``--sources replay``): a publisher
+of this script's (a child process) sends 640×480 frames of the grasp_extract scenario,
+rendered beforehand, at RATE, and ``snake_tracker`` and ``contact_monitor`` process them;
+there ``latency_ms`` is from the image stamp to ``/contacts`` (no supervisor: the replayed
+world would not answer its commands).
 
 DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own
 (``--domain-id``, default one reserved for the run); the workspace's Fast DDS profile is used when
 tools/env.sh set it. Node logs go to bench/out/live_loop/.
 
     source tools/env.sh && python bench/live_loop.py [--rates 30 60] [--duration 10] \
-        [--sources sim replay]
+        [--vision one_process separate] [--background-load 0 1] [--record] [--sources sim]
 
 Prints a table; writes bench/out/live_loop.json.
 """
@@ -58,6 +62,9 @@ import time
 import numpy as np
 
 from grasp_common.dds import reserve_domain_id
+from grasp_runtime.background_load import start_busy_loops, stop_busy_loops
+from grasp_runtime.node_main import fastest_executor
+from grasp_runtime.priority import request_normal, request_realtime
 
 OUT = Path(__file__).resolve().parent / 'out'
 OBJECTS = ['finger1', 'finger2', 'bolt']
@@ -66,12 +73,23 @@ COLOURS = {  # fma_sim_camera's World.scenario.color_ranges() for grasp_extract
     'finger2': [102, 90, 60, 122, 255, 255],
     'bolt': [14, 90, 60, 34, 255, 255],
 }
+#: The listener's SCHED_FIFO priority in runs with real-time priority: the driver's default.
+LISTENER_PRIORITY = 30
+
+
+def listener_executor(context):
+    """rclpy's EventsExecutor where it exists: its dispatch delays a receipt time less."""
+    return fastest_executor(context)[0]
+
+
+def share_dir(package: str) -> Path:
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory(package))
 
 
 def share(package: str, name: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory(package)) / 'config' / name
+    return share_dir(package) / 'config' / name
 
 
 class Listener:
@@ -94,6 +112,8 @@ class Listener:
             'camera_info': [], 'image': [], 'snake': [], 'command': [], 'contacts': []}
         self.phases: list[str] = []
         self.tracker_status: dict[str, str] = {}  # the last 'snake_tracker' status values
+        # by image stamp: (image age at the tracker ms, its process ms, receipt here ns)
+        self.tracker_times: dict[int, tuple[float | None, float | None, int]] = {}
         self.object_levels: list[tuple[int, int, str]] = []  # (receipt, level, message)
         node = graph.helper
         reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -115,10 +135,14 @@ class Listener:
 
     def _on_status(self, message) -> None:
         received = time.time_ns()
+        stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
         with self.lock:
             for status in message.status:
                 if status.name == 'snake_tracker':
                     self.tracker_status = {v.key: v.value for v in status.values}
+                    self.tracker_times[stamp] = (_float(self.tracker_status.get('image_age_ms')),
+                                                 _float(self.tracker_status.get('process_ms')),
+                                                 received)
                 else:
                     level = status.level if isinstance(status.level, int) else \
                         int.from_bytes(status.level, 'little')
@@ -161,20 +185,39 @@ def first_receipts(events: list[tuple[int, int]]) -> list[tuple[int, int]]:
     return out
 
 
-def start_graph(procs, rate: float) -> None:
-    procs.start('fma_sim_camera', 'camera',
-                parameters={'scenario': 'grasp_extract', 'framerate': float(rate),
-                            'image_width': 640, 'image_height': 480})
-    procs.start('fma_gripper_driver', 'driver',
-                params_files=[share('fma_gripper_driver', 'driver.yaml')])
-    procs.start('grasp_vision_snakes', 'snake_tracker',
-                params_files=[share('grasp_vision_snakes', 'snake_tracker.yaml')],
-                parameters={'objects': OBJECTS, 'publish_debug_image': False,
-                            **{f'{o}.color_range': COLOURS[o] for o in OBJECTS}})
-    procs.start('grasp_vision_snakes', 'contact_monitor', parameters={'objects': OBJECTS})
-    procs.start('grasp_supervisor', 'supervisor',
-                params_files=[share('grasp_supervisor', 'supervisor.yaml'),
-                              share('grasp_supervisor', 'grasp_extract.yaml')])
+def graph_plan(vision: str, bag_dir: Path):
+    """The demo's plan of grasp_extract, the vision and control nodes as ``vision`` says."""
+    from grasp_bringup.graph_options import parse_options
+    from grasp_bringup.plan import build_plan
+
+    return build_plan('grasp_extract', 0, share_dir, bag_dir,
+                      parse_options({'vision': vision}))
+
+
+def start_graph(plan, rate: float, record: bool, log_dir: Path, env: dict,
+                realtime: bool = True) -> list:
+    """Every process of ``plan`` (the recorder only with ``record``), the camera at ``rate``
+    and 640×480; without ``realtime`` every node at normal priority (``realtime_priority``
+    0); returns the started children (grasp_runtime's ChildProcess)."""
+    import dataclasses
+
+    from grasp_runtime.processes import ChildProcess, installed_executable
+
+    children = []
+    for spec in plan.nodes:
+        if spec.name == 'bag_record' and not record:
+            continue
+        if spec.name == 'camera':
+            spec = dataclasses.replace(spec, parameters={
+                **spec.parameters, 'framerate': float(rate), 'image_width': 640,
+                'image_height': 480})
+        if not realtime and spec.name != 'bag_record':  # a plain -p: every node of it
+            spec = dataclasses.replace(spec, parameters={**spec.parameters,
+                                                         'realtime_priority': 0})
+        command = spec.command(installed_executable(spec.package, spec.executable))
+        children.append(ChildProcess(spec.name, command, log_dir / f'{spec.name}.log', env,
+                                     die_with_parent=False))
+    return children
 
 
 REPLAY_FRAMES = 90  # rendered once; played forwards and backwards (no jump in the scene)
@@ -255,20 +298,36 @@ def stop_child(child: subprocess.Popen) -> None:
 
 
 def measure_rate(source: str, rate: float, duration: float, domain_id: int, env: dict,
-                 log_dir: Path, startup_timeout: float, images: bool = True) -> dict:
+                 log_dir: Path, startup_timeout: float, images: bool = False,
+                 vision: str = 'one_process', load: int = 0, record: bool = False,
+                 realtime: bool = True) -> dict:
     """One run: start the graph (``sim``: the whole loop; ``replay``: vision only), listen."""
+    import tempfile
+
     from grasp_testing.graph import RosTestGraph
     from grasp_testing.processes import NodeProcesses
 
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = NodeProcesses(log_dir, env=env)
-    graph = RosTestGraph(domain_id=domain_id)
+    graph = RosTestGraph(domain_id=domain_id, executor=listener_executor)
+    # The listener stands where the driver receives the commands: at the driver's priority
+    # when the loop asks for its own, at normal priority when it does not.
+    if realtime:
+        listener_priority = request_realtime(LISTENER_PRIORITY)
+        if not listener_priority.granted:
+            print(f'listener: {listener_priority.message}', flush=True)
+    else:
+        request_normal()
     child = None
+    children: list = []
     output = 'command' if source == 'sim' else 'contacts'
+    bags = tempfile.TemporaryDirectory(prefix='live_loop_bag_')
+    busy = start_busy_loops(load, startup_timeout + duration + 20.0, log_dir)
     try:
         listener = Listener(graph, images)
         if source == 'sim':
-            start_graph(procs, rate)
+            children = start_graph(graph_plan(vision, Path(bags.name) / 'bag'), rate, record,
+                                   log_dir, env, realtime)
         else:
             start_vision(procs)
             with open(log_dir / 'replay.log', 'wb') as log:
@@ -277,9 +336,11 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
                      str(startup_timeout + duration + 5.0)],
                     env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                     start_new_session=True)
+        everything = [*procs.started, *children]
         deadline = time.monotonic() + startup_timeout
         while listener.count(output) == 0:
-            dead = [Path(p.command[0]).name for p in procs.started if not p.running()]
+            dead = [p.name if hasattr(p, 'name') else Path(p.command[0]).name
+                    for p in everything if not p.running()]
             if child is not None and child.poll() is not None:
                 dead.append('replay publisher')
             if dead:
@@ -295,13 +356,21 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
         time.sleep(duration)
         end = time.time_ns()
         time.sleep(0.5)  # what is still in flight for the window's last frames
-        crashed = [Path(p.command[0]).name for p in procs.started if not p.running()]
-        return {'source': source, **summarise(listener, output, rate, start, end, crashed)}
+        crashed = [getattr(p, 'name', None) or Path(p.command[0]).name
+                   for p in everything if not p.running()]
+        return {'source': source, 'vision': vision if source == 'sim' else 'separate',
+                'background_load': load, 'record': record and source == 'sim',
+                'realtime': realtime,
+                **summarise(listener, output, rate, start, end, crashed)}
     finally:
         if child is not None:
             stop_child(child)
+        for started in reversed(children):
+            started.stop()
         procs.stop_all()
+        stop_busy_loops(busy)
         graph.close()
+        bags.cleanup()
 
 
 def summarise(listener: Listener, output: str, rate: float, start: int, end: int,
@@ -326,6 +395,16 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
     latency = np.array([(r - s) / 1e6 for r, s in outputs]) if outputs else np.array([np.nan])
     tracker_latency = np.array([(r - s) / 1e6 for r, s in snakes]) if snakes else \
         np.array([np.nan])
+    contacts = first_receipts(listener.window('contacts', start, end + 500_000_000))
+    with listener.lock:
+        times = {stamp: listener.tracker_times[stamp] for stamp in frame_stamps
+                 if stamp in listener.tracker_times}
+    hops = {
+        'in': [age for age, _, _ in times.values() if age is not None],
+        'out': list(tracker_latency),
+        'contacts': [(r - s) / 1e6 for r, s in contacts if s in frame_stamps],
+        'command': list(latency),
+    }
     return {
         'rate_hz': rate,
         'output': output,
@@ -340,12 +419,21 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
         'dropped_fraction': round(1 - len(produced) / len(considered), 4) if considered else None,
         'latency_ms_median': round(float(np.median(latency)), 2),
         'latency_ms_p95': round(float(np.percentile(latency, 95)), 2),
+        'latency_ms_p99': round(float(np.percentile(latency, 99)), 2),
+        'hop_ms_median': {name: _median(values) for name, values in hops.items()},
+        'tracker_process_ms_frame_median': _median(
+            [ms for _, ms, _ in times.values() if ms is not None]),
         'tracker_latency_ms_median': round(float(np.median(tracker_latency)), 2),
         'tracker_process_ms_median': _float(listener.tracker_status.get('process_ms_median')),
         'object_statuses': listener.levels(start, end),
         'phases': list(listener.phases),
         'exited_early': crashed,
     }
+
+
+def _median(values: list[float]) -> float | None:
+    finite = [v for v in values if np.isfinite(v)]
+    return round(float(np.median(finite)), 2) if finite else None
 
 
 def _float(text: str | None) -> float | None:
@@ -373,13 +461,26 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=10.0, help='seconds per rate')
     parser.add_argument('--sources', nargs='+', choices=['sim', 'replay'],
                         default=['sim', 'replay'])
+    parser.add_argument('--vision', nargs='+', choices=['one_process', 'separate'],
+                        default=['one_process', 'separate'],
+                        help='the graphs to measure (sim): vision_control, or three processes')
+    parser.add_argument('--background-load', type=int, nargs='+', default=[0], metavar='N',
+                        help='busy-loop processes of the bench beside the graph, one core '
+                        'each; several values: a run for each')
+    parser.add_argument('--record', action='store_true',
+                        help="run the demo's recorder too (bag_record of the JPEG stream and "
+                        'the rest, at the plan\'s niceness, into a temporary bag)')
+    parser.add_argument('--realtime', choices=['on', 'off', 'both'], default='on',
+                        help="the loop's processes ask for SCHED_FIFO (their "
+                        'realtime_priority), or not (0), or a run of each')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='default: one reserved for this run (grasp_common.dds)')
     parser.add_argument('--startup-timeout', type=float, default=60.0)
-    parser.add_argument('--no-images', action='store_true',
-                        help='do not subscribe to /camera/image_raw here (frames are still '
-                        'counted by /camera/camera_info); on 2 cores a Python subscriber of '
+    parser.add_argument('--images', action='store_true',
+                        help='also subscribe to /camera/image_raw here (frames are counted by '
+                        '/camera/camera_info anyway); on 2 cores a Python subscriber of '
                         '640x480 frames at 60 Hz takes CPU from the graph')
+    parser.add_argument('--no-images', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--publish-replay', nargs=2, type=float, metavar=('RATE', 'SECONDS'),
                         help=argparse.SUPPRESS)
     parser.add_argument('--output', type=Path, default=OUT / 'live_loop.json')
@@ -387,34 +488,53 @@ def main() -> None:
     if args.publish_replay:
         publish_replay(*args.publish_replay)
         return
+    if any(n < 0 for n in args.background_load):
+        parser.error('--background-load: a number of processes, 0 or more')
     reservation = contextlib.ExitStack()  # held until the process exits
     if args.domain_id is None:
         args.domain_id = reservation.enter_context(reserve_domain_id())
     env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
            'ROS_DOMAIN_ID': str(args.domain_id)}
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+    load_before = os.getloadavg()[0]
     rows = []
     for source in args.sources:
-        for rate in args.rates:
-            rows.append(measure_rate(source, rate, args.duration, args.domain_id, env,
-                                     OUT / 'live_loop' / f'{source}_{rate:g}hz',
-                                     args.startup_timeout, not args.no_images))
-            print(f'{source} at {rate:g} Hz measured', flush=True)
-    print(f'640x480 grasp_extract, {args.duration:g} s per run, domain {args.domain_id}; sim: '
-          'camera -> tracker -> contacts -> supervisor -> /fma/command; replay: pre-rendered '
-          'frames -> tracker -> /contacts')
-    print(f'{"source":<7} {"rate":>5} {"camera Hz":>9} {"images Hz":>9} {"tracker Hz":>10} '
-          f'{"output Hz":>9} {"dropped":>9} {"latency ms":>10} {"p95 ms":>7} '
-          f'{"tracker ms":>10} {"process ms":>10}')
+        realtimes = {'on': [True], 'off': [False], 'both': [True, False]}[args.realtime]
+        for vision in (args.vision if source == 'sim' else ['separate']):
+            for realtime in (realtimes if source == 'sim' else [True]):
+                for load in args.background_load:
+                    for rate in args.rates:
+                        name = (f'{source}_{vision}_{"rt" if realtime else "nort"}_load{load}_'
+                                f'{rate:g}hz')
+                        rows.append(measure_rate(
+                            source, rate, args.duration, args.domain_id, env,
+                            OUT / 'live_loop' / name, args.startup_timeout, args.images,
+                            vision, load, args.record, realtime))
+                        print(f'{name} measured (load average {os.getloadavg()[0]:.1f})',
+                              flush=True)
+    print(f'640x480 grasp_extract, {args.duration:g} s per run, domain {args.domain_id}, '
+          f'{os.cpu_count()} CPUs, load average {load_before:.1f} before, '
+          f'{os.getloadavg()[0]:.1f} after; recorder {"on" if args.record else "off"}; sim: '
+          'camera -> vision and control -> /fma/command; replay: pre-rendered frames -> '
+          'tracker -> /contacts. Hops: median ms from the image stamp')
+    print(f'{"source":<7} {"vision":<11} {"rt":>3} {"load":>4} {"rate":>4} {"camera Hz":>9} '
+          f'{"out Hz":>6} {"dropped":>9} {"median":>6} {"p95":>6} {"p99":>6} | {"in":>5} '
+          f'{"out":>5} {"cont.":>5} {"cmd":>5} | {"process":>7}')
     for r in rows:
-        print(f'{r["source"]:<7} {r["rate_hz"]:>5g} {r["camera_hz"]:>9.1f} '
-              f'{r["images_hz"]:>9.1f} {r["tracker_hz"]:>10.1f} {r["output_hz"]:>9.1f} '
-              f'{r["dropped"]:>4}/{r["frames"]:<4} {r["latency_ms_median"]:>10.1f} '
-              f'{r["latency_ms_p95"]:>7.1f} {r["tracker_latency_ms_median"]:>10.1f} '
-              f'{r["tracker_process_ms_median"] or float("nan"):>10.1f}')
+        hop = r['hop_ms_median']
+        cells = ' '.join(f'{hop[k]:>5.1f}' if hop[k] is not None else f'{"-":>5}'
+                         for k in ('in', 'out', 'contacts', 'command'))
+        process = r['tracker_process_ms_frame_median'] or r['tracker_process_ms_median']
+        print(f'{r["source"]:<7} {r["vision"]:<11} {"on" if r["realtime"] else "off":>3} '
+              f'{r["background_load"]:>4} '
+              f'{r["rate_hz"]:>4g} {r["camera_hz"]:>9.1f} {r["output_hz"]:>6.1f} '
+              f'{r["dropped"]:>4}/{r["frames"]:<4} {r["latency_ms_median"]:>6.1f} '
+              f'{r["latency_ms_p95"]:>6.1f} {r["latency_ms_p99"]:>6.1f} | {cells} | '
+              f'{process or float("nan"):>7.1f}')
         if r['exited_early']:
             print(f'        exited before the end: {", ".join(r["exited_early"])}')
-    loop = [r for r in rows if r['source'] == 'sim']
+    loop = [r for r in rows if r['source'] == 'sim' and r['background_load'] == 0
+            and r['vision'] == args.vision[0]]
     vision = [r for r in rows if r['source'] == 'replay']
     summary = {
         'loop_hz_sustained': sustained(loop),
@@ -433,6 +553,9 @@ def main() -> None:
                         'latency_rate_hz': fastest['rate_hz']})
     for r in rows:
         prefix = 'loop' if r['source'] == 'sim' else 'vision_replay'
+        if r['source'] == 'sim':
+            prefix += (f'_{r["vision"]}_{"rt" if r["realtime"] else "nort"}_load'
+                       f'{r["background_load"]}')
         summary[f'{prefix}_hz_at_{r["rate_hz"]:g}'] = r['output_hz']
         summary[f'{prefix}_camera_hz_at_{r["rate_hz"]:g}'] = r['camera_hz']
         summary[f'{prefix}_latency_ms_median_at_{r["rate_hz"]:g}'] = r['latency_ms_median']

@@ -27,6 +27,7 @@ setup(
         'console_scripts': [
             'demo = grasp_bringup.demo:main',
             'report = grasp_bringup.reporting.report:main',
+            'vision_control = grasp_bringup.vision_control:main',
         ],
     },
 )

@@ -3,6 +3,7 @@
 # Pressures are gauge pascals; times are seconds.
 driver:
   ros__parameters:
+    realtime_priority: 30     # SCHED_FIFO priority the process asks for, above vision's (0: none)
     backend: sim              # sim | serial | can
     port: /dev/ttyUSB0        # serial: a pyserial URL (/dev/ttyUSB0, a pty, socket://host:port, loop://)
     baudrate: 115200

@@ -2,6 +2,7 @@
 #   ros2 run fma_sim_camera camera --ros-args --params-file <this file>
 camera:
   ros__parameters:
+    realtime_priority: 15          # SCHED_FIFO priority the process asks for (0: none)
     source: sim                    # sim | device | file (read-only)
     scenario: touch                # sim: touch, grasp_extract, slip, or a path to a YAML file
     seed: 0                        # sim: 0 = as written, N > 0 = randomised variant N (and noise seed)

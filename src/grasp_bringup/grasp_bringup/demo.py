@@ -1,18 +1,20 @@
-"""demo: the paper's experiments closed-loop on the simulator, each node its own process.
+"""demo: the paper's experiments closed-loop on the simulator.
 
     demo [--scenario touch|grasp_extract|slip|all|a,b] [--seed N] [--timeout S]
          [--output runs/] [--keep-runs 5] [--headless] [--record-raw] [--record-debug-image]
-         [--compression lz4|zstd|none] [--recorder-nice N] [--no-report] [--no-video]
+         [--compression lz4|zstd|none] [--recorder-nice N] [--vision one_process|separate]
+         [--no-report] [--no-video]
 
 For each scenario (default: touch, then grasp_extract) it starts bag_record, camera (sim),
-driver (sim), snake_tracker, contact_monitor and supervisor from their installed executables
-with the YAML files of their packages and ``grasp_bringup/config/<scenario>.yaml``, watches
-``/supervisor/phase`` until the supervisor ends (done, failed, aborted) or the time-out, and
-stops every process (SIGINT, then SIGTERM, then SIGKILL), on failure and Ctrl-C too. Then it
-writes the report of every scenario (``report``) into ``runs/<timestamp>/``; ``runs/latest``
-points at it, and runs beyond the newest ``--keep-runs`` are removed. Exit status: 0 when
-the supervisor reported ``done`` in every scenario, 1 when not, 2 bad arguments or a missing
-installation, 130 interrupted.
+driver (sim) and vision_control (the snake tracker and the supervisor in one process; with
+``--vision separate`` snake_tracker, contact_monitor and supervisor, each its own process) from
+their installed executables with the YAML files of their packages and
+``grasp_bringup/config/<scenario>.yaml``, watches ``/supervisor/phase`` until the supervisor
+ends (done, failed, aborted) or the time-out, and stops every process (SIGINT, then SIGTERM,
+then SIGKILL), on failure and Ctrl-C too. Then it writes the report of every scenario
+(``report``) into ``runs/<timestamp>/``; ``runs/latest`` points at it, and runs beyond the
+newest ``--keep-runs`` are removed. Exit status: 0 when the supervisor reported ``done`` in
+every scenario, 1 when not, 2 bad arguments or a missing installation, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from grasp_bringup.graph_options import OptionError, add_arguments, from_argumen
 from grasp_bringup.plan import (
     SIGINT_TIMEOUT_S,
     STOP_STAGES,
+    SUPERVISING,
     TERMINAL_PHASES,
     PlanError,
     ScenarioPlan,
@@ -178,15 +181,18 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     try:
         for spec in plan.nodes:
             stop.raise_if_requested()
-            if spec.name == 'supervisor':
-                # Every input of the loop is live and recorded before the run starts.
-                ready = _wait(executor, lambda: (
-                    watch.subscribed(plan.camera_topic, 'bag_record')
-                    and watch.published('/snakes/status')
-                    and watch.subscribed('/snakes/status', 'bag_record')), 30.0, stop)
+            if spec.name in SUPERVISING:
+                # Every input of the loop is live and recorded before the run starts (the
+                # tracker's status only when the tracker is a process of its own).
+                def inputs_recorded(separate: bool = spec.name == 'supervisor') -> bool:
+                    return watch.subscribed(plan.camera_topic, 'bag_record') and (
+                        not separate or (watch.published('/snakes/status')
+                                         and watch.subscribed('/snakes/status', 'bag_record')))
+
+                ready = _wait(executor, inputs_recorded, 30.0, stop)
                 if not ready:
                     outcome['problems'].append('the tracker or the recorder was not up after '
-                                               '30 s; starting the supervisor anyway')
+                                               f'30 s; starting {spec.name} anyway')
                     say(f'{tag} warning: {outcome["problems"][-1]}')
             command = commands[spec.name]
             outcome['commands'][spec.name] = command
@@ -207,7 +213,7 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
                     problem = f'{child.name} exited with {child.returncode()}'
                     outcome['problems'].append(problem)
                     say(f'{tag} {problem} (log: {child.log_path})')
-            if 'supervisor' in crashed:
+            if crashed & set(SUPERVISING):
                 break
         else:
             outcome['problems'].append(f'no end within the time-out of {timeout:g} s '
@@ -314,7 +320,8 @@ def main(argv: list[str] | None = None) -> int:
                              ('fma_gripper_driver', 'driver'),
                              ('grasp_vision_snakes', 'snake_tracker'),
                              ('grasp_vision_snakes', 'contact_monitor'),
-                             ('grasp_supervisor', 'supervisor')):
+                             ('grasp_supervisor', 'supervisor'),
+                             ('grasp_bringup', 'vision_control')):
             installed_executable(package, exe)
         environment = graph_environment(share_of.__getitem__, os.environ)
     except (PlanError, OptionError, ExecutableNotFoundError, ValueError) as error:

@@ -55,6 +55,12 @@ CHOICES: tuple[Choice, ...] = (
            'scene, the tracker given colour ranges) or realistic (textures, light, shadows, '
            'clutter, a real sensor; the tracker given outlines and its histogram model)',
            ('flat', 'realistic')),
+    Choice('vision', 'one_process',
+           'one_process: the tracker measures the contacts and hands each frame to the '
+           'supervisor by a call, both in one process (vision_control, the fewest hops); '
+           "separate: snake_tracker, contact_monitor and supervisor, the paper's node graph, "
+           'each its own process',
+           ('one_process', 'separate')),
     Choice('record_debug_image', 'false',
            'also publish and record /snakes/debug_image live (costs the loop frames on a '
            'small machine; the report draws the same picture from the bag)', flag=True),
@@ -69,6 +75,7 @@ class GraphOptions:
     recorder_nice: int
     record_raw: bool
     look: str
+    vision: str
     record_debug_image: bool
 
 

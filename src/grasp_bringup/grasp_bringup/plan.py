@@ -1,9 +1,11 @@
 """What the demo starts: the node graph of one scenario, as command lines (no ROS here).
 
-One scenario is one graph: camera (sim), driver (sim), snake_tracker, contact_monitor,
-supervisor and bag_record, each its own process started from its installed executable with
-the YAML files of the packages (``share/<package>/config``). The scenario's own file,
-``grasp_bringup/config/<scenario>.yaml``, has a section for each node that differs per
+One scenario is one graph: camera (sim), driver (sim), the vision and control nodes and
+bag_record, each process started from its installed executable with the YAML files of the
+packages (``share/<package>/config``). The vision and control nodes are one process,
+``vision_control`` (snake tracker measuring the contacts, and supervisor: the fewest hops), or
+with ``vision: separate`` three: snake_tracker, contact_monitor and supervisor. The scenario's
+own file, ``grasp_bringup/config/<scenario>.yaml``, has a section for each node that differs per
 scenario and is given to every node after its defaults. The launch file
 (``launch/demo.launch.py``) starts the same graph from the same plan: the same command lines
 (:meth:`ScenarioPlan.commands`), the same choices (:mod:`grasp_bringup.graph_options`) and the
@@ -46,8 +48,12 @@ SIGINT_TIMEOUT_S = 8.0
 # The graph is stopped in stages: the supervisor first (it sends zero set-points when it
 # shuts down holding pressure), then the vision side and the camera, then the driver (it
 # vents on shutdown), the recorder last so that the bag holds all of that.
-STOP_STAGES = (('supervisor',), ('snake_tracker', 'contact_monitor', 'camera'), ('driver',),
-               ('bag_record',))
+STOP_STAGES = (('supervisor', 'vision_control'), ('snake_tracker', 'contact_monitor', 'camera'),
+               ('driver',), ('bag_record',))
+#: How ``vision_control``'s command line scopes a parameter to its tracker node.
+TRACKER_SCOPE = 'snake_tracker:'
+#: The nodes whose start waits until the loop's inputs are recorded, and whose end ends a run.
+SUPERVISING = ('supervisor', 'vision_control')
 
 ShareOf = Callable[[str], Path]
 ExecutableOf = Callable[[str, str], Path]
@@ -94,6 +100,19 @@ class ScenarioPlan:
             if spec.name == name:
                 return spec
         raise KeyError(name)
+
+    @property
+    def vision_process(self) -> NodeSpec:
+        """The process the tracker runs in: ``vision_control``, or ``snake_tracker``."""
+        name = 'vision_control' if self.options.vision == 'one_process' else 'snake_tracker'
+        return self.node(name)
+
+    def tracker_parameters(self) -> dict[str, Any]:
+        """The tracker's command-line parameters, in either graph (without the
+        ``snake_tracker:`` scope ``vision_control`` gets them with)."""
+        return {name.removeprefix(TRACKER_SCOPE): value
+                for name, value in self.vision_process.parameters.items()
+                if self.options.vision != 'one_process' or name.startswith(TRACKER_SCOPE)}
 
     def commands(self, executable_of: ExecutableOf) -> dict[str, list[str]]:
         """Every node's command line by name, in start order; ``executable_of(package,
@@ -210,7 +229,7 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
               *(f'/sim/ground_truth/{name}' for name in objects)]
     if options.record_debug_image:
         topics.append(DEBUG_IMAGE_TOPIC)
-    nodes = (
+    nodes: tuple[NodeSpec, ...] = (
         NodeSpec('bag_record', 'grasp_bags', 'bag_record',
                  arguments=(*topics, '--output', str(bag_dir),
                             '--compression', options.compression),
@@ -221,16 +240,25 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
         NodeSpec('driver', 'fma_gripper_driver', 'driver',
                  params_files=(config('fma_gripper_driver', 'driver.yaml'), scenario_file),
                  parameters={'backend': 'sim'}),
-        NodeSpec('snake_tracker', 'grasp_vision_snakes', 'snake_tracker',
-                 params_files=(config('grasp_vision_snakes', 'snake_tracker.yaml'),
-                               scenario_file),
-                 parameters=tracker_parameters),
-        NodeSpec('contact_monitor', 'grasp_vision_snakes', 'contact_monitor',
-                 params_files=(config('grasp_vision_snakes', 'contact_monitor.yaml'),
-                               scenario_file)),
-        NodeSpec('supervisor', 'grasp_supervisor', 'supervisor',
-                 params_files=(config('grasp_supervisor', 'supervisor.yaml'),
-                               config('grasp_supervisor', f'{scenario}.yaml'),
-                               scenario_file)),
     )
+    tracker_files = (config('grasp_vision_snakes', 'snake_tracker.yaml'), scenario_file)
+    supervisor_files = (config('grasp_supervisor', 'supervisor.yaml'),
+                        config('grasp_supervisor', f'{scenario}.yaml'), scenario_file)
+    if options.vision == 'one_process':
+        # Each file's sections name their node; the tracker's overrides are scoped to it
+        # (``-p snake_tracker:name:=value``), as a plain ``-p`` would reach both nodes.
+        nodes += (NodeSpec(
+            'vision_control', 'grasp_bringup', 'vision_control',
+            params_files=(tracker_files[0], *supervisor_files),
+            parameters={f'{TRACKER_SCOPE}{k}': v for k, v in tracker_parameters.items()}),)
+    else:
+        nodes += (
+            NodeSpec('snake_tracker', 'grasp_vision_snakes', 'snake_tracker',
+                     params_files=tracker_files, parameters=tracker_parameters),
+            NodeSpec('contact_monitor', 'grasp_vision_snakes', 'contact_monitor',
+                     params_files=(config('grasp_vision_snakes', 'contact_monitor.yaml'),
+                                   scenario_file)),
+            NodeSpec('supervisor', 'grasp_supervisor', 'supervisor',
+                     params_files=supervisor_files),
+        )
     return ScenarioPlan(scenario, seed, objects, nodes, tuple(topics), camera_topic, options)

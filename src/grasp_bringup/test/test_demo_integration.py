@@ -20,6 +20,7 @@ import time
 from ament_index_python.packages import get_package_share_directory
 import pytest
 
+from grasp_bringup.graph_options import parse_options
 from grasp_bringup.plan import build_plan
 from grasp_bringup.processes import installed_executable
 from grasp_bringup.run_layout import directory_size
@@ -53,8 +54,7 @@ def run_demo(tmp_path: Path, *args: str, timeout: float = 200.0) -> subprocess.C
 
 def assert_nothing_left(run_dir: Path, scenario: str) -> dict:
     outcome = json.loads((run_dir / scenario / 'run.json').read_text())
-    assert set(outcome['pids']) == {'bag_record', 'camera', 'driver', 'snake_tracker',
-                                    'contact_monitor', 'supervisor'}
+    assert set(outcome['pids']) == {'bag_record', 'camera', 'driver', 'vision_control'}
     assert all(gone(pid) for pid in outcome['pids'].values()), outcome['pids']
     return outcome
 
@@ -172,7 +172,7 @@ def test_killing_the_tracker_mid_run_vents_and_fails(node_processes, ros_graph, 
     status = ros_graph.record(DiagnosticArray, '/supervisor/status')
     diagnostics = ros_graph.record(DiagnosticArray, '/diagnostics')
     plan = build_plan('touch', 0, lambda p: Path(get_package_share_directory(p)),
-                      tmp_path / 'unused-bag')
+                      tmp_path / 'unused-bag', parse_options({'vision': 'separate'}))
     started = {}
     for spec in plan.nodes:
         if spec.name != 'bag_record':  # nothing to record here
@@ -211,3 +211,38 @@ def test_killing_the_tracker_mid_run_vents_and_fails(node_processes, ros_graph, 
     assert eventually(lambda: vent_calls() >= 1, 10), 'the supervisor did not call fma/vent'
     node_processes.stop_all()
     assert not any(p.running() for p in node_processes.started)
+
+
+def test_killing_the_one_vision_process_mid_grasp_leaves_the_driver_to_vent(
+        node_processes, ros_graph, tmp_path):
+    """vision_control is the tracker and the supervisor: killed (SIGKILL, no clean-up),
+    nothing commands any more, and the driver vents on its command time-out (1 s). The
+    graph had one publisher of /contacts, the tracker."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    phase = ros_graph.record(String, '/supervisor/phase', QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    states = ros_graph.record(JointState, '/fma/state')
+    plan = build_plan('grasp_extract', 0, lambda p: Path(get_package_share_directory(p)),
+                      tmp_path / 'unused-bag')
+    started = {}
+    for spec in plan.nodes:
+        if spec.name != 'bag_record':
+            started[spec.name] = node_processes.start(
+                spec.package, spec.executable, *spec.arguments, parameters=spec.parameters,
+                params_files=spec.params_files)
+    assert set(started) == {'camera', 'driver', 'vision_control'}
+    phase.wait_for(1, timeout=60, predicate=lambda m: m.data == 'grasp')
+    states.wait_for(1, timeout=20, predicate=lambda m: max(m.effort) > 20e3)
+    publishers = ros_graph.helper.get_publishers_info_by_topic('/contacts')
+    assert [p.node_name for p in publishers] == ['snake_tracker']
+    started['vision_control'].process.send_signal(signal.SIGKILL)
+    started['vision_control'].process.wait(timeout=10)
+    killed_at = time.monotonic()
+    assert eventually(lambda: max(states.messages[-1].effort) < 1e3, 10), \
+        states.messages[-1].effort
+    assert time.monotonic() - killed_at < 1.0 + 1.5  # the time-out, and the vent itself
+    node_processes.stop_all()

@@ -145,10 +145,10 @@ def test_every_choice_reaches_launch_and_demo_alike(fake_launch, tmp_path):
     launched = fake_launch_processes(fake_launch, {
         'scenario': 'slip', 'seed': '2', 'bag': str(bag), 'compression': 'zstd',
         'recorder_nice': '5', 'record_raw': 'true', 'record_debug_image': 'true',
-        'look': 'realistic'})
+        'look': 'realistic', 'vision': 'separate'})
     expected = demo_commands('slip', bag, '--seed', '2', '--compression', 'zstd',
                              '--recorder-nice', '5', '--record-raw', '--record-debug-image',
-                             '--look', 'realistic')
+                             '--look', 'realistic', '--vision', 'separate')
     assert {name: p.kwargs['cmd'] for name, p in launched.items()} == expected
     recorder = expected['bag_record']
     assert recorder[:3] == ['nice', '-n', '5']
@@ -162,9 +162,17 @@ def test_every_choice_reaches_launch_and_demo_alike(fake_launch, tmp_path):
 def test_without_recording_the_launch_file_starts_the_rest(fake_launch, tmp_path):
     launched = fake_launch_processes(fake_launch, {'record': 'false',
                                                    'bag': str(tmp_path / 'bag')})
-    assert list(launched) == ['camera', 'driver', 'snake_tracker', 'contact_monitor',
-                              'supervisor']
+    assert list(launched) == ['camera', 'driver', 'vision_control']
     assert not (tmp_path / 'bag').exists()
+
+
+def test_the_one_process_graph_reaches_launch_and_demo_alike(fake_launch, tmp_path):
+    bag = tmp_path / 'bag'
+    launched = fake_launch_processes(fake_launch, {'bag': str(bag), 'look': 'realistic'})
+    expected = demo_commands('touch', bag, '--look', 'realistic')
+    assert {name: p.kwargs['cmd'] for name, p in launched.items()} == expected
+    assert list(expected) == ['bag_record', 'camera', 'driver', 'vision_control']
+    assert 'snake_tracker:block.appearance:=histogram' in expected['vision_control']
 
 
 def test_the_launch_file_takes_its_nodes_and_arguments_from_the_plan():
@@ -182,7 +190,8 @@ def test_the_launch_file_takes_its_nodes_and_arguments_from_the_plan():
     assert 'Node' not in names and 'ExecuteProcess' in names
     strings = {node.value for node in ast.walk(tree)
                if isinstance(node, ast.Constant) and isinstance(node.value, str)}
-    for own in ('camera', 'driver', 'snake_tracker', 'contact_monitor', 'supervisor', 'lz4',
+    for own in ('camera', 'driver', 'snake_tracker', 'contact_monitor', 'supervisor',
+                'vision_control', 'lz4',
                 'zstd', '--compression', '/camera/image_raw', 'FASTRTPS_DEFAULT_PROFILES_FILE'):
         assert own not in strings, own
     loops = [node for node in ast.walk(tree) if isinstance(node, ast.comprehension)

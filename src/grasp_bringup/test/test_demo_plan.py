@@ -41,9 +41,12 @@ def test_default_is_touch_then_grasp_extract_and_a_name_runs_only_that():
         scenario_names('touch,bogus')
 
 
+SEPARATE = parse_options({'vision': 'separate'})
+
+
 @pytest.mark.parametrize('scenario', SCENARIOS)
 def test_every_node_gets_its_defaults_then_the_scenario_file(scenario, tmp_path):
-    plan = build_plan(scenario, 0, share_of, tmp_path / 'bag')
+    plan = build_plan(scenario, 0, share_of, tmp_path / 'bag', SEPARATE)
     assert [n.name for n in plan.nodes] == ['bag_record', 'camera', 'driver', 'snake_tracker',
                                             'contact_monitor', 'supervisor']
     mine = share_of('grasp_bringup') / 'config' / f'{scenario}.yaml'
@@ -56,6 +59,28 @@ def test_every_node_gets_its_defaults_then_the_scenario_file(scenario, tmp_path)
     assert section(mine, 'camera')['scenario'] == scenario
     assert plan.node('camera').parameters == {'seed': 0, 'look': 'flat'}
     assert plan.node('driver').parameters == {'backend': 'sim'}
+
+
+@pytest.mark.parametrize('scenario', SCENARIOS)
+def test_by_default_tracker_and_supervisor_are_one_process_with_both_nodes_files(scenario,
+                                                                                   tmp_path):
+    """vision_control gets the tracker's and the supervisor's files (each file's sections
+    name their node), and the tracker's overrides scoped to the tracker node."""
+    plan = build_plan(scenario, 0, share_of, tmp_path / 'bag')
+    assert DEFAULTS.vision == 'one_process'
+    assert [n.name for n in plan.nodes] == ['bag_record', 'camera', 'driver', 'vision_control']
+    separate = build_plan(scenario, 0, share_of, tmp_path / 'bag', SEPARATE)
+    vision = plan.node('vision_control')
+    assert (vision.package, vision.executable) == ('grasp_bringup', 'vision_control')
+    assert vision.params_files == (separate.node('snake_tracker').params_files[0],
+                                   *separate.node('supervisor').params_files)
+    assert vision.parameters == {f'snake_tracker:{k}': v for k, v in
+                                 separate.node('snake_tracker').parameters.items()}
+    assert plan.tracker_parameters() == separate.tracker_parameters() == \
+        separate.node('snake_tracker').parameters
+    arguments = vision.ros_arguments()
+    overrides = [arguments[i + 1] for i, a in enumerate(arguments) if a == '-p']
+    assert overrides and all(o.startswith('snake_tracker:') for o in overrides), overrides
 
 
 @pytest.mark.parametrize('scenario', SCENARIOS)
@@ -81,7 +106,7 @@ def test_the_scenario_file_tracks_what_the_simulator_renders(scenario, tmp_path)
 def test_a_randomised_variant_gets_its_own_colours(tmp_path):
     plan = build_plan('grasp_extract', 3, share_of, tmp_path / 'bag')
     ranges = scenario_variant('grasp_extract', 3).color_ranges()
-    tracker = plan.node('snake_tracker').parameters
+    tracker = plan.tracker_parameters()
     assert {k: v for k, v in tracker.items() if k.endswith('.color_range')} == {
         f'{name}.color_range': ranges[name] for name in plan.objects}
     assert plan.node('camera').parameters == {'seed': 3, 'look': 'flat'}
@@ -98,12 +123,12 @@ def test_the_recorder_records_the_experiment_into_the_bag(tmp_path):
                   '/fma/command', '/fma/state', '/supervisor/phase', '/supervisor/status'):
         assert topic in topics
     assert DEBUG_IMAGE_TOPIC not in topics
-    assert plan.node('snake_tracker').parameters['publish_debug_image'] is False
+    assert plan.tracker_parameters()['publish_debug_image'] is False
     assert recorder.niceness == 0
     with_debug = build_plan('touch', 0, share_of, tmp_path / 'bag',
                             parse_options({'record_debug_image': 'true'}))
     assert DEBUG_IMAGE_TOPIC in with_debug.record_topics
-    assert with_debug.node('snake_tracker').parameters['publish_debug_image'] is True
+    assert with_debug.tracker_parameters()['publish_debug_image'] is True
 
 
 def test_the_camera_is_recorded_compressed_unless_raw_is_asked_for(tmp_path):
@@ -199,11 +224,11 @@ def test_the_realistic_look_gives_the_tracker_outlines_and_the_histogram_model(t
 
     flat = build_plan('grasp_extract', 0, share_of, tmp_path / 'bag')
     assert flat.node('camera').parameters['look'] == 'flat'
-    assert not any(key.endswith('.polygon') for key in flat.node('snake_tracker').parameters)
+    assert not any(key.endswith('.polygon') for key in flat.tracker_parameters())
     plan = build_plan('grasp_extract', 0, share_of, tmp_path / 'bag',
                       parse_options({'look': 'realistic'}))
     assert plan.node('camera').parameters['look'] == 'realistic'
-    tracker = plan.node('snake_tracker').parameters
+    tracker = plan.tracker_parameters()
     truth = World.from_scenario('grasp_extract', 0).truth()
     for name in ('finger1', 'finger2', 'bolt'):
         assert tracker[f'{name}.appearance'] == 'histogram'

@@ -25,10 +25,12 @@ from collections.abc import Callable, Iterator
 import contextlib
 
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from grasp_runtime.priority import request_realtime
 from grasp_runtime.stop_request import StopRequest
 
 # Longest a stop signal waits to be seen: the spin loop's wait between two looks.
@@ -73,12 +75,63 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> No
     the spin ended; signals during that are ignored. A real error, including one raised by
     ``make_node``, propagates after that clean-up.
     """
+    run_nodes(lambda: [make_node()], args)
+
+
+def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = None,
+              make_executor: Callable[[], Executor] | None = None) -> None:
+    """:func:`run_node` for several nodes in one process, on one executor (one thread).
+
+    The nodes are destroyed in the order ``make_nodes`` gives them (the one that must stop
+    first, first), each even if one before it fails to. When ``make_nodes`` raises, the
+    nodes it made before are its own to destroy. ``make_executor``: the executor (made after
+    the nodes; default rclpy's SingleThreadedExecutor).
+    """
     with ros_process(args) as stop:
-        node = make_node()
-        executor = SingleThreadedExecutor()
+        nodes = make_nodes()
+        ask_for_realtime(nodes)
+        executor = make_executor() if make_executor is not None else SingleThreadedExecutor()
         try:
-            executor.add_node(node)
+            for node in nodes:
+                executor.add_node(node)
             spin_until_stopped(executor, stop)
         finally:
             executor.shutdown(timeout_sec=1.0)
-            node.destroy_node()
+            with contextlib.ExitStack() as destroy:  # reversed: the first runs first
+                for node in reversed(nodes):
+                    destroy.callback(node.destroy_node)
+
+
+def ask_for_realtime(nodes: list[Node]) -> None:
+    """The process asks for the highest ``realtime_priority`` its nodes declare (none: it
+    stays as it is), and says once in the first node's log what it got. Here, in the
+    process's ``main``, not in a node: a test that makes a node in its own process must
+    not turn that process real-time."""
+    asked = [int(node.get_parameter('realtime_priority').value) for node in nodes
+             if node.has_parameter('realtime_priority')]
+    if not asked or not nodes:
+        return
+    result = request_realtime(max(asked))
+    logger = nodes[0].get_logger()
+    if result.granted or not result.asked:
+        logger.info(result.message)
+    else:
+        logger.warning(result.message)
+
+
+def fastest_executor(context: Context | None = None) -> tuple[Executor, str]:
+    """rclpy's EventsExecutor where this rclpy has it, else the SingleThreadedExecutor;
+    and which one it is, for the log.
+
+    The SingleThreadedExecutor rebuilds its wait set in Python before every callback: with
+    a tracker and a supervisor in one process (two nodes, their parameter services, timers
+    and subscriptions) that took about a millisecond a callback, some 18 % of the process's
+    time at 30 Hz (cProfile of ``vision_control``). The EventsExecutor (rclpy
+    ``experimental``, in Jazzy since rclpy 7.1) dispatches from C++ and took none of it.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return SingleThreadedExecutor(context=context), 'SingleThreadedExecutor (this ' \
+            'rclpy has no EventsExecutor)'
+    return EventsExecutor(context=context), 'EventsExecutor'

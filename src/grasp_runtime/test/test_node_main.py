@@ -16,6 +16,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
 from grasp_runtime import node_main, run_node
+from grasp_runtime.priority import PriorityResult
 
 
 class FakeNode:
@@ -27,6 +28,9 @@ class FakeNode:
         if self.on_destroy is not None:
             self.on_destroy()
         self.log.append('destroy')
+
+    def has_parameter(self, name: str) -> bool:
+        return False
 
 
 @pytest.fixture
@@ -143,3 +147,56 @@ def test_a_node_that_cannot_be_made_still_shuts_rclpy_down(fake_rclpy):
     with pytest.raises(ValueError, match='bad parameter'):
         run_node(broken)
     assert log == [f'init None {SignalHandlerOptions.NO}', 'shutdown']  # nothing to destroy
+
+
+class FakeLogger:
+    def __init__(self, log: list[str]) -> None:
+        self.log = log
+
+    def info(self, text: str) -> None:
+        self.log.append(f'info {text}')
+
+    def warning(self, text: str) -> None:
+        self.log.append(f'warning {text}')
+
+
+class FakeParameterNode(FakeNode):
+    """A node that declares ``realtime_priority``."""
+
+    def __init__(self, log: list[str], priority: int, name: str) -> None:
+        super().__init__(log, on_destroy=lambda: log.append(f'destroy {name}'))
+        self.priority = priority
+
+    def has_parameter(self, name: str) -> bool:
+        return name == 'realtime_priority'
+
+    def get_parameter(self, name: str):
+        return type('Parameter', (), {'value': self.priority})()
+
+    def get_logger(self) -> FakeLogger:
+        return FakeLogger(self.log)
+
+
+def test_several_nodes_spin_on_one_executor_and_are_destroyed_in_the_order_given(
+        fake_rclpy, monkeypatch):
+    log, state = fake_rclpy
+    asked: list[int] = []
+    monkeypatch.setattr(node_main, 'request_realtime', lambda priority: asked.append(
+        priority) or PriorityResult(priority, False, 0, 'refused here'))
+    state['spin'] = _after(2, lambda: os.kill(os.getpid(), signal.SIGINT))
+    node_main.run_nodes(lambda: [FakeParameterNode(log, 20, 'first'),
+                                 FakeParameterNode(log, 30, 'second')], ['prog'])
+    assert asked == [30]  # the process asks once, for the highest of its nodes
+    assert 'warning refused here' in log  # said once, in the log of the first node
+    assert log.count('add') == 2
+    assert log[-6:] == ['executor shutdown', 'destroy first', 'destroy', 'destroy second',
+                        'destroy', 'shutdown']
+
+
+def test_a_process_of_nodes_without_the_parameter_asks_for_nothing(fake_rclpy, monkeypatch):
+    log, state = fake_rclpy
+    monkeypatch.setattr(node_main, 'request_realtime', lambda priority: pytest.fail(
+        'asked for real-time'))
+    state['spin'] = _after(1, lambda: os.kill(os.getpid(), signal.SIGINT))
+    run_node(lambda: FakeNode(log), ['prog'])
+    assert 'destroy' in log

@@ -6,6 +6,7 @@
 supervisor:
   ros__parameters:
     # ---- general
+    realtime_priority: 20         # SCHED_FIFO priority the process asks for (0: none)
     # Phases to run in order: calibrate (optional, first), touch, grasp, extract (after grasp)
     tasks: [calibrate, touch]
     # Start the tasks by themselves once every input is live

@@ -10,6 +10,12 @@ Time: every time-out, the keep-alive and the timers run on the node's ROS clock,
 follows ``use_sim_time`` (a paused replay trips nothing). With ``use_sim_time`` and no
 ``/clock`` yet that clock reads 0: a run started then would see its first ``/clock`` as a
 jump of decades and time out at once, so start (and frames, for autostart) wait for it.
+
+In-process vision: a process that runs the tracker beside the supervisor (``grasp_bringup``'s
+``vision_control``) makes it with ``vision_topics=False`` and hands it each frame's messages
+by a call (:meth:`SupervisorNode.take_vision`): the same checks, no DDS hop and no wait
+behind the next image in the executor. It then subscribes to none of ``/snakes/<object>``,
+``/contacts`` and ``/snakes/status``.
 """
 
 from __future__ import annotations
@@ -55,8 +61,11 @@ def status_level(level: Any) -> int:
 
 
 class SupervisorNode(Node):
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, vision_topics: bool = True, **kwargs) -> None:
+        """``vision_topics``: subscribe to the snakes, contacts and tracker status (False:
+        they come by :meth:`take_vision`)."""
         super().__init__('supervisor', **kwargs)
+        self._vision_topics = vision_topics
         self.parameters = NodeParameters(self, PARAMETERS, check=config_errors,
                                          refuse=self._refuse_change, apply=self._apply_parameters)
         self._values = self.parameters.values
@@ -84,12 +93,15 @@ class SupervisorNode(Node):
         self._vent_client = self.create_client(Trigger, 'fma/vent')
 
         self._snake_subs: dict[str, BoundedPolygonSubscription] = {}
+        self._snake_topics: dict[str, str] = {}  # by object: its resolved topic name
         self._dropped_polygons = LogThrottle(period=5.0)
         self._assembler = FrameAssembler((), ())
-        self._contacts_sub = self.create_subscription(JointState, 'contacts', self._on_contacts,
-                                                      10)
+        self._contacts_topic = self.resolve_topic_name('contacts')
+        if vision_topics:
+            self.create_subscription(JointState, 'contacts', self._on_contacts, 10)
+            self.create_subscription(DiagnosticArray, 'snakes/status', self._on_snake_status,
+                                     10)
         self._wire_objects()
-        self.create_subscription(DiagnosticArray, 'snakes/status', self._on_snake_status, 10)
         self.create_subscription(JointState, 'fma/state', self._on_fma_state, 10)
         self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics, 10)
         self.create_service(Trigger, 'supervisor/start', self._on_start)
@@ -130,22 +142,29 @@ class SupervisorNode(Node):
         """Subscribe to the snakes the configured tasks need (and only to those)."""
         config = self.logic.config
         objects = config.objects()
-        for name in [n for n in self._snake_subs if n not in objects]:
-            self._snake_subs.pop(name).destroy()
-        for name in objects:
+        for name in [n for n in self._snake_topics if n not in objects]:
+            del self._snake_topics[name]
             if name in self._snake_subs:
+                self._snake_subs.pop(name).destroy()
+        for name in objects:
+            if name in self._snake_topics:
                 continue
             try:
-                self._snake_subs[name] = BoundedPolygonSubscription(
-                    self, f'snakes/{name}', partial(self._on_snake, name),
-                    max_points=lambda: self._values['max_polygon_points'],
-                    warnings=self._dropped_polygons, on_drop=partial(self._on_dropped, name))
+                if self._vision_topics:
+                    subscription = BoundedPolygonSubscription(
+                        self, f'snakes/{name}', partial(self._on_snake, name),
+                        max_points=lambda: self._values['max_polygon_points'],
+                        warnings=self._dropped_polygons, on_drop=partial(self._on_dropped, name))
+                    self._snake_subs[name] = subscription
+                    self._snake_topics[name] = subscription.topic_name
+                else:
+                    self._snake_topics[name] = self.resolve_topic_name(f'snakes/{name}')
             except Exception as exc:  # an invalid topic name must not crash the node
                 self.get_logger().error(f'cannot subscribe to snakes/{name}: {exc}')
         self._assembler = FrameAssembler(objects, config.pairs())
         self.logic.inputs.expect(
-            [self._snake_subs[n].topic_name for n in objects if n in self._snake_subs]
-            + ([self._contacts_sub.topic_name] if config.pairs() else []))
+            [self._snake_topics[n] for n in objects if n in self._snake_topics]
+            + ([self._contacts_topic] if config.pairs() else []))
 
     def _make_timers(self) -> None:
         for timer in (self._tick_timer, self._status_timer):
@@ -175,10 +194,21 @@ class SupervisorNode(Node):
 
     def _on_dropped(self, name: str, why: str) -> None:
         """An oversize (or unreadable) polygon, dropped unread: the topic did not go quiet."""
-        self.logic.inputs.refused(self._snake_subs[name].topic_name, self._now(), why)
+        self.logic.inputs.refused(self._snake_topics[name], self._now(), why)
+
+    def take_vision(self, polygons: Mapping[str, PolygonStamped], contacts: JointState | None,
+                    status: DiagnosticArray) -> None:
+        """One frame of the tracker in this process: its polygons, contacts (None when not
+        measured) and status, as the subscriptions would have delivered them."""
+        self._on_snake_status(status)
+        for name, polygon in polygons.items():
+            if name in self._snake_topics:
+                self._on_snake(name, polygon)
+        if contacts is not None:
+            self._on_contacts(contacts)
 
     def _on_snake(self, name: str, msg: PolygonStamped) -> None:
-        topic = self._snake_subs[name].topic_name
+        topic = self._snake_topics[name]
         try:
             polygon = as_polygon([(p.x, p.y) for p in msg.polygon.points])
         except ValueError as exc:
@@ -208,7 +238,7 @@ class SupervisorNode(Node):
             contacts[key] = Contact(float(distance), float(rate) if math.isfinite(rate) else 0.0)
         self._contacts_seen = True
         stamp_ns = stamp_to_ns(msg.header.stamp)
-        self._heard(CONTACTS, self._contacts_sub.topic_name, stamp_ns)
+        self._heard(CONTACTS, self._contacts_topic, stamp_ns)
         for frame in self._assembler.add_contacts(stamp_ns, contacts):
             self._on_frame(frame)
         self._warn_if_stuck(CONTACTS, 'contacts')

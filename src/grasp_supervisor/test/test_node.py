@@ -76,19 +76,17 @@ class ScriptedInputs:
                       for n, level in levels.items()]
         self.status.publish(msg)
 
-    def publish(self, obs) -> None:
+    def vision_messages(self, obs) -> tuple[dict[str, PolygonStamped], JointState,
+                                            DiagnosticArray]:
+        """What the tracker would publish of ``obs``: polygons, contacts, status."""
         stamp = ns_to_stamp(obs.stamp_ns)
-        self.publish_status(obs.stamp_ns, {n: DiagnosticStatus.OK for n in obs.snakes})
-        state = JointState(name=list(CHAMBER_NAMES),
-                           effort=[obs.pressures[c] for c in CHAMBER_NAMES])
-        state.header.stamp = stamp
-        self.state.publish(state)
+        polygons = {}
         for name, polygon in obs.snakes.items():
             msg = PolygonStamped()
             msg.header.stamp = stamp
             msg.header.frame_id = 'camera_optical_frame'
             msg.polygon.points = [Point32(x=float(x), y=float(y), z=0.0) for x, y in polygon]
-            self.snakes[name].publish(msg)
+            polygons[name] = msg
         contacts = JointState()
         contacts.header.stamp = stamp
         for pair_name in self.pair_names:
@@ -97,11 +95,61 @@ class ScriptedInputs:
             contacts.name.append(pair_name)
             contacts.position.append(contact.distance_px)
             contacts.velocity.append(contact.rate_px_s)
+        status = DiagnosticArray()
+        status.header.stamp = stamp
+        status.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name=f'snake_tracker/{n}',
+                                          hardware_id=n, message='tracking')
+                         for n in obs.snakes]
+        return polygons, contacts, status
+
+    def publish_state(self, obs) -> None:
+        state = JointState(name=list(CHAMBER_NAMES),
+                           effort=[obs.pressures[c] for c in CHAMBER_NAMES])
+        state.header.stamp = ns_to_stamp(obs.stamp_ns)
+        self.state.publish(state)
+
+    def publish(self, obs) -> None:
+        polygons, contacts, status = self.vision_messages(obs)
+        self.status.publish(status)
+        self.publish_state(obs)
+        for name, msg in polygons.items():
+            self.snakes[name].publish(msg)
         self.contacts.publish(contacts)
 
 
 def _phases(recorder) -> list[str]:
     return [m.data for m in recorder.messages]
+
+
+def test_vision_handed_over_in_process_runs_the_loop_without_vision_topics(ros_graph,
+                                                                           world_kit):
+    """vision_topics=False (vision_control): no subscription to the snakes, contacts or
+    tracker status; the frames come by take_vision, on the executor's thread, and the
+    closed-loop touch runs as it does on topics."""
+    node = ros_graph.add_node(SupervisorNode, vision_topics=False, parameter_overrides=overrides(
+        tasks=['calibrate', 'touch'], autostart=True, **FAST))
+    VentService(ros_graph)
+    inputs = ScriptedInputs(ros_graph, ['finger1', 'block'], ['block|finger1'])
+    for topic in ('snakes/finger1', 'snakes/block', 'contacts', 'snakes/status'):
+        assert node.count_subscribers(topic) == 0, topic
+    ros_graph.wait_for_subscribers(inputs.state)
+    commands = ros_graph.record(JointState, 'fma/command')
+    world = world_kit.touch_world()
+    handed: set[int] = set()
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and node.logic.phase.value != 'done':
+        if commands.messages:
+            world.setpoints = np.array(commands.messages[-1].effort)
+        obs = world.observe()
+        inputs.publish_state(obs)
+        messages = inputs.vision_messages(obs)
+        ros_graph.executor.create_task(lambda m=messages: node.take_vision(*m))
+        handed.add(obs.stamp_ns)
+        time.sleep(1.0 / 30.0)
+    assert node.logic.phase.value == 'done', node.logic.reason
+    assert commands.messages and all(stamp_to_ns(m.header.stamp) in handed
+                                     for m in commands.messages)
+    assert int(node._input_counts()['frames_assembled']) > 10
 
 
 def test_closed_loop_touch_autostarts_and_stamps_every_command(ros_graph, world_kit):

@@ -9,7 +9,7 @@ from typing import Any, TypeVar
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -65,11 +65,14 @@ class RosTestGraph:
     the context is shut down.
     """
 
-    def __init__(self, domain_id: int | None = None) -> None:
+    def __init__(self, domain_id: int | None = None,
+                 executor: Callable[..., Executor] = SingleThreadedExecutor) -> None:
+        """``executor(context=...)`` makes the executor (a benchmark's listener takes rclpy's
+        EventsExecutor, whose dispatch costs less)."""
         self.context = Context()
         init_kwargs = {} if domain_id is None else {'domain_id': domain_id}
         rclpy.init(context=self.context, **init_kwargs)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = executor(context=self.context)
         self._nodes: list[Node] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name='ros-test-graph', daemon=True)

@@ -4,6 +4,7 @@
 snake_tracker:
   ros__parameters:
     objects: [finger1, block]
+    realtime_priority: 20         # SCHED_FIFO priority the process asks for (0: none)
     # Per object: polygon (pixels on the first frame, flat [x0, y0, x1, y1, ...], either
     # winding) and/or color_range (OpenCV HSV: [h_lo, s_lo, v_lo, h_hi, s_hi, v_hi], H 0..179,
     # S and V 0..255; h_lo > h_hi wraps through red). Without a polygon the snake starts on
@@ -23,6 +24,8 @@ snake_tracker:
       appearance: auto
     image_transport: raw          # or compressed (camera/image_raw/compressed)
     publish_debug_image: true     # only drawn while someone subscribes
+    publish_contacts: false       # true: publish contacts too (then no contact_monitor)
+    pairs: []                     # with publish_contacts: "a|b" pairs; [] = every pair
     max_polygon_points: 2000      # bigger <object>.polygon / snakes/<object>/init: refused
     # The paper's snake (section IV-C)
     alpha: 1.0                    # continuity

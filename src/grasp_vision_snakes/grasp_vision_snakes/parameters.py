@@ -21,6 +21,7 @@ from grasp_runtime.parameter_spec import (
     config_values,
     field_parameter,
 )
+from grasp_runtime.priority import realtime_priority_spec
 from grasp_vision_snakes.algorithm.colour_model import HsvRange
 from grasp_vision_snakes.algorithm.tracker import APPEARANCES, ObjectSpec, TrackerParameters
 
@@ -31,11 +32,18 @@ APPEARANCE_CHOICES = ('auto', *APPEARANCES)
 OBJECTS = ParameterSpec('objects', [], 'names of the objects to track, one snake each',
                         kind='str_list', read_only=True)
 NODE_SPECS: tuple[ParameterSpec, ...] = (
+    realtime_priority_spec(20),
     ParameterSpec('image_transport', 'raw', 'raw: sensor_msgs/Image on camera/image_raw; '
                   'compressed: CompressedImage on camera/image_raw/compressed',
                   read_only=True, choices=('raw', 'compressed')),
     ParameterSpec('publish_debug_image', True, 'draw the snakes on the frame and publish it '
                   'on snakes/debug_image (only while someone subscribes)'),
+    ParameterSpec('publish_contacts', False, 'also measure the contact distances of each '
+                  'frame and publish them on contacts (as contact_monitor does, one hop '
+                  'fewer: then start no contact_monitor, a graph has one publisher of '
+                  'contacts)', read_only=True),
+    ParameterSpec('pairs', [], 'with publish_contacts: the pairs "a|b" to measure; empty: '
+                  'every pair of the objects', kind='str_list', read_only=True),
     ParameterSpec('max_polygon_points', DEFAULT_MAX_POLYGON_POINTS, 'a <object>.polygon or '
                   'snakes/<object>/init polygon with more points is refused (the topic\'s '
                   'dropped unread, counted, one warning per 5 s)', 3, 1_000_000),

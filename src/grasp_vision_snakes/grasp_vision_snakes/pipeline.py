@@ -1,8 +1,10 @@
 """One image message in, the tracker's messages out: the code path of node and track_bag.
 
-The ``snake_tracker`` node publishes what :meth:`TrackingPipeline.track` returns; the
-``contact_monitor`` node feeds the polygons it hears to a :class:`ContactMonitor`;
-``track_bag`` does both in one process, with the same classes. No rclpy here.
+The ``snake_tracker`` node publishes what :meth:`TrackingPipeline.track` returns, and
+``track_bag`` writes it. With ``pairs`` the pipeline also measures the contact distances of
+each frame (a :class:`ContactMonitor` fed the whole frame at once): the tracker then publishes
+``/contacts`` itself, one hop fewer than the ``contact_monitor`` node, which feeds the
+polygons it hears to the same class. No rclpy here.
 """
 
 from __future__ import annotations
@@ -13,8 +15,10 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonStamped
 import numpy as np
-from sensor_msgs.msg import CompressedImage, Image
+from sensor_msgs.msg import CompressedImage, Image, JointState
 
+from grasp_common.stamps import stamp_to_ns
+from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.algorithm.tracker import (
     ObjectResult,
     ObjectSpec,
@@ -23,6 +27,7 @@ from grasp_vision_snakes.algorithm.tracker import (
 )
 from grasp_vision_snakes.debug_image import draw_snakes
 from grasp_vision_snakes.messages import (
+    contacts_message,
     image_message_to_rgb,
     polygon_message,
     rgb_image_message,
@@ -38,6 +43,7 @@ class TrackedFrame:
     status: DiagnosticArray
     results: list[ObjectResult]
     rgb: np.ndarray  # the decoded frame, for the debug image
+    contacts: JointState | None = None  # with ``pairs``: the frame's contact distances
     debug_image: Image | None = None
     process_seconds: float = 0.0  # decoding and tracking, not the debug image
 
@@ -55,11 +61,21 @@ class TrackedFrame:
 
 @dataclass
 class TrackingPipeline:
+    """``pairs``: None, no contacts; else the pairs ``"a|b"`` to measure (empty: every pair of
+    the objects; ValueError for a pair of unknown objects, or fewer than two objects)."""
+
     objects: list[ObjectSpec]
     params: TrackerParameters = field(default_factory=TrackerParameters)
+    pairs: list[str] | None = None
 
     def __post_init__(self) -> None:
         self.tracker = SnakeTracker(self.objects, self.params)
+        self.contact_monitor: ContactMonitor | None = None
+        if self.pairs is not None:
+            names = [spec.name for spec in self.objects]
+            if len(names) < 2:
+                raise ValueError(f'contacts need two objects or more; tracking {names}')
+            self.contact_monitor = ContactMonitor(parse_pairs(self.pairs, names))
 
     def track(self, image: Image | CompressedImage, debug_image: bool = False) -> TrackedFrame:
         """Track one frame; raises ImageDecodeError (a ValueError) for an unusable image.
@@ -75,6 +91,10 @@ class TrackingPipeline:
             r.name: polygon_message(r.polygon, header) for r in results if r.polygon is not None
         }
         frame = TrackedFrame(polygons, status_message(results, header), results, rgb)
+        if self.contact_monitor is not None:
+            outlines = {r.name: r.polygon for r in results if r.polygon is not None}
+            for measured in self.contact_monitor.add_frame(stamp_to_ns(header.stamp), outlines):
+                frame.contacts = contacts_message(measured, header)
         frame.process_seconds = time.perf_counter() - started
         if debug_image:
             frame.make_debug_image()

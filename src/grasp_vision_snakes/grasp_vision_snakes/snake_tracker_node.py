@@ -3,13 +3,18 @@
 Subscribes ``camera/image_raw`` (sensor-data QoS: always the freshest frame; with
 ``image_transport: compressed``, ``camera/image_raw/compressed``) and
 ``snakes/<object>/init``; publishes ``snakes/<object>``, ``snakes/status`` and
-``snakes/debug_image``; serves ``snakes/reinitialize``. Every output carries the image's
-header. The algorithm is :class:`grasp_vision_snakes.pipeline.TrackingPipeline`.
+``snakes/debug_image``, and with ``publish_contacts`` also ``contacts``; serves
+``snakes/reinitialize``. Every output carries the image's header. The algorithm is
+:class:`grasp_vision_snakes.pipeline.TrackingPipeline`.
+
+A process that runs this node beside its consumer (``grasp_bringup``'s ``vision_control``)
+registers a frame listener (:meth:`SnakeTrackerNode.add_frame_listener`): it gets every
+frame's messages by a call, right after they were published, instead of through DDS.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import partial
 import time
 from typing import Any
@@ -17,7 +22,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PolygonStamped
 from rclpy.node import Node
-from sensor_msgs.msg import CompressedImage, Image
+from sensor_msgs.msg import CompressedImage, Image, JointState
 from std_srvs.srv import Trigger
 
 from grasp_common.log_throttle import LogThrottle
@@ -38,11 +43,16 @@ from grasp_vision_snakes.parameters import (
     object_spec,
     tracker_parameters,
 )
-from grasp_vision_snakes.pipeline import TrackingPipeline
+from grasp_vision_snakes.pipeline import TrackedFrame, TrackingPipeline
+
+#: Called with each tracked frame once its messages are published (in-process consumers).
+FrameListener = Callable[[TrackedFrame], None]
 
 
 class SnakeTrackerNode(Node):
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, publish_contacts: bool | None = None, **kwargs) -> None:
+        """``publish_contacts``: True or False overrides the parameter (a process that
+        needs the contacts); None takes it."""
         super().__init__('snake_tracker', **kwargs)
         self.objects: list[str] = list(NodeParameters(self, (OBJECTS,))['objects'])
         specs = [*NODE_SPECS, *SPECS]
@@ -52,6 +62,9 @@ class SnakeTrackerNode(Node):
                                          apply=self._apply_parameters)
         self.image_transport = self.parameters['image_transport']
         self.publish_debug = self.parameters['publish_debug_image']
+        self.publish_contacts = bool(self.parameters['publish_contacts']
+                                     if publish_contacts is None else publish_contacts)
+        self._frame_listeners: list[FrameListener] = []
 
         self.pipeline: TrackingPipeline | None = None
         self.configuration_error = ''
@@ -69,6 +82,8 @@ class SnakeTrackerNode(Node):
             for name in self.objects
         }
         self.status_publisher = self.create_publisher(DiagnosticArray, 'snakes/status', qos.DEFAULT)
+        self.contacts_publisher = (self.create_publisher(JointState, 'contacts', qos.DEFAULT)
+                                   if self.publish_contacts else None)
         self.debug_publisher = self.create_publisher(
             Image, 'snakes/debug_image', qos.IMAGES
         )
@@ -101,8 +116,13 @@ class SnakeTrackerNode(Node):
                              '<name>.color_range (see config/snake_tracker.yaml)')
         values = self.parameters.values
         specs = [self._object_spec(name, values) for name in self.objects]
-        return TrackingPipeline(specs, tracker_parameters(
-            {spec.name: values[spec.name] for spec in SPECS}))
+        params = tracker_parameters({spec.name: values[spec.name] for spec in SPECS})
+        if self.publish_contacts:
+            try:
+                return TrackingPipeline(specs, params, list(values['pairs']))
+            except ValueError as error:  # the pairs: track all the same, without contacts
+                self.get_logger().error(f'not publishing contacts: {error}')
+        return TrackingPipeline(specs, params)
 
     def _parameter_problems(self, values: Mapping[str, Any]) -> list[str]:
         """What the tracker cannot run with: inconsistent tuning, an unusable object."""
@@ -160,6 +180,10 @@ class SnakeTrackerNode(Node):
         )
         return response
 
+    def add_frame_listener(self, listener: FrameListener) -> None:
+        """Call ``listener(frame)`` after each frame's polygons, contacts and status went out."""
+        self._frame_listeners.append(listener)
+
     def _on_image(self, message: Image | CompressedImage) -> None:
         arrived_ns = self.get_clock().now().nanoseconds
         age = (arrived_ns - stamp_to_ns(message.header.stamp)) * 1e-9
@@ -178,17 +202,24 @@ class SnakeTrackerNode(Node):
                                         f'({self.decode_errors} so far)')
                 self._last_error_log = now
             return
-        # The control loop waits for the polygons: they go first, the debug image last.
+        # The control loop waits for the polygons and contacts: they go first, the debug
+        # image last.
         for name, polygon in frame.polygons.items():
             self.polygon_publishers[name].publish(polygon)
+        if self.contacts_publisher is not None and frame.contacts is not None:
+            self.contacts_publisher.publish(frame.contacts)
         self.frames += 1
         self._frame_times = [*self._frame_times[-99:], frame.process_seconds]
-        frame.status.status.append(self._node_status())
+        frame.status.status.append(self._node_status(age, frame.process_seconds))
         self.status_publisher.publish(frame.status)
+        for listener in self._frame_listeners:
+            listener(frame)
         if want_debug:
             self.debug_publisher.publish(frame.make_debug_image())
 
-    def _node_status(self) -> DiagnosticStatus:
+    def _node_status(self, image_age: float, process_seconds: float) -> DiagnosticStatus:
+        """The node's status of this frame: its own times (``image_age_ms``: stamp to its
+        arrival here, ``process_ms``: decoding and tracking) and the medians of the last 100."""
         times = sorted(self._frame_times)
         median = times[len(times) // 2] * 1000 if times else 0.0
         ages = sorted(self._image_ages)
@@ -199,6 +230,8 @@ class SnakeTrackerNode(Node):
                 KeyValue(key='frames', value=str(self.frames)),
                 KeyValue(key='process_ms_median', value=f'{median:.2f}'),
                 KeyValue(key='image_age_ms_median', value=f'{age:.2f}'),
+                KeyValue(key='image_age_ms', value=f'{image_age * 1000:.2f}'),
+                KeyValue(key='process_ms', value=f'{process_seconds * 1000:.2f}'),
                 KeyValue(key='decode_errors', value=str(self.decode_errors)),
                 KeyValue(key='oversize_polygons_dropped',
                          value=str(sum(s.oversize for s in self.init_subscriptions))),

@@ -26,15 +26,13 @@ import yaml
 from grasp_bags.reader import BagReader
 from grasp_bags.records import BagError
 from grasp_bags.writer import BagWriter
-from grasp_common.stamps import stamp_to_ns
-from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.algorithm.track_status import TrackLevel
 from grasp_vision_snakes.image_codec import ImageDecodeError
-from grasp_vision_snakes.messages import contacts_message
 from grasp_vision_snakes.parameters import SPEC_BY_NAME, object_spec, tracker_parameters
 from grasp_vision_snakes.pipeline import TrackingPipeline
 
-NODE_ONLY_PARAMETERS = {'objects', 'image_transport', 'publish_debug_image'}
+NODE_ONLY_PARAMETERS = {'objects', 'image_transport', 'publish_debug_image', 'publish_contacts',
+                        'pairs'}
 IMAGE_TYPES = {'sensor_msgs/msg/Image': Image, 'sensor_msgs/msg/CompressedImage': CompressedImage}
 
 
@@ -123,7 +121,11 @@ def build_pipeline(args: argparse.Namespace) -> tuple[TrackingPipeline, list[str
         params = tracker_parameters(tuning)
     except ValueError as error:
         raise UsageError(f'{params_file}: {error}') from None
-    return TrackingPipeline(specs, params), names
+    pairs = (getattr(args, 'pairs', None) or []) if len(names) > 1 else None
+    try:
+        return TrackingPipeline(specs, params, pairs), names
+    except ValueError as error:  # a pair of objects that are not tracked
+        raise UsageError(f'--pairs: {error}') from None
 
 
 def choose_image_topic(reader: BagReader, requested: str | None) -> tuple[str, type]:
@@ -148,7 +150,6 @@ def run(args: argparse.Namespace) -> int:
     reader = BagReader(args.bag)
     topic, image_type = choose_image_topic(reader, args.image_topic)
     total = next(t.count for t in reader.topics if t.topic == topic)
-    monitor = ContactMonitor(parse_pairs(args.pairs or [], names)) if len(names) > 1 else None
     levels = {name: Counter() for name in names}
     closest: dict[str, float] = {}
     frames = decode_errors = 0
@@ -180,15 +181,12 @@ def run(args: argparse.Namespace) -> int:
                               serialize_message(frame.debug_image))
                 for result in frame.results:
                     levels[result.name][result.level] += 1
-                if monitor is not None:
-                    stamp = stamp_to_ns(image.header.stamp)
-                    polygons = {r.name: r.polygon for r in frame.results if r.polygon is not None}
-                    for contacts in monitor.add_frame(stamp, polygons):
-                        out.write('/contacts', 'sensor_msgs/msg/JointState', t,
-                                  serialize_message(contacts_message(contacts, image.header)))
-                        for contact in contacts.contacts:
-                            closest[contact.pair] = min(closest.get(contact.pair, 1e9),
-                                                        contact.distance)
+                if frame.contacts is not None:
+                    out.write('/contacts', 'sensor_msgs/msg/JointState', t,
+                              serialize_message(frame.contacts))
+                    for pair, distance in zip(frame.contacts.name, frame.contacts.position,
+                                              strict=True):
+                        closest[pair] = min(closest.get(pair, 1e9), distance)
                 progress.update()
         except BagError as error:
             truncated = str(error)

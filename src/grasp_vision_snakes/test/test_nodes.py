@@ -259,6 +259,54 @@ def test_contact_monitor_pairs_by_stamp(ros_graph):
     assert frames[0].header.frame_id == 'camera_optical_frame'
 
 
+def two_discs_frame(left: float, right: float) -> np.ndarray:
+    frame = np.full((HEIGHT, WIDTH, 3), 45, np.uint8)
+    cv2.circle(frame, (int(left), 90), 25, (40, 190, 70), -1)  # green
+    cv2.circle(frame, (int(right), 90), 25, (200, 40, 40), -1)  # red
+    return frame
+
+
+def test_the_tracker_publishes_the_contacts_itself_and_hands_each_frame_over(ros_graph):
+    """publish_contacts: /contacts from the tracker, stamped like the image, the distances
+    of its own polygons; a frame listener gets the same messages by a call."""
+    node = ros_graph.add_node(SnakeTrackerNode, parameter_overrides=[
+        Parameter('objects', value=['left', 'right']),
+        Parameter('left.polygon', value=circle(60, 90, 20)),
+        Parameter('left.color_range', value=[50, 100, 80, 80, 255, 255]),
+        Parameter('right.polygon', value=circle(150, 90, 20)),
+        Parameter('right.color_range', value=[170, 100, 80, 10, 255, 255]),
+        Parameter('publish_contacts', value=True)])
+    handed = []
+    node.add_frame_listener(handed.append)
+    contacts = ros_graph.record(JointState, 'contacts')
+    images = ros_graph.publisher(Image, 'camera/image_raw', RELIABLE)
+    ros_graph.wait_for_subscribers(images)
+    for second in range(1, 4):
+        images.publish(image_message(two_discs_frame(60, 150), second))
+        contacts.wait_for(second, timeout=10.0)
+    last = contacts.messages[-1]
+    assert last.header.stamp.sec == 3 and list(last.name) == ['left|right']
+    assert last.position[0] == pytest.approx(150 - 60 - 50, abs=2.0)  # the gap, px
+    assert len(handed) == 3 and handed[-1].contacts.position[0] == last.position[0]
+    assert set(handed[-1].polygons) == {'left', 'right'}
+    assert handed[-1].status.header.stamp.sec == 3
+    values = {v.key: v.value for v in handed[-1].status.status[-1].values}
+    assert float(values['process_ms']) > 0 and 'image_age_ms' in values
+
+
+def test_without_publish_contacts_the_tracker_leaves_contacts_to_the_monitor(ros_graph,
+                                                                               tracker):
+    node, _ = tracker
+    assert node.contacts_publisher is None
+    assert node.count_publishers('contacts') == 0
+
+
+def test_contacts_of_unknown_pairs_are_refused_and_tracking_goes_on(ros_graph):
+    node = ros_graph.add_node(SnakeTrackerNode, parameter_overrides=tracker_parameters(
+        publish_contacts=True, pairs=['disc|ghost']))
+    assert node.pipeline is not None and node.pipeline.contact_monitor is None
+
+
 def test_installed_tracker_with_a_params_file(node_processes, ros_graph, tmp_path):
     params = tmp_path / 'tracker.yaml'
     params.write_text(

@@ -32,7 +32,7 @@ import sys
 import time
 from typing import Any
 
-from grasp_bringup.graph_options import DEFAULTS
+from grasp_bringup.graph_options import parse_options
 from grasp_bringup.plan import STOP_STAGES, build_plan, graph_environment
 from grasp_bringup.processes import ProcessGroup, installed_executable, stop_together
 from grasp_bringup.two_hosts.netns import LinkEmulation, TwoHosts
@@ -138,8 +138,10 @@ def run(options: BedOptions, out_dir: Path, say: Callable[[str], None] = print,
     out_dir.mkdir(parents=True, exist_ok=True)
     share = {p: _share_of(p) for p in ('grasp_bringup', 'fma_sim_camera', 'fma_gripper_driver',
                                        'grasp_vision_snakes', 'grasp_supervisor')}
+    # The nodes as separate processes: the bed starts the supervisor on its own, once the
+    # probe on the robot side sees the tracker and the driver.
     plan = build_plan(options.scenario, options.seed, share.__getitem__, out_dir / 'bag',
-                      DEFAULTS)
+                      parse_options({'vision': 'separate'}))
     profile = bed_profile(options.profile, out_dir, options.udp_max_message)
     base = dict(os.environ)
     base.update(graph_environment(share.__getitem__, base))
