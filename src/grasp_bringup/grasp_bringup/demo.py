@@ -3,7 +3,7 @@
     demo [--scenario touch|grasp_extract|slip|all|a,b] [--seed N] [--timeout S]
          [--output runs/] [--keep-runs 5] [--headless] [--record-raw] [--record-debug-image]
          [--compression lz4|zstd|none] [--recorder-nice N] [--vision one_process|separate]
-         [--no-report] [--no-video]
+         [--background-load N] [--no-report] [--no-video]
 
 For each scenario (default: touch, then grasp_extract) it starts bag_record, camera (sim),
 driver (sim) and vision_control (the snake tracker and the supervisor in one process; with
@@ -59,6 +59,7 @@ from grasp_bringup.run_layout import (
 )
 from grasp_common.dds import graph_domain
 from grasp_runtime import StopRequest, StopRequestedError
+from grasp_runtime.background_load import start_busy_loops, stop_busy_loops
 from grasp_runtime.cli_args import positive_number
 
 
@@ -121,6 +122,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--headless', action='store_true', default=True,
                    help='no windows (the default and, here, the only mode): watch the report')
     add_arguments(p, {'look': ('both',)})
+    p.add_argument('--background-load', type=_non_negative_int, default=0, metavar='N',
+                   help='run N busy-loop processes (one core each) beside the graph, as other '
+                   'work on a robot\'s computer would; the report states it (default 0)')
     p.add_argument('--no-report', action='store_true', help='record only, write no report')
     p.add_argument('--no-video', action='store_true', help='a report without debug.mp4 (faster)')
     p.add_argument('--linger', type=float, default=1.0,
@@ -140,9 +144,11 @@ def _wait(executor, condition, timeout: float, stop: StopRequest) -> bool:
 
 
 def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
-                 linger: float, stop: StopRequest) -> dict:
+                 linger: float, stop: StopRequest, background_load: int = 0) -> dict:
     """Run one graph until the supervisor ends; stop it; what happened (also run.json).
 
+    ``background_load``: busy-loop processes (one core each) started before the graph and
+    stopped after it, the "robot's computer is never idle" of the figures.
     Ctrl-C and SIGTERM (recorded by ``stop``) end the wait between two spins: the graph is
     stopped and :class:`StopRequestedError` raised after that.
     """
@@ -156,6 +162,7 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     watch = SupervisorWatch(context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(watch)
+    busy = start_busy_loops(background_load, timeout + 60.0, out_dir / 'logs')
     started = time.monotonic()
     load_at_start = load_average()
     outcome = {'scenario': plan.scenario, 'look': plan.options.look, 'run': out_dir.name,
@@ -223,11 +230,13 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
             _wait(executor, lambda: False, linger, stop)  # the final frames into the bag
             report_changes()
     finally:  # a second Ctrl-C here changes nothing (``stop`` records the first): still stop
-        outcome['load'] = load_record(load_at_start, load_average(), cpu_count())
+        outcome['load'] = load_record(load_at_start, load_average(), cpu_count(),
+                                      background_load)
         running_for = time.monotonic() - started
         outcome['cpu_percent'] = {c.name: round(100 * c.cpu_seconds() / running_for, 1)
                                   for c in group.children if c.cpu_seconds() is not None}
         outcome['exit_codes'] = group.stop_all(STOP_STAGES, SIGINT_TIMEOUT_S)
+        stop_busy_loops(busy)
         report_changes(force=True)
         executor.remove_node(watch)
         watch.destroy_node()
@@ -279,7 +288,7 @@ def _run_scenarios(args: argparse.Namespace, scenarios: list[str], share_of: dic
                     plan = build_plan(scenario, args.seed, share_of.__getitem__,
                                       out_dir / 'bag', options)
                     outcomes.append(run_scenario(plan, out_dir, context, args.timeout,
-                                                 args.linger, stop))
+                                                 args.linger, stop, args.background_load))
         finally:
             rclpy.try_shutdown(context=context)
 

@@ -140,7 +140,7 @@ def test_a_bag_with_compressed_frames_gets_the_same_figures_snapshots_and_video(
 
 def test_every_figure_carries_the_load_it_was_measured_under(reported, tmp_path):
     figures = json.loads((reported / 'figures.json').read_text())
-    assert figures['load'] == LOAD
+    assert figures['load'] == {**LOAD, 'background_load': 0}
     text = (reported / 'report.md').read_text()
     sentence = ('machine load (load average over 1/5/15 min): 0.52/0.40/0.31 at the start, '
                 '1.87/0.90/0.50 at the end, on 2 CPUs')
@@ -161,11 +161,20 @@ def test_the_joint_report_carries_each_scenarios_load(tmp_path, capsys):
     assert main([*map(str, bags), '--output', str(tmp_path), '--no-video']) == 0
     joint = json.loads((tmp_path / 'figures.json').read_text())
     assert joint['load'] == {'start': [0.1, 0.2, 0.3], 'end': [1.5, 1.2, 0.7], 'cpus': 2,
-                             'peak_1min': 2.5}
+                             'background_load': 0, 'peak_1min': 2.5}
     text = (tmp_path / 'report.md').read_text()
     assert '0.10/0.20/0.30 at the start, 1.50/1.20/0.70 at the end, on 2 CPUs' in text
     assert '| 2.00 → 1.50 (2 CPUs) |' in text  # the table row of the second scenario
     assert 'load 0.10 → 2.50 (2 CPUs)' in capsys.readouterr().out
+
+
+def test_a_background_load_is_stated_beside_the_figures(tmp_path):
+    load = {'start': [1.1, 0.5, 0.3], 'end': [2.2, 1.0, 0.5], 'cpus': 2, 'background_load': 1}
+    bag = sample_run.write_sample_run(tmp_path / 'busy' / 'bag', load=load)
+    assert main([str(bag), '--no-video']) == 0
+    assert json.loads((tmp_path / 'busy' / 'figures.json').read_text())['load'] == load
+    text = (tmp_path / 'busy' / 'report.md').read_text()
+    assert "on 2 CPUs, with 1 busy-loop process of the demo's beside the graph" in text
 
 
 def test_several_bags_get_a_joint_report(tmp_path):

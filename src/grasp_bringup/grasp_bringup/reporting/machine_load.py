@@ -31,11 +31,13 @@ def cpu_count() -> int:
         return os.cpu_count() or 1
 
 
-def load_record(start: Sequence[float], end: Sequence[float], cpus: int) -> dict[str, Any]:
+def load_record(start: Sequence[float], end: Sequence[float], cpus: int,
+                background: int = 0) -> dict[str, Any]:
     """What run.json and figures.json hold: ``{"start": [1, 5, 15 min], "end": [...],
-    "cpus": n}``."""
+    "cpus": n, "background_load": k}``, k the busy-loop processes the demo ran beside the
+    graph (``--background-load``)."""
     return {'start': [float(v) for v in start], 'end': [float(v) for v in end],
-            'cpus': int(cpus)}
+            'cpus': int(cpus), 'background_load': int(background)}
 
 
 def _valid(load: Any) -> bool:
@@ -52,7 +54,11 @@ def read_load(bag: Path) -> dict[str, Any] | None:
         load = json.loads((Path(bag).parent / RUN_FILE).read_text()).get('load')
     except (OSError, ValueError, AttributeError):
         return None
-    return load_record(load['start'], load['end'], load['cpus']) if _valid(load) else None
+    if not _valid(load):
+        return None
+    background = load.get('background_load', 0)
+    return load_record(load['start'], load['end'], load['cpus'],
+                       background if isinstance(background, int) else 0)
 
 
 def combine_loads(loads: Sequence[dict[str, Any] | None]) -> dict[str, Any] | None:
@@ -62,7 +68,8 @@ def combine_loads(loads: Sequence[dict[str, Any] | None]) -> dict[str, Any] | No
     if not known:
         return None
     combined = load_record(known[0]['start'], known[-1]['end'],
-                           max(load['cpus'] for load in known))
+                           max(load['cpus'] for load in known),
+                           max(load.get('background_load', 0) for load in known))
     combined['peak_1min'] = max(v for load in known for v in (load['start'][0],
                                                                 load['end'][0]))
     return combined
@@ -74,12 +81,17 @@ def describe(load: dict[str, Any] | None) -> str:
         return ('machine load: not recorded (no run.json of the demo beside the bag); the '
                 'rates and latencies depend on it')
     start, end = ('/'.join(f'{v:.2f}' for v in load[k]) for k in ('start', 'end'))
+    busy = load.get('background_load', 0)
+    beside = f', with {busy} busy-loop process{"es" if busy > 1 else ""} of the demo\'s ' \
+        'beside the graph (--background-load)' if busy else ''
     return (f'machine load (load average over 1/5/15 min): {start} at the start, {end} at the '
-            f'end, on {load["cpus"]} CPUs')
+            f'end, on {load["cpus"]} CPUs{beside}')
 
 
 def short(load: dict[str, Any] | None) -> str:
     """The 1-minute load at the start → at the end, for tables and summary lines."""
     if load is None:
         return 'n/a'
-    return f'{load["start"][0]:.2f} → {load["end"][0]:.2f} ({load["cpus"]} CPUs)'
+    busy = load.get('background_load', 0)
+    return f'{load["start"][0]:.2f} → {load["end"][0]:.2f} ({load["cpus"]} CPUs' + \
+        (f', {busy} busy)' if busy else ')')
