@@ -30,6 +30,7 @@ from grasp_common.polygons import InvalidPolygonError
 from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import qos, run_node
 from grasp_runtime.bounded_polygons import BoundedPolygonSubscription
+from grasp_runtime.latest_only import LatestOnly
 from grasp_runtime.node_parameters import NodeParameters
 from grasp_vision_snakes.algorithm.tracker import ObjectSpec
 from grasp_vision_snakes.image_codec import ImageDecodeError
@@ -87,6 +88,10 @@ class SnakeTrackerNode(Node):
         self.debug_publisher = self.create_publisher(
             Image, 'snakes/debug_image', qos.IMAGES
         )
+        # Drawn and published beside the loop, the newest frame only: the next image never
+        # waits for the debug image of the last one.
+        self._debug_worker: LatestOnly[TrackedFrame] = LatestOnly(
+            self._publish_debug_image, 'snake_tracker_debug_image', self._debug_image_failed)
         self._dropped = LogThrottle(period=5.0)
         self.init_subscriptions = [
             BoundedPolygonSubscription(
@@ -215,7 +220,17 @@ class SnakeTrackerNode(Node):
         for listener in self._frame_listeners:
             listener(frame)
         if want_debug:
-            self.debug_publisher.publish(frame.make_debug_image())
+            self._debug_worker.submit(frame)
+
+    def _publish_debug_image(self, frame: TrackedFrame) -> None:
+        self.debug_publisher.publish(frame.make_debug_image())
+
+    def _debug_image_failed(self, error: BaseException) -> None:
+        self.get_logger().error(f'snakes/debug_image: {error}', throttle_duration_sec=5.0)
+
+    def destroy_node(self) -> None:
+        self._debug_worker.close()
+        super().destroy_node()
 
     def _node_status(self, image_age: float, process_seconds: float) -> DiagnosticStatus:
         """The node's status of this frame: its own times (``image_age_ms``: stamp to its
