@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 import contextlib
+import gc
 
 import rclpy
 from rclpy.context import Context
@@ -90,6 +91,11 @@ def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = Non
     with ros_process(args) as stop:
         nodes = make_nodes()
         ask_for_realtime(nodes)
+        # What start-up made (modules, tables, compiled kernels) lives as long as the process:
+        # out of the garbage collector's sight, a collection in the loop scans only what the
+        # frames make.
+        gc.collect()
+        gc.freeze()
         executor = make_executor() if make_executor is not None else SingleThreadedExecutor()
         try:
             for node in nodes:
