@@ -84,7 +84,8 @@ def plain_regions(fraction, threshold):
 
 
 def plain_balloon(offsets, normals, regions):
-    return regions[:, None].astype(np.float64) * np.sign(normals @ offsets.T)
+    side = normals[:, :1] * offsets[:, 0] + normals[:, 1:] * offsets[:, 1]  # n·o
+    return regions[:, None].astype(np.float64) * np.sign(side)
 
 
 def term_by_term_step(points, batch, maps, params, offsets, image_size):

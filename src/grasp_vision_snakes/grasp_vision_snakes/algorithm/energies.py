@@ -207,8 +207,15 @@ def balloon_energy(offsets: np.ndarray, normals: np.ndarray, regions: np.ndarray
     :func:`inward_directions_of`): only the sign of n·o counts.
     """
     # region · sign(n·o), +1 on the object side for INSIDE, computed as sign((region · n)·o):
-    # region is −1, 0 or +1, and negation is exact.
-    return np.sign((regions[:, None] * normals) @ offsets.T)  # (P, K)
+    # region is −1, 0 or +1, and negation is exact. n·o is n_x·o_x + n_y·o_y, each product
+    # rounded, not a matrix product: BLAS fuses multiply-adds where the CPU has them, which
+    # gives a candidate on the tangent line (n·o exactly 0, e.g. n ∥ (1, 1) and o = (3, −3))
+    # the sign of a rounding error, different on different machines. (Offsets of at most
+    # 2 px, window ≤ 5, make both products exact: there the two ways agree.)
+    scaled = regions[:, None] * normals  # (P, 2)
+    side = np.multiply(scaled[:, :1], offsets[:, 0])  # (P, K)
+    side += scaled[:, 1:] * offsets[:, 1]
+    return np.sign(side, out=side)
 
 
 def normalise_window(energy: np.ndarray, floor: float) -> np.ndarray:
