@@ -26,6 +26,7 @@ ROSDEP_KEYS = {
     'ament_index_python': 'ament_index_python',
     'domain_coordinator': 'domain_coordinator',
     'numpy': 'python3-numpy',
+    'numba': 'python3-numba',
     'cv2': 'python3-opencv',
     'yaml': 'python3-yaml',
     'serial': 'python3-serial',
