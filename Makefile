@@ -45,8 +45,11 @@ $(STAMP): $(REQUIREMENTS)
 
 venv: $(STAMP)
 
+# After the build, the greedy fit's numba kernel is compiled into numba's cache (seconds the
+# first time, a fraction of one after), so that no node compiles it on its first start.
 build: venv
 	@$(ENV) && $(COLCON_BUILD)
+	@$(ENV) && python -m grasp_vision_snakes.algorithm.greedy_backend
 
 lint: venv
 	@$(ENV) && ruff check .

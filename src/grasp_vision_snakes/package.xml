@@ -28,6 +28,8 @@
 
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>grasp_testing</test_depend>
+  <!-- the compiled greedy fit is tested on the simulator's frames -->
+  <test_depend>fma_sim_camera</test_depend>
   <test_depend>python3-skimage</test_depend>
   <test_depend>python3-mcap</test_depend>
   <test_depend>python3-pytest</test_depend>

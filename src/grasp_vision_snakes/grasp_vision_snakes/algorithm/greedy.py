@@ -19,6 +19,11 @@ validation tests exactly only the few segment pairs whose bounding boxes overlap
 is computed by the same floating-point operations as the term-by-term definitions in
 :mod:`~grasp_vision_snakes.algorithm.energies` and
 :mod:`~grasp_vision_snakes.algorithm.geometry`: the fit is the same to the bit.
+
+This is the reference implementation. :mod:`~grasp_vision_snakes.algorithm.greedy_kernel` is
+the same fit compiled with numba (the same values, tested against this one), and
+:mod:`~grasp_vision_snakes.algorithm.greedy_backend` chooses between them
+(:attr:`GreedyParameters.kernel`).
 """
 
 from __future__ import annotations
@@ -42,10 +47,18 @@ from grasp_vision_snakes.algorithm.energies import (
 from grasp_vision_snakes.algorithm.features import FeatureMaps
 from grasp_vision_snakes.algorithm.geometry import turn_cosine
 
+#: What runs the fit (GreedyParameters.kernel): the numba kernel when it imports and
+#: compiles, else numpy ('auto'); the kernel, or numpy if it cannot ('numba'); numpy.
+KERNELS = ('auto', 'numba', 'numpy')
+
 
 @dataclass(frozen=True)
 class GreedyParameters:
-    """Weights and limits of the greedy iteration (defaults: the paper's section IV-C)."""
+    """Weights and limits of the greedy iteration (defaults: the paper's section IV-C).
+
+    ``kernel`` chooses the implementation (:mod:`greedy_backend`), not the result: the
+    compiled kernel and the numpy reference fit the same snakes.
+    """
 
     alpha: float = 1.0  # continuity
     beta: float = 1.0  # curvature
@@ -63,6 +76,11 @@ class GreedyParameters:
     min_spacing: float = 0.5  # px: neighbours closer than this coincide
     max_turn_degrees: float = 120.0  # a move that folds the contour back more is refused
     min_energy_gain: float = 0.05  # a move must lower the point's energy by more than this
+    kernel: str = 'auto'  # one of KERNELS
+
+    def __post_init__(self) -> None:
+        if self.kernel not in KERNELS:
+            raise ValueError(f'kernel must be one of {", ".join(KERNELS)}, got {self.kernel!r}')
 
 
 @dataclass

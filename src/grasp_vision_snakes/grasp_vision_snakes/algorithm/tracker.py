@@ -45,7 +45,8 @@ from grasp_vision_snakes.algorithm.features import (
     object_mask,
 )
 from grasp_vision_snakes.algorithm.geometry import remove_folds, resample, split_curved_segments
-from grasp_vision_snakes.algorithm.greedy import GreedyParameters, fit_snakes
+from grasp_vision_snakes.algorithm.greedy import GreedyParameters
+from grasp_vision_snakes.algorithm.greedy_backend import fit_snakes
 from grasp_vision_snakes.algorithm.image_motion import (
     MotionParameters,
     estimate_motion,
