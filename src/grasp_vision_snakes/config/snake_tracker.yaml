@@ -43,6 +43,9 @@ snake_tracker:
     corner_edge: 60.0
     min_spacing: 0.5
     max_turn_degrees: 120.0
+    # What runs the greedy fit: numba (compiled, warmed up at start-up), numpy (the
+    # reference), or auto (numba if it imports and compiles, else numpy): the same snakes.
+    kernel: auto
     search_margin_px: 24
     edge_blur_sigma: 1.0
     mask_closing_px: 2

@@ -22,6 +22,7 @@ from grasp_runtime.parameter_spec import (
     field_parameter,
 )
 from grasp_vision_snakes.algorithm.colour_model import HsvRange
+from grasp_vision_snakes.algorithm.greedy import KERNELS
 from grasp_vision_snakes.algorithm.tracker import APPEARANCES, ObjectSpec, TrackerParameters
 
 #: What ``<object>.appearance`` may be.
@@ -58,12 +59,14 @@ def object_parameter_specs(name: str) -> tuple[ParameterSpec, ...]:
 
 
 def _tuning(name: str, group: str, description: str, low: float | None = None,
-            high: float | None = None) -> ParameterSpec:
+            high: float | None = None, **options: Any) -> ParameterSpec:
     """A tuning parameter: ``name`` sets field ``name`` (``loss.x``: field ``x`` of the loss
-    thresholds) of ``group`` in :class:`TrackerParameters`, whose default it takes."""
+    thresholds) of ``group`` in :class:`TrackerParameters`, whose default it takes.
+    ``options``: the rest of :class:`ParameterSpec` (``choices``)."""
     field = name.removeprefix('loss.')
     path = field if group == 'tracker' else f'{group}.{field}'
-    return field_parameter(TrackerParameters, path, description, low, high, name=name)
+    return field_parameter(TrackerParameters, path, description, low, high, name=name,
+                           **options)
 
 
 SPECS: tuple[ParameterSpec, ...] = (
@@ -96,6 +99,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   'coincide (the move is refused)', 0.0, 10.0),
     _tuning('max_turn_degrees', 'greedy', 'a move that makes the contour turn back by '
                   'more than this is refused (folds)', 90.0, 180.0),
+    _tuning('kernel', 'greedy', 'what runs the greedy fit: numba (the compiled kernel), '
+                  'numpy (the reference), or auto (numba when it imports and compiles, else '
+                  'numpy, said once in the log); the same snakes either way', choices=KERNELS),
     _tuning('search_margin_px', 'tracker', 'px around each snake in which image '
                   'features are computed', 4, 200),
     _tuning('edge_blur_sigma', 'tracker', 'Gaussian blur (px) before the Sobel gradient',

@@ -26,6 +26,7 @@ from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import qos, run_node
 from grasp_runtime.bounded_polygons import BoundedPolygonSubscription
 from grasp_runtime.node_parameters import NodeParameters
+from grasp_vision_snakes.algorithm.greedy_backend import warm_up
 from grasp_vision_snakes.algorithm.tracker import ObjectSpec
 from grasp_vision_snakes.image_codec import ImageDecodeError
 from grasp_vision_snakes.messages import polygon_points
@@ -60,6 +61,7 @@ class SnakeTrackerNode(Node):
             for name in self.objects:
                 self.get_logger().info(
                     f'{name}: {self.pipeline.tracker.appearance_of(name)} appearance')
+            self._warm_up_fit()
         except ValueError as error:
             self.configuration_error = str(error)
             self.get_logger().error(f'not tracking: {error}')
@@ -90,6 +92,18 @@ class SnakeTrackerNode(Node):
         self._last_error_log = 0.0
         self._frame_times: list[float] = []
         self._image_ages: list[float] = []  # s from each image's stamp to its arrival here
+
+    def _warm_up_fit(self) -> None:
+        """Compile the greedy fit's kernel now (or load it from numba's cache), not on the
+        first frame, and say what runs the fit."""
+        assert self.pipeline is not None, 'called with a pipeline'
+        started = time.perf_counter()
+        choice = warm_up(self.pipeline.tracker.params.greedy.kernel)
+        line = f'{choice.describe()} (ready in {time.perf_counter() - started:.2f} s)'
+        if choice.fell_back:
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
 
     def _object_spec(self, name: str, values: Mapping[str, Any]) -> ObjectSpec:
         return object_spec(name, values[f'{name}.polygon'], values[f'{name}.color_range'],
@@ -128,6 +142,8 @@ class SnakeTrackerNode(Node):
         if SPEC_BY_NAME.keys() & changed.keys():
             tracker.set_parameters(tracker_parameters(
                 {spec.name: values[spec.name] for spec in SPECS}))
+            if 'kernel' in changed:
+                self._warm_up_fit()
         for name in {key.split('.', 1)[0] for key in changed if '.' in key} & set(self.objects):
             spec = self._object_spec(name, values)
             if f'{name}.color_range' in changed:

@@ -1,7 +1,8 @@
 """track_bag: run the snake tracker and the contact monitor over a bag, offline.
 
     track_bag BAG [--image-topic /camera/image_raw] [--init INIT.yaml] [--params FILE]
-              --output OUT_BAG [--debug-image] [--pairs a|b ...] [--overwrite]
+              [--kernel auto|numba|numpy] --output OUT_BAG [--debug-image] [--pairs a|b ...]
+              [--overwrite]
 
 The same code as the nodes (``TrackingPipeline``, ``ContactMonitor``, the same message
 builders) without DDS: frames are read, tracked and written as fast as they decode. OUT_BAG
@@ -28,6 +29,7 @@ from grasp_bags.records import BagError
 from grasp_bags.writer import BagWriter
 from grasp_common.stamps import stamp_to_ns
 from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.algorithm.greedy import KERNELS
 from grasp_vision_snakes.algorithm.track_status import TrackLevel
 from grasp_vision_snakes.image_codec import ImageDecodeError
 from grasp_vision_snakes.messages import contacts_message
@@ -114,6 +116,8 @@ def build_pipeline(args: argparse.Namespace) -> tuple[TrackingPipeline, list[str
         except ValueError as error:
             raise UsageError(str(error)) from None
     tuning = {k: v for k, v in values.items() if k in SPEC_BY_NAME}
+    if args.kernel:
+        tuning['kernel'] = args.kernel
     configured = set(names) | set(values.get('objects') or [])
     for key in sorted(set(values) - set(tuning) - NODE_ONLY_PARAMETERS):
         if key.split('.', 1)[0] not in configured:
@@ -245,6 +249,8 @@ def parser() -> argparse.ArgumentParser:
                    'first frame (without it: automatic from colour)')
     p.add_argument('--params', type=Path, help='snake_tracker parameter file (default: the '
                    'installed config/snake_tracker.yaml)')
+    p.add_argument('--kernel', choices=KERNELS, help='what runs the greedy fit (default: the '
+                   'parameter file\'s kernel, else auto: numba when it imports, else numpy)')
     p.add_argument('--output', '-o', type=Path, required=True, help='result bag directory')
     p.add_argument('--debug-image', action='store_true', help='also write /snakes/debug_image')
     p.add_argument('--pairs', nargs='*', help='contact pairs "a|b" (default: all pairs)')

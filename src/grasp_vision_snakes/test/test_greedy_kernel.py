@@ -11,6 +11,7 @@ that a fraction of a second after the first build).
 
 from __future__ import annotations
 
+from dataclasses import replace
 import logging
 import sys
 
@@ -359,3 +360,12 @@ def test_after_a_warm_up_that_fell_back_the_fit_says_nothing_more(fresh_backend,
         _fit_twice('numba')
     assert not caplog.records
 
+
+def test_the_kernel_parameter_reaches_the_fit():
+    from grasp_vision_snakes.parameters import tracker_parameters
+
+    assert tracker_parameters({'kernel': 'numpy'}).greedy.kernel == 'numpy'
+    assert TrackerParameters().greedy.kernel == 'auto'
+    with pytest.raises(ValueError, match='kernel must be one of auto, numba, numpy'):
+        tracker_parameters({'kernel': 'gpu'})
+    assert replace(GreedyParameters(), kernel='numba').kernel == 'numba'

@@ -190,6 +190,30 @@ def test_weights_change_at_run_time_and_bad_values_are_refused(ros_graph, tracke
     assert node.pipeline.tracker.params.greedy.window == 5
 
 
+def test_the_fit_kernel_is_warmed_up_at_start_and_when_it_changes(ros_graph, monkeypatch):
+    from grasp_vision_snakes import snake_tracker_node
+
+    asked = []
+    real_warm_up = snake_tracker_node.warm_up
+
+    def recording(kernel):
+        asked.append(kernel)
+        return real_warm_up(kernel)
+
+    monkeypatch.setattr(snake_tracker_node, 'warm_up', recording)
+    node = ros_graph.add_node(SnakeTrackerNode, parameter_overrides=tracker_parameters())
+    assert asked == ['auto'] and node.frames == 0  # before the first frame
+    request = SetParameters.Request(parameters=[
+        Parameter('kernel', value='numpy').to_parameter_msg(),
+        Parameter('kernel', value='gpu').to_parameter_msg(),
+    ])
+    results = ros_graph.call(SetParameters, 'snake_tracker/set_parameters', request).results
+    assert results[0].successful
+    assert not results[1].successful and 'kernel must be one of' in results[1].reason
+    assert asked == ['auto', 'numpy']
+    assert node.pipeline.tracker.params.greedy.kernel == 'numpy'
+
+
 def test_the_object_model_changes_at_run_time_and_a_bad_one_is_refused(ros_graph, tracker):
     node, _ = tracker
     assert node.pipeline.tracker.appearance_of('disc') == 'hsv_box'
