@@ -3,6 +3,8 @@
 
 1. ``tracker_speed.py``: tracker time per frame, 1/3/10 snakes × 20/40/80/160 points ×
    320×240/640×480/1280×960;
+   ``greedy_kernel.py``: the greedy fit compiled (numba) against the numpy reference, per
+   frame, on grasp_extract's frames (1 and 3 objects);
 2. ``compare_peers.py``: against scikit-image's active contour and the plain-loop snake, time
    and accuracy on the same synthetic sequences;
 3. ``track_bag_throughput.py``: frames per second of the installed ``track_bag``;
@@ -59,6 +61,7 @@ def steps(quick: bool, real_video: Path | None = None) -> list[tuple[str, list[s
                               '--json', str(OUT / 'real_video.json')])] if real_video else []
     return [
         ('tracker_speed', ['--quick'] if quick else []),
+        ('greedy_kernel', ['--quick'] if quick else []),
         ('compare_peers', ['--quick'] if quick else []),
         ('track_bag_throughput', ['--quick'] if quick else []),
         ('dds_frames', ['--frames', '60' if quick else '150']),
@@ -109,11 +112,14 @@ def load_summary(name: str) -> dict | None:
 def headline(summaries: dict) -> dict:
     """The figures the issue asks for, null with a note where a step did not deliver."""
     tracker = summaries.get('tracker_speed') or {}
+    kernel = summaries.get('greedy_kernel') or {}
     peers = summaries.get('compare_peers') or {}
     loop = summaries.get('live_loop') or {}
     figures = {
         'tracker_ms_median': tracker.get('tracker_ms_median'),
         'tracker_ms_p95': tracker.get('tracker_ms_p95'),
+        'fit_speedup_numba_three_objects': kernel.get('fit_speedup_numba_three_objects'),
+        'frame_speedup_numba_three_objects': kernel.get('frame_speedup_numba_three_objects'),
         'speedup_vs_skimage': peers.get('speedup_vs_skimage'),
         'speedup_vs_skimage_roi': peers.get('speedup_vs_skimage_roi'),
         'speedup_vs_plain_loop': peers.get('speedup_vs_plain_loop'),
@@ -161,7 +167,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='fewer frames and rows')
     parser.add_argument('--skip', nargs='*', default=[], metavar='STEP',
-                        help='steps to leave out (tracker_speed, compare_peers, '
+                        help='steps to leave out (tracker_speed, greedy_kernel, compare_peers, '
                         'track_bag_throughput, dds_frames, live_loop, real_video)')
     parser.add_argument('--real-video', type=Path, metavar='DIR',
                         help='also run real_video.py on this folder (DAVIS layout)')
@@ -206,7 +212,9 @@ def main() -> int:
     RESULTS.write_text(json.dumps(results, indent=2) + '\n')
     print(f'\nheadline figures ({results["mode"]} run, '
           f'{time.monotonic() - started:.0f} s):')
-    for key in ('tracker_ms_median', 'speedup_vs_skimage', 'speedup_vs_skimage_roi',
+    for key in ('tracker_ms_median', 'fit_speedup_numba_three_objects',
+                'frame_speedup_numba_three_objects', 'speedup_vs_skimage',
+                'speedup_vs_skimage_roi',
                 'speedup_vs_plain_loop', 'speedup_vs_plain_loop_no_prediction',
                 'speedup_vs_skimage_three_objects', 'speedup_vs_plain_loop_three_objects',
                 'iou_ours', 'iou_skimage', 'iou_plain_loop', 'loop_hz_sustained',

@@ -9,7 +9,11 @@ Python between two frames leave the caches to the tracker cold. Also counts the 
 iterations a frame and the time of one (``_greedy_step`` + ``keep_valid_moves``), and what one
 step costs for fewer points of the same snake (the part of it that is numpy's per-call cost).
 
-    source tools/env.sh && python bench/tracker_stages.py [--frames 35]
+    source tools/env.sh && python bench/tracker_stages.py [--frames 35] [--kernel numpy]
+
+``--kernel``: what runs the fit (default numpy, the vectorised reference, whose greedy step
+and validation pass are timed per call; with numba those run inside the compiled kernel and
+their rows stay empty: ``bench/greedy_kernel.py`` compares the two).
 
 Not run by ``run_all.py``: a diagnosis for whoever makes the tracker faster.
 """
@@ -63,7 +67,7 @@ class Timings:
     iterations: list[int] = field(default_factory=list)  # moving iterations a frame
 
 
-def run(sequences: list, cold: bool) -> Timings:
+def run(sequences: list, cold: bool, kernel: str = 'numpy') -> Timings:
     """Each stage's time in frames 1.. of every sequence (frame 0, the first fit, left out)."""
     current: dict[str, list[float]] = {label: [] for label, _, _ in STAGES}
     originals = [(owner, name, getattr(owner, name)) for _, owner, name in STAGES]
@@ -73,7 +77,7 @@ def run(sequences: list, cold: bool) -> Timings:
             setattr(owner, name, timed(getattr(owner, name), current[label]))
         for sequence in sequences:
             colours = compare_peers.learned_colours(sequence)
-            params = tracker.TrackerParameters()
+            params = tracker.with_greedy(tracker.TrackerParameters(), kernel=kernel)
             ours = compare_peers.Ours(sequence.inits, colours, params)
             plain = compare_peers.Plain(sequence.inits, colours, params) if cold else None
             for index, frame in enumerate(sequence.frames):
@@ -133,12 +137,15 @@ def step_cost_by_points(sequence, repeats: int = 2000) -> list[tuple[int, float]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--frames', type=int, default=35, help='frames per sequence')
+    parser.add_argument('--kernel', choices=('numpy', 'numba'), default='numpy',
+                        help='what runs the greedy fit (default: numpy, the reference)')
     args = parser.parse_args()
     cv2.setNumThreads(1)
     options = argparse.Namespace(frames=args.frames, size=(640, 480))
     sequences = compare_peers.sequences_for(options)
     for cold in (False, True):
-        print_table(run(sequences, cold), 'cold (after the plain loop, as in compare_peers)'
+        print_table(run(sequences, cold, args.kernel),
+                    'cold (after the plain loop, as in compare_peers)'
                     if cold else 'warm (the tracker alone)')
     costs = step_cost_by_points(sequences[-1])  # the L-shape: the most points
     print('one greedy step, warm, by the points of the snake: '
