@@ -21,10 +21,11 @@ what ``np.bincount`` with weights does. The colour fraction, float32, is compare
 float32 thresholds, as numpy compares a float32 array with a Python float. numba's
 ``math.hypot`` is the C library's, as ``np.hypot`` is.
 
-The first call compiles (a few seconds); numba caches the machine code on disk, next to this
-file, or, where that is not writable (an installed, read-only package), in the user-wide
-cache directory (``$NUMBA_CACHE_DIR``, else ``~/.cache/numba``). :mod:`greedy_backend`
-chooses between this and the numpy reference and warms it up.
+The first call compiles (15–25 s on a 2-core machine); numba caches the machine code on
+disk, next to this file, or, where that is not writable (an installed, read-only package), in
+the user-wide cache directory (``$NUMBA_CACHE_DIR``, else ``~/.cache/numba``), and a later
+process loads it in well under a second. :mod:`greedy_backend` chooses between this and the
+numpy reference and warms it up.
 """
 
 from __future__ import annotations
