@@ -18,6 +18,8 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- the greedy fit's compiled kernel; without it the fit runs on numpy (greedy_backend) -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
@@ -26,6 +28,8 @@
 
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>grasp_testing</test_depend>
+  <!-- the compiled greedy fit is tested on the simulator's frames -->
+  <test_depend>fma_sim_camera</test_depend>
   <test_depend>python3-skimage</test_depend>
   <test_depend>python3-mcap</test_depend>
   <test_depend>python3-pytest</test_depend>
