@@ -322,6 +322,7 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
     children: list = []
     output = 'command' if source == 'sim' else 'contacts'
     bags = tempfile.TemporaryDirectory(prefix='live_loop_bag_')
+    cpu: dict[str, float] = {}
     busy = start_busy_loops(load, startup_timeout + duration + 20.0, log_dir)
     try:
         listener = Listener(graph, images)
@@ -352,15 +353,18 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
                                    f'{listener.count("snake")}); logs in {log_dir}')
             time.sleep(0.05)
         time.sleep(1.0)  # let the first frames' start-up pass
+        cpu_before = {c.name: c.cpu_seconds() for c in children}
         start = time.time_ns()
         time.sleep(duration)
         end = time.time_ns()
+        cpu = {c.name: round(100 * ((c.cpu_seconds() or 0.0) - (cpu_before[c.name] or 0.0))
+                             / ((end - start) / 1e9), 1) for c in children}
         time.sleep(0.5)  # what is still in flight for the window's last frames
         crashed = [getattr(p, 'name', None) or Path(p.command[0]).name
                    for p in everything if not p.running()]
         return {'source': source, 'vision': vision if source == 'sim' else 'separate',
                 'background_load': load, 'record': record and source == 'sim',
-                'realtime': realtime,
+                'realtime': realtime, 'cpu_percent': cpu,
                 **summarise(listener, output, rate, start, end, crashed)}
     finally:
         if child is not None:
@@ -531,6 +535,9 @@ def main() -> None:
               f'{r["dropped"]:>4}/{r["frames"]:<4} {r["latency_ms_median"]:>6.1f} '
               f'{r["latency_ms_p95"]:>6.1f} {r["latency_ms_p99"]:>6.1f} | {cells} | '
               f'{process or float("nan"):>7.1f}')
+        if r.get('cpu_percent'):
+            print('        CPU % of a core: ' + ', '.join(
+                f'{name} {value:g}' for name, value in r['cpu_percent'].items()))
         if r['exited_early']:
             print(f'        exited before the end: {", ".join(r["exited_early"])}')
     loop = [r for r in rows if r['source'] == 'sim' and r['background_load'] == 0

@@ -34,6 +34,7 @@ from grasp_bags.repair import RepairError, repair_bag
 from grasp_bags.writer import COMPRESSIONS, RECORDING_COMPRESSION, BagWriter
 from grasp_runtime import ros_process, spin_until_stopped
 from grasp_runtime.cli_args import non_negative_number, positive_number, split_ros_args
+from grasp_runtime.priority import request_realtime
 
 # Recorded by --all only when named: they are about the graph, not the experiment.
 ALL_EXCLUDES = ('/rosout', '/parameter_events')
@@ -183,6 +184,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--flush-interval', type=positive_number, default=1.0,
                    help='seconds between flushes to disk (default 1)')
     p.add_argument('--overwrite', action='store_true', help='replace an existing DIR')
+    p.add_argument('--realtime-priority', type=int, default=0, choices=range(0, 100),
+                   metavar='N', help='ask for SCHED_FIFO priority N (1-99), below the loop\'s '
+                   '(the demo: 5), so that normal processes cannot starve the recorder while '
+                   'the camera waits on it; 0 (default): normal scheduling')
     return p
 
 
@@ -232,6 +237,9 @@ def main(args: list[str] | None = None) -> int:
         return 2
     with ros_process(ros_args) as stop:
         node = BagRecorder(options)
+        if options.realtime_priority:
+            priority = request_realtime(options.realtime_priority)
+            log(priority.message if priority.granted else f'warning: {priority.message}')
         executor = SingleThreadedExecutor()
         try:
             executor.add_node(node)

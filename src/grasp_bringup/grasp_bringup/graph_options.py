@@ -47,6 +47,11 @@ CHOICES: tuple[Choice, ...] = (
            COMPRESSIONS),
     Choice('recorder_nice', '0',
            'run bag_record this much nicer (lower CPU priority, 0-19) than the loop'),
+    Choice('recorder_priority', '5',
+           "bag_record's SCHED_FIFO priority (1-99; 0: normal scheduling), below the loop's "
+           "(camera 15, vision 20, driver 30): measured with a busy process beside the "
+           'graph, a normal-priority recorder starved by it held the real-time camera at 20 '
+           'of 30 frames a second (the camera waits on a reader that cannot run)'),
     Choice('record_raw', 'false',
            "record the camera's raw frames (/camera/image_raw, 900 KB each) instead of its "
            'JPEG stream (/camera/image_raw/compressed, about 25 KB)', flag=True),
@@ -73,6 +78,7 @@ class GraphOptions:
 
     compression: str
     recorder_nice: int
+    recorder_priority: int
     record_raw: bool
     look: str
     vision: str
@@ -88,13 +94,13 @@ def _flag(choice: Choice, text: str) -> bool:
     raise OptionError(f'{choice.name}: {text!r} is not true or false')
 
 
-def _niceness(choice: Choice, text: str) -> int:
+def _whole_number(choice: Choice, text: str, low: int, high: int) -> int:
     try:
         value = int(text)
     except ValueError:
         raise OptionError(f'{choice.name}: {text!r} is not a whole number') from None
-    if not 0 <= value <= 19:
-        raise OptionError(f'{choice.name}: {value} is outside 0-19')
+    if not low <= value <= high:
+        raise OptionError(f'{choice.name}: {value} is outside {low}-{high}')
     return value
 
 
@@ -115,8 +121,10 @@ def parse_options(values: Mapping[str, str] | None = None) -> GraphOptions:
                 raise OptionError(f'{choice.name}: {text!r} is not one of '
                                   f'{", ".join(choice.values)}')
             parsed[choice.name] = text
+        elif choice.name == 'recorder_priority':
+            parsed[choice.name] = _whole_number(choice, text, 0, 99)
         else:
-            parsed[choice.name] = _niceness(choice, text)
+            parsed[choice.name] = _whole_number(choice, text, 0, 19)
     return GraphOptions(**parsed)  # type: ignore[arg-type]
 
 

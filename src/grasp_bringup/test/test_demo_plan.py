@@ -116,8 +116,9 @@ def test_the_recorder_records_the_experiment_into_the_bag(tmp_path):
     plan = build_plan('touch', 0, share_of, tmp_path / 'bag')
     recorder = plan.node('bag_record')
     arguments = list(recorder.arguments)
-    assert arguments[-4:] == ['--output', str(tmp_path / 'bag'), '--compression', 'lz4']
-    topics = arguments[:-4]
+    assert arguments[-6:] == ['--output', str(tmp_path / 'bag'), '--compression', 'lz4',
+                              '--realtime-priority', '5']
+    topics = arguments[:-6]
     for topic in ('/snakes/finger1', '/snakes/block', '/snakes/status',
                   '/sim/ground_truth/finger1', '/sim/ground_truth/block', '/contacts',
                   '/fma/command', '/fma/state', '/supervisor/phase', '/supervisor/status'):
@@ -155,7 +156,7 @@ def test_command_lines_are_the_executables_with_arguments_and_parameters(tmp_pat
     commands = plan.commands(lambda package, exe: Path('/prefix/lib') / package / exe)
     assert list(commands) == [spec.name for spec in plan.nodes]
     assert commands['bag_record'][:4] == ['nice', '-n', '7', '/prefix/lib/grasp_bags/bag_record']
-    assert commands['bag_record'][-2:] == ['--compression', 'zstd']
+    assert commands['bag_record'][-4:] == ['--compression', 'zstd', '--realtime-priority', '5']
     camera = plan.node('camera')
     assert commands['camera'] == ['/prefix/lib/fma_sim_camera/camera', '--ros-args',
                                   '--params-file', str(camera.params_files[0]),
@@ -168,9 +169,12 @@ def test_choices_are_parsed_from_text_with_one_clear_error():
                'record_debug_image': 'false'}
     assert parse_options(written) == DEFAULTS
     assert parse_options({'record_raw': 'True', 'recorder_nice': '19'}).record_raw is True
+    assert parse_options({'recorder_priority': '0'}).recorder_priority == 0
     for values, message in (({'compression': 'gzip'}, 'compression: .gzip. is not one of'),
                             ({'recorder_nice': 'x'}, 'recorder_nice: .x. is not a whole'),
                             ({'recorder_nice': '-1'}, 'outside 0-19'),
+                            ({'recorder_priority': '100'}, 'recorder_priority: 100 is '
+                             'outside 0-99'),
                             ({'record_raw': 'maybe'}, 'record_raw: .maybe. is not true'),
                             ({'compresion': 'lz4'}, 'unknown choice compresion')):
         with pytest.raises(OptionError, match=message):
