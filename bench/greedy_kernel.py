@@ -29,15 +29,15 @@ for _variable in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 
 import argparse  # noqa: E402
 from collections import defaultdict  # noqa: E402
-from collections.abc import Callable  # noqa: E402
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
 import time  # noqa: E402
 
 import cv2  # noqa: E402
+from live_loop import replay_frames  # noqa: E402
 import numpy as np  # noqa: E402
+from tracker_stages import timed  # noqa: E402
 
-from fma_sim_camera.world import World  # noqa: E402
 from grasp_vision_snakes.algorithm import greedy_backend, tracker  # noqa: E402
 from grasp_vision_snakes.algorithm.colour_model import HsvRange  # noqa: E402
 
@@ -57,25 +57,8 @@ SKIPPED = 2  # the first frames: initialisation from colour
 
 def render_frames(count: int) -> tuple[list[np.ndarray], dict[str, list[int]]]:
     """grasp_extract's frames as bench/live_loop.py replays them, and the colour ranges."""
-    world = World.from_scenario('grasp_extract', seed=0, image_size=(640, 480))
-    frames = []
-    for index in range(count):
-        t = index / 15.0
-        pressure = 50e3 * min(1.0, max(0.0, (t - 0.2) / 2.0))
-        frame = world.step(1.0 / 15.0, {'finger1_a': pressure, 'finger2_a': pressure},
-                           0.02 if t >= 2.6 else 0.0)
-        frames.append(frame.image)
+    world, frames = replay_frames(count)
     return frames, world.scenario.color_ranges()
-
-
-def timed(function: Callable, record: list[float]) -> Callable:
-    def wrapper(*args, **kwargs):
-        started = time.perf_counter()
-        try:
-            return function(*args, **kwargs)
-        finally:
-            record.append(time.perf_counter() - started)
-    return wrapper
 
 
 class StageClock:

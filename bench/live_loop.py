@@ -223,6 +223,22 @@ def start_graph(plan, rate: float, record: bool, log_dir: Path, env: dict,
 REPLAY_FRAMES = 90  # rendered once; played forwards and backwards (no jump in the scene)
 
 
+def replay_frames(count: int):
+    """grasp_extract at 640×480 as the replay sends it: the fingers close on the bolt and lift
+    it (as bags/make_sample_bags.py drives the world); the world and its ``count`` images."""
+    from fma_sim_camera.world import World
+
+    world = World.from_scenario('grasp_extract', seed=0, image_size=(640, 480))
+    images = []
+    for index in range(count):
+        t = index / 15.0
+        pressure = 50e3 * min(1.0, max(0.0, (t - 0.2) / 2.0))
+        frame = world.step(1.0 / 15.0, {'finger1_a': pressure, 'finger2_a': pressure},
+                           0.02 if t >= 2.6 else 0.0)
+        images.append(frame.image)
+    return world, images
+
+
 def publish_replay(rate: float, seconds: float) -> None:
     """Child process: grasp_extract frames rendered headless, sent at ``rate`` for ``seconds``.
 
@@ -234,18 +250,13 @@ def publish_replay(rate: float, seconds: float) -> None:
     from std_msgs.msg import Header
 
     from fma_sim_camera.messages import camera_info_message, image_message
-    from fma_sim_camera.world import World
     from grasp_runtime.qos import IMAGES as IMAGE_QOS
 
-    world = World.from_scenario('grasp_extract', seed=0, image_size=(640, 480))
+    world, images = replay_frames(REPLAY_FRAMES)
     messages = []
-    for index in range(REPLAY_FRAMES):
-        t = index / 15.0
-        pressure = 50e3 * min(1.0, max(0.0, (t - 0.2) / 2.0))
-        frame = world.step(1.0 / 15.0, {'finger1_a': pressure, 'finger2_a': pressure},
-                           0.02 if t >= 2.6 else 0.0)
+    for image in images:
         header = Header(frame_id='camera_optical_frame')
-        messages.append((image_message(frame.image, header),
+        messages.append((image_message(image, header),
                          camera_info_message(world.camera_matrix(), 640, 480, header)))
     order = list(range(REPLAY_FRAMES)) + list(range(REPLAY_FRAMES - 2, 0, -1))
     rclpy.init()
