@@ -64,7 +64,7 @@ import numpy as np
 from grasp_common.dds import reserve_domain_id
 from grasp_runtime.background_load import start_busy_loops, stop_busy_loops
 from grasp_runtime.node_main import fastest_executor
-from grasp_runtime.priority import request_normal, request_realtime
+from grasp_runtime.priority import request_niceness, request_normal, request_realtime
 
 OUT = Path(__file__).resolve().parent / 'out'
 OBJECTS = ['finger1', 'finger2', 'bolt']
@@ -73,8 +73,18 @@ COLOURS = {  # fma_sim_camera's World.scenario.color_ranges() for grasp_extract
     'finger2': [102, 90, 60, 122, 255, 255],
     'bolt': [14, 90, 60, 34, 255, 255],
 }
-#: The listener's SCHED_FIFO priority in runs with real-time priority: the driver's default.
-LISTENER_PRIORITY = 30
+#: What each ``--priority`` gives the loop's nodes (parameters, ``-p`` to every node of a
+#: process) and the recorder's FIFO priority; ``default``: what the nodes ask for themselves.
+PRIORITIES = {
+    'default': ({}, 0),
+    'normal': ({'niceness': 0, 'realtime_priority': 0}, 0),
+    'fifo': ({'realtime_priority': None}, 5),  # None: the node's FIFO_PRIORITY below
+}
+FIFO_PRIORITY = {'camera': 15, 'vision_control': 20, 'snake_tracker': 20, 'contact_monitor': 20,
+                 'supervisor': 20, 'driver': 30}
+#: The listener stands where the driver receives the commands: the driver's priority.
+LISTENER_NICENESS = -15
+LISTENER_FIFO = 30
 
 
 def listener_executor(context):
@@ -195,10 +205,10 @@ def graph_plan(vision: str, bag_dir: Path):
 
 
 def start_graph(plan, rate: float, record: bool, log_dir: Path, env: dict,
-                realtime: bool = True) -> list:
+                priority: str = 'default') -> list:
     """Every process of ``plan`` (the recorder only with ``record``), the camera at ``rate``
-    and 640×480; without ``realtime`` every node at normal priority (``realtime_priority``
-    0); returns the started children (grasp_runtime's ChildProcess)."""
+    and 640×480, at the ``priority`` of :data:`PRIORITIES`; returns the started children
+    (grasp_runtime's ChildProcess)."""
     import dataclasses
 
     from grasp_runtime.processes import ChildProcess, installed_executable
@@ -211,9 +221,14 @@ def start_graph(plan, rate: float, record: bool, log_dir: Path, env: dict,
             spec = dataclasses.replace(spec, parameters={
                 **spec.parameters, 'framerate': float(rate), 'image_width': 640,
                 'image_height': 480})
-        if not realtime and spec.name != 'bag_record':  # a plain -p: every node of it
-            spec = dataclasses.replace(spec, parameters={**spec.parameters,
-                                                         'realtime_priority': 0})
+        given, recorder_fifo = PRIORITIES[priority]
+        if spec.name == 'bag_record' and recorder_fifo:
+            spec = dataclasses.replace(spec, arguments=(
+                *spec.arguments, '--realtime-priority', str(recorder_fifo)))
+        elif spec.name != 'bag_record' and given:
+            values = {k: (FIFO_PRIORITY[spec.name] if v is None else v)
+                      for k, v in given.items()}
+            spec = dataclasses.replace(spec, parameters={**spec.parameters, **values})
         command = spec.command(installed_executable(spec.package, spec.executable))
         children.append(ChildProcess(spec.name, command, log_dir / f'{spec.name}.log', env,
                                      die_with_parent=False))
@@ -311,7 +326,7 @@ def stop_child(child: subprocess.Popen) -> None:
 def measure_rate(source: str, rate: float, duration: float, domain_id: int, env: dict,
                  log_dir: Path, startup_timeout: float, images: bool = False,
                  vision: str = 'one_process', load: int = 0, record: bool = False,
-                 realtime: bool = True) -> dict:
+                 priority: str = 'default') -> dict:
     """One run: start the graph (``sim``: the whole loop; ``replay``: vision only), listen."""
     import tempfile
 
@@ -323,12 +338,12 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
     graph = RosTestGraph(domain_id=domain_id, executor=listener_executor)
     # The listener stands where the driver receives the commands: at the driver's priority
     # when the loop asks for its own, at normal priority when it does not.
-    if realtime:
-        listener_priority = request_realtime(LISTENER_PRIORITY)
-        if not listener_priority.granted:
-            print(f'listener: {listener_priority.message}', flush=True)
-    else:
-        request_normal()
+    request_normal()
+    if priority != 'normal':
+        listener = request_realtime(LISTENER_FIFO) if priority == 'fifo' else \
+            request_niceness(LISTENER_NICENESS)
+        if not listener.granted:
+            print(f'listener: {listener.message}', flush=True)
     child = None
     children: list = []
     output = 'command' if source == 'sim' else 'contacts'
@@ -339,7 +354,7 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
         listener = Listener(graph, images)
         if source == 'sim':
             children = start_graph(graph_plan(vision, Path(bags.name) / 'bag'), rate, record,
-                                   log_dir, env, realtime)
+                                   log_dir, env, priority)
         else:
             start_vision(procs)
             with open(log_dir / 'replay.log', 'wb') as log:
@@ -375,7 +390,7 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
                    for p in everything if not p.running()]
         return {'source': source, 'vision': vision if source == 'sim' else 'separate',
                 'background_load': load, 'record': record and source == 'sim',
-                'realtime': realtime, 'cpu_percent': cpu,
+                'priority': priority, 'cpu_percent': cpu,
                 **summarise(listener, output, rate, start, end, crashed)}
     finally:
         if child is not None:
@@ -485,9 +500,11 @@ def main() -> None:
     parser.add_argument('--record', action='store_true',
                         help="run the demo's recorder too (bag_record of the JPEG stream and "
                         'the rest, at the plan\'s niceness, into a temporary bag)')
-    parser.add_argument('--realtime', choices=['on', 'off', 'both'], default='on',
-                        help="the loop's processes ask for SCHED_FIFO (their "
-                        'realtime_priority), or not (0), or a run of each')
+    parser.add_argument('--priority', nargs='+', choices=list(PRIORITIES), default=['default'],
+                        help="default: the loop's processes at the niceness they ask for "
+                        '(camera -5, vision -10, driver -15); normal: all at 0; fifo: '
+                        'SCHED_FIFO camera 15, vision 20, driver 30, recorder 5. Several: a '
+                        'run of each')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='default: one reserved for this run (grasp_common.dds)')
     parser.add_argument('--startup-timeout', type=float, default=60.0)
@@ -514,17 +531,15 @@ def main() -> None:
     load_before = os.getloadavg()[0]
     rows = []
     for source in args.sources:
-        realtimes = {'on': [True], 'off': [False], 'both': [True, False]}[args.realtime]
         for vision in (args.vision if source == 'sim' else ['separate']):
-            for realtime in (realtimes if source == 'sim' else [True]):
+            for priority in (args.priority if source == 'sim' else ['default']):
                 for load in args.background_load:
                     for rate in args.rates:
-                        name = (f'{source}_{vision}_{"rt" if realtime else "nort"}_load{load}_'
-                                f'{rate:g}hz')
+                        name = f'{source}_{vision}_{priority}_load{load}_{rate:g}hz'
                         rows.append(measure_rate(
                             source, rate, args.duration, args.domain_id, env,
                             OUT / 'live_loop' / name, args.startup_timeout, args.images,
-                            vision, load, args.record, realtime))
+                            vision, load, args.record, priority))
                         print(f'{name} measured (load average {os.getloadavg()[0]:.1f})',
                               flush=True)
     print(f'640x480 grasp_extract, {args.duration:g} s per run, domain {args.domain_id}, '
@@ -532,7 +547,7 @@ def main() -> None:
           f'{os.getloadavg()[0]:.1f} after; recorder {"on" if args.record else "off"}; sim: '
           'camera -> vision and control -> /fma/command; replay: pre-rendered frames -> '
           'tracker -> /contacts. Hops: median ms from the image stamp')
-    print(f'{"source":<7} {"vision":<11} {"rt":>3} {"load":>4} {"rate":>4} {"camera Hz":>9} '
+    print(f'{"source":<7} {"vision":<11} {"priority":>8} {"load":>4} {"rate":>4} {"camera Hz":>9} '
           f'{"out Hz":>6} {"dropped":>9} {"median":>6} {"p95":>6} {"p99":>6} | {"in":>5} '
           f'{"out":>5} {"cont.":>5} {"cmd":>5} | {"process":>7}')
     for r in rows:
@@ -540,7 +555,7 @@ def main() -> None:
         cells = ' '.join(f'{hop[k]:>5.1f}' if hop[k] is not None else f'{"-":>5}'
                          for k in ('in', 'out', 'contacts', 'command'))
         process = r['tracker_process_ms_frame_median'] or r['tracker_process_ms_median']
-        print(f'{r["source"]:<7} {r["vision"]:<11} {"on" if r["realtime"] else "off":>3} '
+        print(f'{r["source"]:<7} {r["vision"]:<11} {r["priority"]:>8} '
               f'{r["background_load"]:>4} '
               f'{r["rate_hz"]:>4g} {r["camera_hz"]:>9.1f} {r["output_hz"]:>6.1f} '
               f'{r["dropped"]:>4}/{r["frames"]:<4} {r["latency_ms_median"]:>6.1f} '
@@ -572,8 +587,7 @@ def main() -> None:
     for r in rows:
         prefix = 'loop' if r['source'] == 'sim' else 'vision_replay'
         if r['source'] == 'sim':
-            prefix += (f'_{r["vision"]}_{"rt" if r["realtime"] else "nort"}_load'
-                       f'{r["background_load"]}')
+            prefix += f'_{r["vision"]}_{r["priority"]}_load{r["background_load"]}'
         summary[f'{prefix}_hz_at_{r["rate_hz"]:g}'] = r['output_hz']
         summary[f'{prefix}_camera_hz_at_{r["rate_hz"]:g}'] = r['camera_hz']
         summary[f'{prefix}_latency_ms_median_at_{r["rate_hz"]:g}'] = r['latency_ms_median']

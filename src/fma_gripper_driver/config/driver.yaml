@@ -3,7 +3,8 @@
 # Pressures are gauge pascals; times are seconds.
 driver:
   ros__parameters:
-    realtime_priority: 30     # SCHED_FIFO priority the process asks for, above vision's (0: none)
+    niceness: -15             # asked for at start: below 0, ahead of other work (0: as started)
+    realtime_priority: 0      # SCHED_FIFO 1-99, opt-in: every process of the graph or none
     backend: sim              # sim | serial | can
     port: /dev/ttyUSB0        # serial: a pyserial URL (/dev/ttyUSB0, a pty, socket://host:port, loop://)
     baudrate: 115200

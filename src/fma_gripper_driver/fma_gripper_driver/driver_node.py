@@ -45,7 +45,7 @@ from grasp_common.stamps import stamp_to_ns
 from grasp_runtime import run_node
 from grasp_runtime.node_parameters import NodeParameters, ParameterError
 from grasp_runtime.parameter_spec import ParameterSpec, build_config, field_parameter
-from grasp_runtime.priority import realtime_priority_spec
+from grasp_runtime.priority import priority_specs
 
 NODE_NAME = 'driver'
 
@@ -67,7 +67,7 @@ def _driver(path: str, description: str, low: float | None = None,
 _SIM_BOARD = 'sim_board.pneumatics.'
 PARAMETERS: tuple[ParameterSpec, ...] = (
     # Above the vision's: a command time-out's vent never waits behind a frame.
-    realtime_priority_spec(30),
+    *priority_specs(-15),
     _backend('kind', 'valve board backend: sim, serial or can', name='backend',
              choices=BACKEND_KINDS, read_only=True),
     _backend('port', 'serial port as a pyserial URL: /dev/ttyUSB0, a pty path, '

@@ -2,7 +2,8 @@
 #   ros2 run fma_sim_camera camera --ros-args --params-file <this file>
 camera:
   ros__parameters:
-    realtime_priority: 15          # SCHED_FIFO priority the process asks for (0: none)
+    niceness: -5              # asked for at start: below 0, ahead of other work (0: as started)
+    realtime_priority: 0      # SCHED_FIFO 1-99, opt-in: every process of the graph or none
     source: sim                    # sim | device | file (read-only)
     scenario: touch                # sim: touch, grasp_extract, slip, or a path to a YAML file
     seed: 0                        # sim: 0 = as written, N > 0 = randomised variant N (and noise seed)

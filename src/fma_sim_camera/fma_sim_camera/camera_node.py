@@ -63,7 +63,7 @@ from grasp_common.chambers import CHAMBER_NAMES
 from grasp_runtime import qos, run_node
 from grasp_runtime.node_parameters import NodeParameters
 from grasp_runtime.parameter_spec import ParameterSpec
-from grasp_runtime.priority import realtime_priority_spec
+from grasp_runtime.priority import priority_specs
 
 SOURCES = ('sim', 'device', 'file')
 _LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
@@ -75,7 +75,7 @@ def _fourcc_rule(value: str) -> str | None:
 
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
-    realtime_priority_spec(15),
+    *priority_specs(-5),
     ParameterSpec('source', 'sim', 'where frames come from: sim, device or file',
                   read_only=True),
     ParameterSpec('scenario', 'touch', 'sim: scenario name (touch, grasp_extract, slip) or '

@@ -47,11 +47,11 @@ CHOICES: tuple[Choice, ...] = (
            COMPRESSIONS),
     Choice('recorder_nice', '0',
            'run bag_record this much nicer (lower CPU priority, 0-19) than the loop'),
-    Choice('recorder_priority', '5',
-           "bag_record's SCHED_FIFO priority (1-99; 0: normal scheduling), below the loop's "
-           "(camera 15, vision 20, driver 30): measured with a busy process beside the "
-           'graph, a normal-priority recorder starved by it held the real-time camera at 20 '
-           'of 30 frames a second (the camera waits on a reader that cannot run)'),
+    Choice('recorder_priority', '0',
+           "bag_record's SCHED_FIFO priority (1-99; 0: normal scheduling, recorder_nice "
+           'applies): for a graph whose loop runs real-time (realtime_priority), give the '
+           'recorder one below it: a normal-priority recorder starved by other work made the '
+           'real-time camera wait on it (20 of 30 frames a second)'),
     Choice('record_raw', 'false',
            "record the camera's raw frames (/camera/image_raw, 900 KB each) instead of its "
            'JPEG stream (/camera/image_raw/compressed, about 25 KB)', flag=True),

@@ -116,9 +116,8 @@ def test_the_recorder_records_the_experiment_into_the_bag(tmp_path):
     plan = build_plan('touch', 0, share_of, tmp_path / 'bag')
     recorder = plan.node('bag_record')
     arguments = list(recorder.arguments)
-    assert arguments[-6:] == ['--output', str(tmp_path / 'bag'), '--compression', 'lz4',
-                              '--realtime-priority', '5']
-    topics = arguments[:-6]
+    assert arguments[-4:] == ['--output', str(tmp_path / 'bag'), '--compression', 'lz4']
+    topics = arguments[:-4]
     for topic in ('/snakes/finger1', '/snakes/block', '/snakes/status',
                   '/sim/ground_truth/finger1', '/sim/ground_truth/block', '/contacts',
                   '/fma/command', '/fma/state', '/supervisor/phase', '/supervisor/status'):
@@ -156,7 +155,10 @@ def test_command_lines_are_the_executables_with_arguments_and_parameters(tmp_pat
     commands = plan.commands(lambda package, exe: Path('/prefix/lib') / package / exe)
     assert list(commands) == [spec.name for spec in plan.nodes]
     assert commands['bag_record'][:4] == ['nice', '-n', '7', '/prefix/lib/grasp_bags/bag_record']
-    assert commands['bag_record'][-4:] == ['--compression', 'zstd', '--realtime-priority', '5']
+    assert commands['bag_record'][-2:] == ['--compression', 'zstd']
+    real_time = build_plan('touch', 0, share_of, tmp_path / 'bag',
+                           parse_options({'recorder_priority': '5'}))
+    assert real_time.node('bag_record').arguments[-2:] == ('--realtime-priority', '5')
     camera = plan.node('camera')
     assert commands['camera'] == ['/prefix/lib/fma_sim_camera/camera', '--ros-args',
                                   '--params-file', str(camera.params_files[0]),

@@ -31,7 +31,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from grasp_runtime.priority import request_realtime
+from grasp_runtime.priority import request_niceness, request_realtime
 from grasp_runtime.stop_request import StopRequest
 
 # Longest a stop signal waits to be seen: the spin loop's wait between two looks.
@@ -90,7 +90,7 @@ def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = Non
     """
     with ros_process(args) as stop:
         nodes = make_nodes()
-        ask_for_realtime(nodes)
+        ask_for_priority(nodes)
         # What start-up made (modules, tables, compiled kernels) lives as long as the process:
         # out of the garbage collector's sight, a collection in the loop scans only what the
         # frames make.
@@ -108,21 +108,25 @@ def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = Non
                     destroy.callback(node.destroy_node)
 
 
-def ask_for_realtime(nodes: list[Node]) -> None:
-    """The process asks for the highest ``realtime_priority`` its nodes declare (none: it
-    stays as it is), and says once in the first node's log what it got. Here, in the
-    process's ``main``, not in a node: a test that makes a node in its own process must
-    not turn that process real-time."""
-    asked = [int(node.get_parameter('realtime_priority').value) for node in nodes
-             if node.has_parameter('realtime_priority')]
-    if not asked or not nodes:
-        return
-    result = request_realtime(max(asked))
-    logger = nodes[0].get_logger()
-    if result.granted or not result.asked:
-        logger.info(result.message)
-    else:
-        logger.warning(result.message)
+def ask_for_priority(nodes: list[Node]) -> None:
+    """The process asks for the lowest ``niceness`` and the highest ``realtime_priority``
+    its nodes declare (none: it stays as it is), and says once in the first node's log what
+    it got. Here, in the process's ``main``, not in a node: a test that makes a node in its
+    own process must not change that process's priority."""
+    def declared(name: str) -> list[int]:
+        return [int(node.get_parameter(name).value) for node in nodes
+                if node.has_parameter(name)]
+
+    for values, request in ((declared('niceness'), lambda v: request_niceness(min(v))),
+                            (declared('realtime_priority'), lambda v: request_realtime(max(v)))):
+        if not values:
+            continue
+        logger = nodes[0].get_logger()
+        result = request(values)
+        if result.granted:
+            logger.info(result.message)
+        elif result.asked:
+            logger.warning(result.message)
 
 
 def fastest_executor(context: Context | None = None) -> tuple[Executor, str]:

@@ -1,17 +1,26 @@
-"""The loop first: a process of the control loop asks the kernel for a real-time priority.
+"""The loop first: a process of the control loop asks the kernel for a higher priority.
 
 On a robot's computer other work shares the cores. Under Linux's default scheduler a busy
 process and the loop's processes take turns, and a frame that arrives while its process waits
-for a core waits with it. A thread under ``SCHED_FIFO`` runs as soon as it is ready, ahead of
-every normal thread. The loop's processes (camera, vision and control, driver) ask for it with
-their ``realtime_priority`` parameter (1-99; 0: stay a normal process), every thread of the
-process at once (the DDS threads that deliver messages too); the recorder and the tools do not
-ask. Where the platform refuses (no ``CAP_SYS_NICE``, an ``rtprio`` limit of 0 in
+for a core waits with it. Two ways ahead, both asked for once at start by the process's
+``main`` (``grasp_runtime.node_main.run_nodes``), for every thread of the process (the DDS
+threads that deliver messages too), from two parameters of the loop's nodes:
+
+- ``niceness`` (-20..19; the default of the loop's nodes is below 0: camera -5, tracker and
+  supervisor -10, driver -15): a normal process with a larger share of the CPU and the
+  scheduler's preference on waking, ahead of a busy process at 0. Nothing is starved: a
+  process below the loop still runs, only less. This is the default.
+- ``realtime_priority`` (1-99; 0, the default: not asked): SCHED_FIFO, ahead of every normal
+  thread, always. Opt-in: measured here, a real-time camera and driver waited on the DDS
+  traffic of a normal-priority process that other work starved (the recorder; a tracker
+  compiling its kernel at start-up), and with a busy process beside them the graph stalled
+  for 90 s, until the kernel's real-time throttling let the normal processes through. Give
+  every process of the graph a real-time priority, or none.
+
+Where the platform refuses (no ``CAP_SYS_NICE``, a ``nice``/``rtprio`` limit in
 ``/etc/security/limits.conf``, a container, not Linux), the process says so once in its log
-and runs as it would have: the loop's targets are measured without it too
-(``bench/live_loop.py --no-realtime``). The kernel's real-time throttling
-(``/proc/sys/kernel/sched_rt_runtime_us``, 95 % by default) keeps a runaway loop from taking
-a core away from everything else. No ROS here.
+and runs as it would have; the loop's targets are measured without either too
+(``bench/live_loop.py --priority normal``). No ROS here.
 """
 
 from __future__ import annotations
@@ -72,12 +81,40 @@ def request_realtime(priority: int, pid: int | None = None) -> PriorityResult:
                           f'SCHED_FIFO priority {priority} for {granted} threads')
 
 
+def request_niceness(niceness: int, pid: int | None = None) -> PriorityResult:
+    """Set every thread of the process to ``niceness`` (-20..19; 0 asks for nothing). Linux
+    keeps a niceness per thread: threads started afterwards inherit it."""
+    if niceness == 0:
+        return PriorityResult(0, False, 0, 'niceness 0: normal priority')
+    if not -20 <= niceness <= 19:
+        raise ValueError(f'niceness {niceness}: -20 to 19')
+    granted = 0
+    error: OSError | None = None
+    for tid in process_threads(pid):
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, niceness)
+            granted += 1
+        except ProcessLookupError:
+            continue
+        except OSError as failure:
+            error = failure
+            break
+    if error is not None or not granted:
+        why = error.strerror if error is not None else 'no thread left'
+        return PriorityResult(niceness, False, granted, (
+            f'cannot run at niceness {niceness} ({why}): running at normal priority; allow it '
+            'with a nice limit for this user ("@realtime - nice -20" in '
+            '/etc/security/limits.conf) or CAP_SYS_NICE, or set niceness 0 to stop asking'))
+    return PriorityResult(niceness, True, granted, f'niceness {niceness} for {granted} threads')
+
+
 def request_normal(pid: int | None = None) -> None:
     """Every thread of the process back under the normal scheduler (SCHED_OTHER)."""
     for tid in process_threads(pid):
         try:
             os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
-        except OSError:  # ended, or never was real-time
+            os.setpriority(os.PRIO_PROCESS, tid, 0)
+        except OSError:  # ended, or never was raised
             continue
 
 
@@ -89,13 +126,21 @@ def rtprio_hint() -> str:
     return 'ulimit -r, or CAP_SYS_NICE'
 
 
-def realtime_priority_spec(default: int):
-    """The ``realtime_priority`` parameter of a node of the loop (its process asks for it at
-    start, :func:`grasp_runtime.node_main.run_nodes`)."""
+def priority_specs(niceness: int, realtime_priority: int = 0) -> tuple:
+    """The ``niceness`` and ``realtime_priority`` parameters of a node of the loop (its
+    process asks for them at start, :func:`grasp_runtime.node_main.run_nodes`)."""
     from grasp_runtime.parameter_spec import ParameterSpec
 
-    return ParameterSpec(
-        'realtime_priority', default, 'SCHED_FIFO priority (1-99) this process asks for at '
-        'start, ahead of normal processes (one log line says when the platform refuses); '
-        '0: normal scheduling. Several nodes in one process: the highest', 0, 99,
-        read_only=True)
+    return (
+        ParameterSpec(
+            'niceness', niceness, 'the niceness (-20..19) this process asks for at start: '
+            'below 0, a larger share of the CPU than other work (one log line says when the '
+            'platform refuses); 0: as started. Several nodes in one process: the lowest',
+            -20, 19, read_only=True),
+        ParameterSpec(
+            'realtime_priority', realtime_priority, 'SCHED_FIFO priority (1-99) this process '
+            'asks for at start, ahead of every normal process; 0 (default): not asked. Give '
+            'it to every process of the graph or to none: a real-time process waiting on a '
+            'starved normal one stalls. Several nodes in one process: the highest', 0, 99,
+            read_only=True),
+    )

@@ -161,17 +161,17 @@ class FakeLogger:
 
 
 class FakeParameterNode(FakeNode):
-    """A node that declares ``realtime_priority``."""
+    """A node that declares ``niceness`` and ``realtime_priority``."""
 
-    def __init__(self, log: list[str], priority: int, name: str) -> None:
+    def __init__(self, log: list[str], niceness: int, priority: int, name: str) -> None:
         super().__init__(log, on_destroy=lambda: log.append(f'destroy {name}'))
-        self.priority = priority
+        self.values = {'niceness': niceness, 'realtime_priority': priority}
 
     def has_parameter(self, name: str) -> bool:
-        return name == 'realtime_priority'
+        return name in self.values
 
     def get_parameter(self, name: str):
-        return type('Parameter', (), {'value': self.priority})()
+        return type('Parameter', (), {'value': self.values[name]})()
 
     def get_logger(self) -> FakeLogger:
         return FakeLogger(self.log)
@@ -180,23 +180,37 @@ class FakeParameterNode(FakeNode):
 def test_several_nodes_spin_on_one_executor_and_are_destroyed_in_the_order_given(
         fake_rclpy, monkeypatch):
     log, state = fake_rclpy
-    asked: list[int] = []
-    monkeypatch.setattr(node_main, 'request_realtime', lambda priority: asked.append(
-        priority) or PriorityResult(priority, False, 0, 'refused here'))
+    asked: list[tuple[str, int]] = []
+    monkeypatch.setattr(node_main, 'request_niceness', lambda value: asked.append(
+        ('niceness', value)) or PriorityResult(value, True, 3, f'niceness {value} here'))
+    monkeypatch.setattr(node_main, 'request_realtime', lambda value: asked.append(
+        ('fifo', value)) or PriorityResult(value, False, 0, 'refused here'))
     state['spin'] = _after(2, lambda: os.kill(os.getpid(), signal.SIGINT))
-    node_main.run_nodes(lambda: [FakeParameterNode(log, 20, 'first'),
-                                 FakeParameterNode(log, 30, 'second')], ['prog'])
-    assert asked == [30]  # the process asks once, for the highest of its nodes
-    assert 'warning refused here' in log  # said once, in the log of the first node
+    node_main.run_nodes(lambda: [FakeParameterNode(log, -5, 0, 'first'),
+                                 FakeParameterNode(log, -10, 30, 'second')], ['prog'])
+    # the process asks once for each: the lowest niceness, the highest real-time priority
+    assert asked == [('niceness', -10), ('fifo', 30)]
+    assert 'info niceness -10 here' in log and 'warning refused here' in log  # said once
     assert log.count('add') == 2
     assert log[-6:] == ['executor shutdown', 'destroy first', 'destroy', 'destroy second',
                         'destroy', 'shutdown']
+
+
+def test_real_time_not_asked_for_is_not_mentioned(fake_rclpy, monkeypatch):
+    log, state = fake_rclpy
+    monkeypatch.setattr(node_main, 'request_niceness', lambda value: PriorityResult(
+        value, True, 1, 'nice'))
+    state['spin'] = _after(1, lambda: os.kill(os.getpid(), signal.SIGINT))
+    node_main.run_nodes(lambda: [FakeParameterNode(log, -10, 0, 'only')], ['prog'])
+    assert 'info nice' in log and not any('realtime' in line for line in log)
 
 
 def test_a_process_of_nodes_without_the_parameter_asks_for_nothing(fake_rclpy, monkeypatch):
     log, state = fake_rclpy
     monkeypatch.setattr(node_main, 'request_realtime', lambda priority: pytest.fail(
         'asked for real-time'))
+    monkeypatch.setattr(node_main, 'request_niceness', lambda value: pytest.fail(
+        'asked for a niceness'))
     state['spin'] = _after(1, lambda: os.kill(os.getpid(), signal.SIGINT))
     run_node(lambda: FakeNode(log), ['prog'])
     assert 'destroy' in log

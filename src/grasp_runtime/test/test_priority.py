@@ -57,7 +57,45 @@ def test_zero_asks_for_nothing_and_out_of_range_is_an_error(scheduler):
         priority.request_realtime(100)
 
 
-def test_the_parameter_is_bounded_and_read_only():
-    spec = priority.realtime_priority_spec(20)
-    assert (spec.name, spec.default, spec.low, spec.high, spec.read_only) == \
-        ('realtime_priority', 20, 0, 99, True)
+def test_the_parameters_are_bounded_and_read_only_and_real_time_is_opt_in():
+    niceness, realtime = priority.priority_specs(-10)
+    assert (niceness.name, niceness.default, niceness.low, niceness.high, niceness.read_only) \
+        == ('niceness', -10, -20, 19, True)
+    assert (realtime.name, realtime.default, realtime.low, realtime.high, realtime.read_only) \
+        == ('realtime_priority', 0, 0, 99, True)
+
+
+@pytest.fixture
+def niceness(monkeypatch):
+    """os.setpriority recorded; ``state['refuse']`` an errno to fail with."""
+    calls: list[tuple[int, int, int]] = []
+    state: dict = {'refuse': None}
+
+    def set_priority(which: int, tid: int, value: int) -> None:
+        if state['refuse'] is not None:
+            raise OSError(state['refuse'], os.strerror(state['refuse']))
+        calls.append((which, tid, value))
+
+    monkeypatch.setattr(priority.os, 'setpriority', set_priority)
+    return calls, state
+
+
+def test_every_thread_gets_the_niceness(niceness):
+    calls, _ = niceness
+    threads = priority.process_threads()
+    result = priority.request_niceness(-10)
+    assert result.granted and result.threads == len(threads)
+    assert calls == [(os.PRIO_PROCESS, tid, -10) for tid in threads]
+    assert priority.request_niceness(0).asked == 0 and len(calls) == len(threads)
+    with pytest.raises(ValueError, match='-20 to 19'):
+        priority.request_niceness(-21)
+
+
+def test_a_refused_niceness_says_how_to_allow_it(niceness):
+    import errno
+
+    _, state = niceness
+    state['refuse'] = errno.EACCES
+    result = priority.request_niceness(-15)
+    assert not result.granted and 'cannot run at niceness -15' in result.message
+    assert 'limits.conf' in result.message and 'niceness 0' in result.message

@@ -6,7 +6,8 @@
 supervisor:
   ros__parameters:
     # ---- general
-    realtime_priority: 20         # SCHED_FIFO priority the process asks for (0: none)
+    niceness: -10             # asked for at start: below 0, ahead of other work (0: as started)
+    realtime_priority: 0      # SCHED_FIFO 1-99, opt-in: every process of the graph or none
     # Phases to run in order: calibrate (optional, first), touch, grasp, extract (after grasp)
     tasks: [calibrate, touch]
     # Start the tasks by themselves once every input is live

@@ -15,7 +15,7 @@ from typing import Any
 from grasp_common.polygon_wire import DEFAULT_MAX_POLYGON_POINTS
 from grasp_runtime.parameter_spec import ParameterSpec, check_values, field_parameter
 from grasp_runtime.parameter_spec import build_config as build_from_values
-from grasp_runtime.priority import realtime_priority_spec
+from grasp_runtime.priority import priority_specs
 from grasp_supervisor.config import SupervisorConfig
 
 STRUCTURAL = frozenset({'structural'})  # changes what the run does: refused while it runs
@@ -43,7 +43,7 @@ def _ramp_fields(phase: str, moving: str) -> tuple[ParameterSpec, ...]:
 
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
-    realtime_priority_spec(20),
+    *priority_specs(-10),
     _field('tasks',
        'Phases to run in order: calibrate (optional, first), touch, grasp, extract (after grasp)',
        tags=STRUCTURAL),

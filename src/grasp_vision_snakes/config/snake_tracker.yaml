@@ -4,7 +4,8 @@
 snake_tracker:
   ros__parameters:
     objects: [finger1, block]
-    realtime_priority: 20         # SCHED_FIFO priority the process asks for (0: none)
+    niceness: -10             # asked for at start: below 0, ahead of other work (0: as started)
+    realtime_priority: 0      # SCHED_FIFO 1-99, opt-in: every process of the graph or none
     # Per object: polygon (pixels on the first frame, flat [x0, y0, x1, y1, ...], either
     # winding) and/or color_range (OpenCV HSV: [h_lo, s_lo, v_lo, h_hi, s_hi, v_hi], H 0..179,
     # S and V 0..255; h_lo > h_hi wraps through red). Without a polygon the snake starts on

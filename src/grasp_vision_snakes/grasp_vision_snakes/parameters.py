@@ -21,7 +21,7 @@ from grasp_runtime.parameter_spec import (
     config_values,
     field_parameter,
 )
-from grasp_runtime.priority import realtime_priority_spec
+from grasp_runtime.priority import priority_specs
 from grasp_vision_snakes.algorithm.colour_model import HsvRange
 from grasp_vision_snakes.algorithm.greedy import KERNELS
 from grasp_vision_snakes.algorithm.tracker import APPEARANCES, ObjectSpec, TrackerParameters
@@ -33,7 +33,7 @@ APPEARANCE_CHOICES = ('auto', *APPEARANCES)
 OBJECTS = ParameterSpec('objects', [], 'names of the objects to track, one snake each',
                         kind='str_list', read_only=True)
 NODE_SPECS: tuple[ParameterSpec, ...] = (
-    realtime_priority_spec(20),
+    *priority_specs(-10),
     ParameterSpec('image_transport', 'raw', 'raw: sensor_msgs/Image on camera/image_raw; '
                   'compressed: CompressedImage on camera/image_raw/compressed',
                   read_only=True, choices=('raw', 'compressed')),

@@ -34,7 +34,7 @@ from grasp_vision_snakes.parameters import SPEC_BY_NAME, object_spec, tracker_pa
 from grasp_vision_snakes.pipeline import TrackingPipeline
 
 NODE_ONLY_PARAMETERS = {'objects', 'image_transport', 'publish_debug_image', 'publish_contacts',
-                        'pairs', 'realtime_priority'}
+                        'pairs', 'niceness', 'realtime_priority'}
 IMAGE_TYPES = {'sensor_msgs/msg/Image': Image, 'sensor_msgs/msg/CompressedImage': CompressedImage}
 
 
