@@ -9,8 +9,10 @@ optionally with the demo's recorder (``--record``: bag_record of the JPEG stream
 rest, at the plan's niceness, into a temporary bag) and ``--background-load N`` busy-loop
 processes of this bench's own (one core each, bounded in time, started before the graph and
 stopped after it). Waits for the first valve command, then listens for DURATION seconds.
-Every run is each combination of ``--vision``, ``--background-load``, ``--rates``; every
-process is stopped at the end, also on failure.
+``--priority``: the loop's processes at the niceness they ask for (``default``), all at
+normal priority (``normal``), or SCHED_FIFO (``fifo``). Every run is each combination of
+``--vision``, ``--priority``, ``--background-load``, ``--rates``; every process is stopped at
+the end, also on failure.
 
 What is measured, in the listening window (by receipt time here):
 
@@ -40,7 +42,8 @@ DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain 
 tools/env.sh set it. Node logs go to bench/out/live_loop/.
 
     source tools/env.sh && python bench/live_loop.py [--rates 30 60] [--duration 10] \
-        [--vision one_process separate] [--background-load 0 1] [--record] [--sources sim]
+        [--vision one_process separate] [--background-load 0 1] [--record] [--sources sim] \
+        [--priority default normal fifo]
 
 Prints a table; writes bench/out/live_loop.json.
 """
