@@ -26,6 +26,11 @@ IMAGES = TopicQos(depth=5)
 #: Image subscribers take sensor-data QoS (rclpy's ``qos_profile_sensor_data``): best
 #: effort, depth 5, so a slow subscriber gets the freshest frames and never a backlog.
 SENSOR_DATA = TopicQos(depth=5, reliable=False)
+#: The tracker, the loop's image subscriber, keeps only the newest frame: best effort, depth 1.
+#: With depth 5 a tracker slower than the camera for a while worked its way through the five
+#: frames queued, each five frames old: measured at 60 Hz on a busy machine, frames arrived in
+#: its callback 85 ms after their stamps, where the newest is at most one frame behind.
+LATEST_FRAME = TopicQos(depth=1, reliable=False)
 #: Everything else: reliable, depth 10.
 DEFAULT = TopicQos(depth=10)
 #: Latched state (``/supervisor/phase``): a late subscriber gets the last value at once.

@@ -24,5 +24,6 @@ def profile(topic_qos: contract.TopicQos) -> QoSProfile:
 
 IMAGES = profile(contract.IMAGES)
 SENSOR_DATA = profile(contract.SENSOR_DATA)
+LATEST_FRAME = profile(contract.LATEST_FRAME)
 DEFAULT = profile(contract.DEFAULT)
 LATCHED = profile(contract.LATCHED)

@@ -101,11 +101,14 @@ class SnakeTrackerNode(Node):
                 max_points=lambda: self.parameters['max_polygon_points'], warnings=self._dropped)
             for name in self.objects
         ]
+        # The newest frame only (depth 1): a tracker behind the camera skips to it, never
+        # works through a queue of old frames.
         if self.image_transport == 'compressed':
             self.create_subscription(CompressedImage, 'camera/image_raw/compressed',
-                                     self._on_image, qos.SENSOR_DATA)
+                                     self._on_image, qos.LATEST_FRAME)
         else:
-            self.create_subscription(Image, 'camera/image_raw', self._on_image, qos.SENSOR_DATA)
+            self.create_subscription(Image, 'camera/image_raw', self._on_image,
+                                     qos.LATEST_FRAME)
         self.create_service(Trigger, 'snakes/reinitialize', self._on_reinitialize)
         self.frames = 0
         self.decode_errors = 0

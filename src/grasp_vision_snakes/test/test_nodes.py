@@ -133,10 +133,15 @@ def test_a_bad_image_is_skipped_not_fatal(ros_graph, tracker):
     snakes = ros_graph.record(PolygonStamped, 'snakes/disc')
     wrong = image_message(disc_frame(100), 1)
     wrong.encoding = '32FC1'
-    images.publish(wrong)
     short = image_message(disc_frame(100), 2)
     short.data = short.data[:100]
-    images.publish(short)
+    # One at a time: the tracker keeps only the newest frame (depth 1).
+    for count, bad in enumerate((wrong, short), start=1):
+        images.publish(bad)
+        deadline = time.monotonic() + 10.0
+        while node.decode_errors < count and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert node.decode_errors == count
     images.publish(image_message(disc_frame(100), 3))
     assert snakes.wait_for(1, timeout=10.0)[0].header.stamp.sec == 3
     assert node.decode_errors == 2
