@@ -76,15 +76,10 @@ COLOURS = {  # fma_sim_camera's World.scenario.color_ranges() for grasp_extract
     'finger2': [102, 90, 60, 122, 255, 255],
     'bolt': [14, 90, 60, 34, 255, 255],
 }
-#: What each ``--priority`` gives the loop's nodes (parameters, ``-p`` to every node of a
-#: process) and the recorder's FIFO priority; ``default``: what the nodes ask for themselves.
-PRIORITIES = {
-    'default': ({}, 0),
-    'normal': ({'niceness': 0, 'realtime_priority': 0}, 0),
-    'fifo': ({'realtime_priority': None}, 5),  # None: the node's FIFO_PRIORITY below
-}
-FIFO_PRIORITY = {'camera': 15, 'vision_control': 20, 'snake_tracker': 20, 'contact_monitor': 20,
-                 'supervisor': 20, 'driver': 30}
+#: ``--priority``: ``default``, what the nodes ask for themselves; ``normal``, every node at
+#: niceness 0 (parameters, ``-p`` to every node of a process); ``fifo``, the demo's
+#: ``realtime`` choice (``grasp_bringup.plan.REALTIME_PRIORITIES``).
+PRIORITIES = ('default', 'normal', 'fifo')
 #: The listener stands where the driver receives the commands: the driver's priority.
 LISTENER_NICENESS = -15
 LISTENER_FIFO = 30
@@ -198,13 +193,14 @@ def first_receipts(events: list[tuple[int, int]]) -> list[tuple[int, int]]:
     return out
 
 
-def graph_plan(vision: str, bag_dir: Path):
-    """The demo's plan of grasp_extract, the vision and control nodes as ``vision`` says."""
+def graph_plan(vision: str, bag_dir: Path, priority: str = 'default'):
+    """The demo's plan of grasp_extract, the vision and control nodes as ``vision`` says,
+    real-time with ``priority`` fifo (the demo's ``realtime``)."""
     from grasp_bringup.graph_options import parse_options
     from grasp_bringup.plan import build_plan
 
-    return build_plan('grasp_extract', 0, share_dir, bag_dir,
-                      parse_options({'vision': vision}))
+    return build_plan('grasp_extract', 0, share_dir, bag_dir, parse_options(
+        {'vision': vision, 'realtime': str(priority == 'fifo')}))
 
 
 def start_graph(plan, rate: float, record: bool, log_dir: Path, env: dict,
@@ -224,14 +220,9 @@ def start_graph(plan, rate: float, record: bool, log_dir: Path, env: dict,
             spec = dataclasses.replace(spec, parameters={
                 **spec.parameters, 'framerate': float(rate), 'image_width': 640,
                 'image_height': 480})
-        given, recorder_fifo = PRIORITIES[priority]
-        if spec.name == 'bag_record' and recorder_fifo:
-            spec = dataclasses.replace(spec, arguments=(
-                *spec.arguments, '--realtime-priority', str(recorder_fifo)))
-        elif spec.name != 'bag_record' and given:
-            values = {k: (FIFO_PRIORITY[spec.name] if v is None else v)
-                      for k, v in given.items()}
-            spec = dataclasses.replace(spec, parameters={**spec.parameters, **values})
+        if priority == 'normal' and spec.name != 'bag_record':
+            spec = dataclasses.replace(spec, parameters={
+                **spec.parameters, 'niceness': 0, 'realtime_priority': 0})
         command = spec.command(installed_executable(spec.package, spec.executable))
         children.append(ChildProcess(spec.name, command, log_dir / f'{spec.name}.log', env,
                                      die_with_parent=False))
@@ -356,8 +347,8 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
     try:
         listener = Listener(graph, images)
         if source == 'sim':
-            children = start_graph(graph_plan(vision, Path(bags.name) / 'bag'), rate, record,
-                                   log_dir, env, priority)
+            children = start_graph(graph_plan(vision, Path(bags.name) / 'bag', priority),
+                                   rate, record, log_dir, env, priority)
         else:
             start_vision(procs)
             with open(log_dir / 'replay.log', 'wb') as log:
@@ -503,7 +494,7 @@ def main() -> None:
     parser.add_argument('--record', action='store_true',
                         help="run the demo's recorder too (bag_record of the JPEG stream and "
                         'the rest, at the plan\'s niceness, into a temporary bag)')
-    parser.add_argument('--priority', nargs='+', choices=list(PRIORITIES), default=['default'],
+    parser.add_argument('--priority', nargs='+', choices=PRIORITIES, default=['default'],
                         help="default: the loop's processes at the niceness they ask for "
                         '(camera -5, vision -10, driver -15); normal: all at 0; fifo: '
                         'SCHED_FIFO camera 15, vision 20, driver 30, recorder 5. Several: a '

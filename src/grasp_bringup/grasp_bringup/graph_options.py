@@ -52,6 +52,11 @@ CHOICES: tuple[Choice, ...] = (
            'applies): for a graph whose loop runs real-time (realtime_priority), give the '
            'recorder one below it: a normal-priority recorder starved by other work made the '
            'real-time camera wait on it (20 of 30 frames a second)'),
+    Choice('realtime', 'false',
+           "run every process of the graph under SCHED_FIFO: camera 15, vision and control "
+           '20, driver 30, the recorder 5 (unless recorder_priority is set); fastest under '
+           'load, but give it to all or none: a real-time process waiting on a starved '
+           'normal one stalls', flag=True),
     Choice('record_raw', 'false',
            "record the camera's raw frames (/camera/image_raw, 900 KB each) instead of its "
            'JPEG stream (/camera/image_raw/compressed, about 25 KB)', flag=True),
@@ -79,6 +84,7 @@ class GraphOptions:
     compression: str
     recorder_nice: int
     recorder_priority: int
+    realtime: bool
     record_raw: bool
     look: str
     vision: str

@@ -15,6 +15,7 @@ same DDS environment (:func:`graph_environment`).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,10 @@ SIGINT_TIMEOUT_S = 8.0
 # vents on shutdown), the recorder last so that the bag holds all of that.
 STOP_STAGES = (('supervisor', 'vision_control'), ('snake_tracker', 'contact_monitor', 'camera'),
                ('driver',), ('bag_record',))
+#: The SCHED_FIFO priority of each process with the ``realtime`` choice: the driver highest
+#: (a vent on time-out never waits behind a frame), the recorder below the loop.
+REALTIME_PRIORITIES = {'camera': 15, 'vision_control': 20, 'snake_tracker': 20,
+                       'contact_monitor': 20, 'supervisor': 20, 'driver': 30, 'bag_record': 5}
 #: How ``vision_control``'s command line scopes a parameter to its tracker node.
 TRACKER_SCOPE = 'snake_tracker:'
 #: The nodes whose start waits until the loop's inputs are recorded, and whose end ends a run.
@@ -223,6 +228,8 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
     elif seed:
         tracker_parameters.update(
             {f'{name}.color_range': list(colour_ranges[name]) for name in objects})
+    recorder_priority = options.recorder_priority or (
+        REALTIME_PRIORITIES['bag_record'] if options.realtime else 0)
     camera_topic = RAW_CAMERA_TOPIC if options.record_raw else COMPRESSED_CAMERA_TOPIC
     topics = [camera_topic, *BASE_TOPICS,
               *(f'/snakes/{name}' for name in objects),
@@ -233,8 +240,8 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
         NodeSpec('bag_record', 'grasp_bags', 'bag_record',
                  arguments=(*topics, '--output', str(bag_dir),
                             '--compression', options.compression,
-                            *(('--realtime-priority', str(options.recorder_priority))
-                              if options.recorder_priority else ())),
+                            *(('--realtime-priority', str(recorder_priority))
+                              if recorder_priority else ())),
                  niceness=options.recorder_nice),
         NodeSpec('camera', 'fma_sim_camera', 'camera',
                  params_files=(config('fma_sim_camera', 'camera.yaml'), scenario_file),
@@ -263,4 +270,9 @@ def build_plan(scenario: str, seed: int, share_of: ShareOf, bag_dir: Path,
             NodeSpec('supervisor', 'grasp_supervisor', 'supervisor',
                      params_files=supervisor_files),
         )
+    if options.realtime:  # a plain -p: every node of the process
+        nodes = tuple(spec if spec.name == 'bag_record' else dataclasses.replace(
+            spec, parameters={**spec.parameters,
+                              'realtime_priority': REALTIME_PRIORITIES[spec.name]})
+            for spec in nodes)
     return ScenarioPlan(scenario, seed, objects, nodes, tuple(topics), camera_topic, options)

@@ -267,3 +267,19 @@ def test_the_demo_refuses_an_unknown_profile_choice_before_starting_anything(
     assert "GRASP_DDS_PROFILE='two_hosts': choose one of single_host, multi_host" in \
         capsys.readouterr().err
     assert not (tmp_path / 'runs').exists()
+
+
+@pytest.mark.parametrize('vision', ['one_process', 'separate'])
+def test_realtime_gives_every_process_of_the_graph_its_fifo_priority(vision, tmp_path):
+    """All or none: a real-time process waiting on a starved normal one stalls."""
+    plan = build_plan('grasp_extract', 0, share_of, tmp_path / 'bag',
+                      parse_options({'realtime': 'true', 'vision': vision}))
+    for spec in plan.nodes:
+        if spec.name == 'bag_record':
+            assert spec.arguments[-2:] == ('--realtime-priority', '5')
+        else:
+            assert spec.parameters['realtime_priority'] == {
+                'camera': 15, 'driver': 30}.get(spec.name, 20), spec.name
+    plain = build_plan('grasp_extract', 0, share_of, tmp_path / 'bag')
+    assert not any('realtime_priority' in spec.parameters for spec in plain.nodes)
+    assert '--realtime-priority' not in plain.node('bag_record').arguments
