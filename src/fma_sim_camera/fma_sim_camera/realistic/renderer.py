@@ -215,9 +215,10 @@ class RealisticRenderer:
         for group in (objects, gripper):
             casters = [p.polygon for p in group if p.casts_shadow]
             if casters:
-                shade = shadow_mask(casters, offset, softness, window)
-                cv2.multiply(region, cv2.merge([np.float32(1.0) - strength * shade] * 3),
-                             dst=region)
+                shade, reach = shadow_mask(casters, offset, softness, window)
+                if shade.size:  # region[reach] is a view: OpenCV writes into it
+                    light = cv2.merge([np.float32(1.0) - strength * shade] * 3)
+                    cv2.multiply(region[reach], light, dst=region[reach])
             self._draw_group(region, group, window, light_position, dt)
         lens = sensor.defocus(region, self.spec.sensor.defocus_sigma)
         m = self._margin
