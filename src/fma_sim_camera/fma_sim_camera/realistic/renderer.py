@@ -76,6 +76,14 @@ class _Geometry:
     gains: TextureGains
     light_key: tuple | None = None  # the light the colour below was shaded under
     colour: np.ndarray | None = None
+    _coverage3: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def coverage3(self) -> np.ndarray:
+        """The coverage in three channels, as OpenCV's products with a colour take it."""
+        if self._coverage3 is None:
+            self._coverage3 = cv2.merge([self.coverage] * 3)
+        return self._coverage3
 
 
 #: The light moves less than this (px) or changes by less than this share: shading kept.
@@ -293,20 +301,21 @@ class RealisticRenderer:
                                         self.spec.light.ambient)
             geometry.light_key = light_key
         colour = geometry.colour
-        alpha = coverage
+        alpha = geometry.coverage3
         if kernel is not None:
-            colour = cv2.filter2D(cv2.multiply(colour, cv2.merge([coverage] * 3)), -1, kernel,
+            colour = cv2.filter2D(cv2.multiply(colour, alpha), -1, kernel,
                                   borderType=cv2.BORDER_CONSTANT)
-            alpha = cv2.filter2D(coverage, -1, kernel, borderType=cv2.BORDER_CONSTANT)
-            # Back from premultiplied: the smeared colour where the smeared part is.
-            colour = np.asarray(colour, dtype=np.float32) / np.maximum(
-                alpha, np.float32(1e-6))[..., None]
+            alpha = cv2.merge([cv2.filter2D(coverage, -1, kernel,
+                                            borderType=cv2.BORDER_CONSTANT)] * 3)
+            # Back from premultiplied: the smeared colour where the smeared part is. (Three
+            # channels on both sides: numpy's broadcasting over the last axis is slow.)
+            np.divide(colour, np.maximum(alpha, np.float32(1e-6)), out=colour)
         bx, by, bw, bh = box
         wx, wy = bx - window[0], by - window[1]
         target = region[wy:wy + bh, wx:wx + bw]  # a view: OpenCV writes into it
         # target += α · (colour − target)
         difference = cv2.subtract(colour, target)
-        cv2.multiply(difference, cv2.merge([alpha, alpha, alpha]), dst=difference)
+        cv2.multiply(difference, alpha, dst=difference)
         cv2.add(target, difference, dst=target)
 
     def _geometries(self, items: Sequence[tuple[Part, Window]]) -> list[_Geometry]:
