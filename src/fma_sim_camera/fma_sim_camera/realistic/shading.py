@@ -41,7 +41,10 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
     """Normals of a tube of ``radius`` px round the polyline ``axis`` (pixels), in ``window``.
 
     Texture coordinates: u the arc length along the axis, v the signed offset across it
-    plus ``radius`` (so 0 .. 2r over the tube).
+    plus ``radius`` (so 0 .. 2r over the tube). Each pixel takes the sample of the axis
+    (1 px apart) nearest to it, by OpenCV's distance transform, and its offset from that
+    sample's tangent line. A finger's box is 10–15 k pixels, where numpy's cost per call,
+    not the arithmetic, is what counts: every per-pixel quantity is one or two calls.
     """
     x0, y0, width, height = window
     samples, arc, tangents = _dense_axis(np.asarray(axis, dtype=np.float64), 1.0)
@@ -54,45 +57,56 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
         inside[int(np.argmin(np.linalg.norm(samples - centre, axis=1)))] = True
         cells[inside] = np.clip(cells[inside], 0, (width - 1, height - 1))
     flat = cells[inside, 1] * width + cells[inside, 0]
-    flat, first = np.unique(flat, return_index=True)
+    flat, first = np.unique(flat, return_index=True)  # sorted: raster order
     chosen = np.flatnonzero(inside)[first]
     seeds = np.full(height * width, 255, dtype=np.uint8)
     seeds[flat] = 0
+    # DIST_LABEL_PIXEL numbers the seed pixels 1, 2, ... in raster order, i.e. in the order
+    # of ``flat``: label k is sample chosen[k - 1]. So what each pixel needs of its sample
+    # comes from tables by label, one lookup each.
     _, labels = cv2.distanceTransformWithLabels(seeds.reshape(height, width), cv2.DIST_L2, 5,
                                                 labelType=cv2.DIST_LABEL_PIXEL)
-    # Each seed pixel has its own label; map labels to the samples they came from.
-    lookup = np.zeros(int(labels.max()) + 1, dtype=np.intp)
-    lookup[labels.reshape(-1)[flat]] = chosen
-    nearest = lookup[np.asarray(labels)]
+    labels = labels.astype(np.intp)  # once, not in each lookup
     last = len(samples) - 1
-    columns = [np.ascontiguousarray(c, dtype=np.float32) for c in (
-        samples[:, 0] - x0, samples[:, 1] - y0, arc, tangents[:, 0], tangents[:, 1])]
-    sx, sy, sarc, stx, sty = (np.take(c, nearest) for c in columns)
+    tables = np.zeros((6, len(chosen) + 1), dtype=np.float32)
+    tables[0, 1:] = samples[chosen, 0] - x0
+    tables[1, 1:] = samples[chosen, 1] - y0
+    tables[2, 1:] = arc[chosen]
+    tables[3, 1:] = tangents[chosen, 0]
+    tables[4, 1:] = tangents[chosen, 1]
+    # The axis' ends: −1 at the first sample, +1 at the last (past them along · end > 0).
+    tables[5, 1:] = (chosen == last).astype(np.float32) - (chosen == 0)
+    sx, sy, sarc, stx, sty, end = (np.take(t, labels) for t in tables)
     dx = np.arange(width, dtype=np.float32)[None, :] - sx
     dy = np.arange(height, dtype=np.float32)[:, None] - sy
     # The offset along the axis makes the texture coordinate continuous between samples;
     # inside the axis' length only the offset across it tilts the normal, past its ends
     # (a finger's round tip) all of it does.
     along = dx * stx + dy * sty
-    past_end = ((nearest == 0) & (along < 0)) | ((nearest == last) & (along > 0))
-    along_inside = np.where(past_end, np.float32(0.0), along)
-    dx -= along_inside * stx
-    dy -= along_inside * sty
-    u = sarc + along_inside
+    past_end = (along != 0) if last == 0 else (along * end > 0)
+    along[past_end] = 0.0
+    dx -= along * stx
+    dy -= along * sty
+    u = sarc + along
     across = stx * dy - sty * dx  # signed: left of the axis positive
     distance = cv2.magnitude(dx, dy)
-    inv_r = np.float32(1.0 / max(radius, 1e-6))
+    radius32 = float(np.float32(max(radius, 1e-6)))
     # n = (d / r, √(1 − |d|²/r²)); past the tube (pixels the outline grazes) in the image plane
-    scale = np.float32(1.0) / np.maximum(distance, np.float32(max(radius, 1e-6)))
-    nx, ny = dx * scale, dy * scale
-    reach = np.minimum(distance * inv_r, np.float32(1.0))
-    nz = np.sqrt(np.float32(1.0) - reach * reach)
+    scale = np.float32(1.0) / cv2.max(distance, radius32)
+    reach = cv2.min(distance * np.float32(1.0 / max(radius, 1e-6)), 1.0)
     if threads > 0.0:
+        nx, ny = dx * scale, dy * scale
+        nz = cv2.sqrt(np.float32(1.0) - reach * reach)
         tilt = np.float32(threads) * np.sin(
             np.float32(2.0 * np.pi / pitch) * (u + np.float32(0.25) * across))
         normal = _normalised(nx + tilt * stx, ny + tilt * sty, nz)
     else:
-        normal = np.stack((nx, ny, nz))
+        normal = np.empty((3, height, width), dtype=np.float32)
+        np.multiply(dx, scale, out=normal[0])
+        np.multiply(dy, scale, out=normal[1])
+        np.multiply(reach, reach, out=normal[2])
+        np.subtract(np.float32(1.0), normal[2], out=normal[2])
+        cv2.sqrt(normal[2], dst=normal[2])
     return SurfaceMaps(normal, u, across + np.float32(radius))
 
 
@@ -139,7 +153,9 @@ def reflected(material: Material, surface: SurfaceMaps, gains: TextureGains,
 
     ``light`` is the unit vector towards the key light (x right, y down, z to the camera).
     The module's equation per pixel, as two maps (the albedo's gain and the highlight's)
-    mixed into the three channels by one matrix product.
+    mixed into each channel c: colour_c = albedo_c · gain + tint_c · highlight, the second
+    product fused with the sum (what OpenCV's transform does, to the last bit; from two
+    channels it takes a slow generic path, 0.13 ms a finger against 0.03 for these calls).
     """
     n = surface.normal
     n_dot_l = light[0] * n[0] + light[1] * n[1] + light[2] * n[2]
@@ -156,9 +172,9 @@ def reflected(material: Material, surface: SurfaceMaps, gains: TextureGains,
     cv2.multiply(highlight, gains.highlight, dst=highlight, scale=material.specular * intensity)
     albedo = np.asarray(material.albedo, dtype=np.float32)
     tint = albedo / np.float32(max(float(albedo.max()), 1.0)) if material.metallic else (
-        np.ones(3, dtype=np.float32))
-    mix = np.column_stack((albedo, tint)).astype(np.float32)  # (3, 2): channels from maps
-    return cv2.transform(cv2.merge([gain, highlight]), mix)
+        np.ones(3, dtype=np.float32))  # a metal's highlight in its colour
+    return cv2.merge([cv2.scaleAdd(highlight, float(t), gain * a)
+                      for a, t in zip(albedo, tint, strict=True)])
 
 
 def sample_texture(texture: np.ndarray, surface: SurfaceMaps) -> np.ndarray:
@@ -176,10 +192,16 @@ def _dense_axis(axis: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, 
     lengths = np.hypot(segments[:, 0], segments[:, 1])
     cumulative = np.concatenate(([0.0], np.cumsum(lengths)))
     total = float(cumulative[-1])
-    arc = np.linspace(0.0, total, max(int(total / step) + 1, 2))
-    points = np.column_stack((np.interp(arc, cumulative, axis[:, 0]),
-                              np.interp(arc, cumulative, axis[:, 1])))
-    which = np.clip(np.searchsorted(cumulative, arc, side='right') - 1, 0, len(segments) - 1)
+    # np.linspace(0, total, count), to the last bit, without its overhead
+    count = max(int(total / step) + 1, 2)
+    arc = np.arange(count, dtype=np.float64)
+    arc *= total / (count - 1)
+    arc[-1] = total
+    points = np.empty((count, 2))
+    points[:, 0] = np.interp(arc, cumulative, axis[:, 0])
+    points[:, 1] = np.interp(arc, cumulative, axis[:, 1])
+    # arc starts at 0 = cumulative[0]: the first segment is never before 0
+    which = np.minimum(np.searchsorted(cumulative, arc, side='right') - 1, len(segments) - 1)
     tangents = segments[which] / np.maximum(lengths[which], 1e-12)[:, None]
     return points, arc, tangents
 
