@@ -99,6 +99,21 @@ class _PartMemory:
     texture: np.ndarray | None = field(default=None, repr=False)
 
 
+def _outside(old: tuple[slice, slice], new: tuple[slice, slice] | None
+             ) -> list[tuple[slice, slice]]:
+    """The rectangle ``old`` (rows, columns) less ``new``, as at most four rectangles."""
+    if new is None:
+        return [old]
+    top, bottom = max(old[0].start, new[0].start), min(old[0].stop, new[0].stop)
+    left, right = max(old[1].start, new[1].start), min(old[1].stop, new[1].stop)
+    if top >= bottom or left >= right:  # apart
+        return [old]
+    pieces = [(slice(old[0].start, top), old[1]), (slice(bottom, old[0].stop), old[1]),
+              (slice(top, bottom), slice(old[1].start, left)),
+              (slice(top, bottom), slice(right, old[1].stop))]
+    return [(r, c) for r, c in pieces if r.stop > r.start and c.stop > c.start]
+
+
 def _stream(name: str) -> int:
     return int.from_bytes(name.encode()[:12].ljust(12, b'\0'), 'little') % (1 << 62)
 
@@ -188,14 +203,15 @@ class RealisticRenderer:
         self._previous_time = time
         light_position = self.light_position(time)
         image = self._work
-        if self._dirty is not None:  # back to the base where the last frame drew
-            np.copyto(image[self._dirty], self._base_image[self._dirty])
-            self._dirty = None
         window = self._window(parts, light_position)
-        changed, window_sigma = None, None
-        if window is not None:
-            changed = self._render_window(image, parts, window, light_position, dt)
-            self._dirty = changed
+        changed = self._inner(window) if window is not None else None
+        if self._dirty is not None:  # back to the base where the last frame drew and this
+            for rows, columns in _outside(self._dirty, changed):  # one will not draw again
+                np.copyto(image[rows, columns], self._base_image[rows, columns])
+        self._dirty = changed
+        window_sigma = None
+        if window is not None and changed is not None:  # (either both or neither)
+            self._render_window(image, parts, window, light_position, dt)
             window_sigma = sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
                                               self.spec.sensor.shot_noise)
         noise = frame_noise(self.seed, frame_index, self.height, self.width, 1.0)
@@ -208,9 +224,10 @@ class RealisticRenderer:
         return out
 
     def _render_window(self, image: np.ndarray, parts: Sequence[Part], window: Window,
-                       light_position: np.ndarray, dt: float | None) -> tuple[slice, slice]:
-        """Draw the moving parts into ``image`` within ``window``; the rows and columns
-        of ``image`` it changed."""
+                       light_position: np.ndarray, dt: float | None) -> None:
+        """Draw the moving parts into ``image`` within ``window``: all of its pixels in
+        :meth:`_inner` (``window`` without the margin its blur needs, but at the image's
+        edges)."""
         x0, y0, w, h = window
         region = self._base_scene[y0:y0 + h, x0:x0 + w].copy()
         objects = [p for p in parts if not p.gripper]
@@ -229,13 +246,16 @@ class RealisticRenderer:
                     cv2.multiply(region[reach], light, dst=region[reach])
             self._draw_group(region, group, window, light_position, dt)
         lens = sensor.defocus(region, self.spec.sensor.defocus_sigma)
-        m = self._margin
-        inner = (slice(m if y0 > 0 else 0, h - m if y0 + h < self.height else h),
-                 slice(m if x0 > 0 else 0, w - m if x0 + w < self.width else w))
-        ys = slice(y0 + inner[0].start, y0 + inner[0].stop)
-        xs = slice(x0 + inner[1].start, x0 + inner[1].stop)
+        ys, xs = self._inner(window)
+        inner = (slice(ys.start - y0, ys.stop - y0), slice(xs.start - x0, xs.stop - x0))
         cv2.multiply(lens[inner], self._vignette[ys, xs], dst=image[ys, xs])
-        return ys, xs
+
+    def _inner(self, window: Window) -> tuple[slice, slice]:
+        """The rows and columns of the image that rendering ``window`` sets."""
+        x0, y0, w, h = window
+        m = self._margin
+        return (slice(y0 + m if y0 > 0 else 0, y0 + h - m if y0 + h < self.height else y0 + h),
+                slice(x0 + m if x0 > 0 else 0, x0 + w - m if x0 + w < self.width else x0 + w))
 
     def _window(self, parts: Sequence[Part], light_position: np.ndarray) -> Window | None:
         """The pixels the moving parts, their shadows, smear and blur can reach."""
