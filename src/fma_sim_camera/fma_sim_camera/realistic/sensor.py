@@ -26,10 +26,15 @@ def vignette(width: int, height: int, strength: float) -> np.ndarray:
 
 
 def defocus(image: np.ndarray, sigma: float) -> np.ndarray:
-    """The image through a lens slightly out of focus (Gaussian point spread)."""
+    """The image through a lens slightly out of focus (Gaussian point spread).
+
+    The kernel reaches 3σ (OpenCV's own choice for float images is 4σ: at σ = 0.6 px, 7 taps
+    where the outer two weigh 2.5·10⁻⁶; five taps blur the window in two thirds of the time).
+    """
     if sigma <= 0.0:
         return image
-    return cv2.GaussianBlur(image, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+    size = 2 * math.ceil(3.0 * sigma) + 1
+    return cv2.GaussianBlur(image, (size, size), sigma, borderType=cv2.BORDER_REFLECT)
 
 
 def motion_kernel(displacement: np.ndarray) -> np.ndarray | None:
