@@ -124,7 +124,7 @@ def stage_clock() -> StageClock:
     clock.wrap(cls, '_draw', lambda self, region, part, *rest: f'part {part.name}')
     clock.wrap(cls, '_geometries', lambda *args: 'geometry')
     clock.wrap(cls, '_render_window', lambda *args: 'window')
-    clock.wrap(realistic_renderer, 'shadow_mask', lambda *args: 'shadows')
+    clock.wrap(realistic_renderer, 'shadow_light', lambda *args: 'shadows')
     clock.wrap(realistic_sensor, 'defocus', lambda *args: 'lens')
     clock.wrap(realistic_sensor, 'sensor_output', lambda *args: 'sensor')
     return clock

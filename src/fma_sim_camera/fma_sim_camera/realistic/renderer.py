@@ -42,7 +42,7 @@ from fma_sim_camera.realistic.shading import (
     sample_texture,
     texture_gains,
 )
-from fma_sim_camera.realistic.shadows import shadow_mask, shadow_offset
+from fma_sim_camera.realistic.shadows import shadow_light, shadow_offset
 from fma_sim_camera.realistic.textures import texture
 from fma_sim_camera.render import area_coverages, frame_noise
 from fma_sim_camera.scenario import RealisticSpec
@@ -236,13 +236,12 @@ class RealisticRenderer:
         key /= np.linalg.norm(key)
         offset = shadow_offset(key, self.spec.shadow_depth * self.pixels_per_metre)
         softness = self.spec.shadow_softness * self.pixels_per_metre
-        strength = np.float32(self.spec.shadow_strength)
+        strength = self.spec.shadow_strength
         for group in (objects, gripper):
             casters = [p.polygon for p in group if p.casts_shadow]
             if casters:
-                shade, reach = shadow_mask(casters, offset, softness, window)
-                if shade.size:  # region[reach] is a view: OpenCV writes into it
-                    light = cv2.merge([np.float32(1.0) - strength * shade] * 3)
+                light, reach = shadow_light(casters, offset, softness, window, strength)
+                if light.size:  # region[reach] is a view: OpenCV writes into it
                     cv2.multiply(region[reach], light, dst=region[reach])
             self._draw_group(region, group, window, light_position, dt)
         lens = sensor.defocus(region, self.spec.sensor.defocus_sigma)

@@ -4,7 +4,8 @@ The parts stand a little in front of the table and the backdrop (``depth_px``), 
 light, from direction L (towards the light, z towards the camera), throws each part's
 shadow ``depth_px · (−L_x, −L_y) / L_z`` across the image. A light of finite size makes the
 shadow's edge soft: a Gaussian of ``softness_px``. The mask is rasterised at a quarter of the
-resolution (a soft edge has no detail finer than that) and scaled back up.
+resolution (a soft edge has no detail finer than that), turned into the light it leaves and
+scaled back up.
 """
 
 from __future__ import annotations
@@ -26,14 +27,17 @@ def shadow_offset(light: np.ndarray, depth_px: float) -> np.ndarray:
     return np.array([-light[0], -light[1]]) * (depth_px / lz)
 
 
-def shadow_mask(polygons: Sequence[np.ndarray], offset: np.ndarray, softness_px: float,
-                window: tuple[int, int, int, int]) -> tuple[np.ndarray, tuple[slice, slice]]:
-    """The shadow in the window, 1 in full shadow, 0 in full light: (h', w') float32 of the
-    rows and columns of the window it reaches (returned too); 0 everywhere else.
+def shadow_light(polygons: Sequence[np.ndarray], offset: np.ndarray, softness_px: float,
+                window: tuple[int, int, int, int], strength: float = 1.0
+                ) -> tuple[np.ndarray, tuple[slice, slice]]:
+    """The light the shadow leaves, 1 − ``strength`` · shadow (0 in full light, 1 in full
+    shadow), as (h', w', 3) float32 for the rows and columns of the window the shadow
+    reaches (returned too); 1 everywhere else.
 
-    Only that box is returned because the shadow is exactly 0 beyond it (the blur's kernel
-    and the scaling's taps are finite), so darkening the window there would multiply by 1:
-    the gripper's shadows reach most of the window, an object's a small part of it.
+    Only that box is made because the shadow is exactly 0 beyond it (the blur's kernel and
+    the scaling's taps are finite): the gripper's shadows reach most of the window, an
+    object's a small part of it. The light is made on the coarse grid and scaled up in
+    three channels, ready to multiply the window's colours.
     """
     x0, y0, width, height = window
     rows, columns = height // SCALE + 2, width // SCALE + 2
@@ -48,19 +52,25 @@ def shadow_mask(polygons: Sequence[np.ndarray], offset: np.ndarray, softness_px:
         cv2.fillPoly(coarse, shapes, 1.0, lineType=cv2.LINE_AA, shift=_SHIFT)
     sigma = max(softness_px / SCALE, 0.3)
     blurred = cv2.GaussianBlur(coarse, (0, 0), sigma)
-    full = cv2.resize(blurred, (columns * SCALE, rows * SCALE), interpolation=cv2.INTER_LINEAR)
-    # resize maps coarse centres onto (j + 0.5) · SCALE − 0.5: the grid used above. A fine
-    # pixel takes its value from the two coarse ones either side of it: where both are 0 so
-    # is it, so the shadow reaches from one coarse pixel before the first non-zero one to one
-    # after the last.
-    ys = _reach(np.flatnonzero(blurred.any(axis=1)), height)
-    xs = _reach(np.flatnonzero(blurred.any(axis=0)), width)
-    return full[ys, xs], (ys, xs)
+    ys = _reach(np.flatnonzero(blurred.any(axis=1)), rows)
+    xs = _reach(np.flatnonzero(blurred.any(axis=0)), columns)
+    if ys.stop <= ys.start or xs.stop <= xs.start:
+        return np.ones((0, 0, 3), dtype=np.float32), (slice(0, 0), slice(0, 0))
+    light = cv2.merge([np.float32(1.0) - np.float32(strength) * blurred[ys, xs]] * 3)
+    # resize maps coarse centres onto (j + 0.5) · SCALE − 0.5: the grid used above, and
+    # the same for a block of whole coarse pixels as for all of them.
+    fine = cv2.resize(light, ((xs.stop - xs.start) * SCALE, (ys.stop - ys.start) * SCALE),
+                      interpolation=cv2.INTER_LINEAR)
+    fine_ys = slice(ys.start * SCALE, min(ys.stop * SCALE, height))
+    fine_xs = slice(xs.start * SCALE, min(xs.stop * SCALE, width))
+    return (fine[:fine_ys.stop - fine_ys.start, :fine_xs.stop - fine_xs.start],
+            (fine_ys, fine_xs))
 
 
 def _reach(found: np.ndarray, size: int) -> slice:
-    """The fine pixels (of ``size``) whose value comes from the coarse pixels ``found``."""
+    """The coarse pixels (of ``size``) from one before the first ``found`` to one after the
+    last: a fine pixel takes its value from the two coarse ones either side of it, so
+    beyond them the shadow is 0."""
     if found.size == 0:
         return slice(0, 0)
-    start = min(max((int(found[0]) - 1) * SCALE, 0), size)
-    return slice(start, max(min((int(found[-1]) + 2) * SCALE, size), start))
+    return slice(max(int(found[0]) - 1, 0), min(int(found[-1]) + 2, size))
