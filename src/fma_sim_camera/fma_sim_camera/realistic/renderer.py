@@ -142,11 +142,13 @@ class RealisticRenderer:
         self._base_scene = self._make_base(static_parts)
         lens = sensor.defocus(self._base_scene, spec.sensor.defocus_sigma)
         self._base_image = np.ascontiguousarray(lens * self._vignette, dtype=np.float32)
-        # The frame before the sensor; only the window of the last frame differs from the base.
+        # The frame before the sensor and its noise's σ: only the window of the last frame
+        # differs from the base's.
         self._work = self._base_image.copy()
-        self._dirty: tuple[slice, slice] | None = None
         self._sigma_base = sensor.noise_sigma(self._base_image, spec.sensor.read_noise,
                                               spec.sensor.shot_noise)
+        self._sigma = self._sigma_base.copy()
+        self._dirty: tuple[slice, slice] | None = None
         # Pixels of margin round the window for blur kernels to see what is beside it.
         self._margin = math.ceil(3.0 * spec.sensor.defocus_sigma) + 2
 
@@ -208,16 +210,15 @@ class RealisticRenderer:
         if self._dirty is not None:  # back to the base where the last frame drew and this
             for rows, columns in _outside(self._dirty, changed):  # one will not draw again
                 np.copyto(image[rows, columns], self._base_image[rows, columns])
+                np.copyto(self._sigma[rows, columns], self._sigma_base[rows, columns])
         self._dirty = changed
-        window_sigma = None
         if window is not None and changed is not None:  # (either both or neither)
             self._render_window(image, parts, window, light_position, dt)
-            window_sigma = sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
-                                              self.spec.sensor.shot_noise)
+            sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
+                               self.spec.sensor.shot_noise, out=self._sigma[changed])
         noise = frame_noise(self.seed, frame_index, self.height, self.width, 1.0)
         out = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        sensor.sensor_output(image, self.exposure_gain(time), noise, self._sigma_base, out,
-                             changed, window_sigma)
+        sensor.sensor_output(image, self.exposure_gain(time), noise, self._sigma, out)
         self._exposure.update(float(np.mean(cv2.mean(out)[:3])), time)
         if self.spec.sensor.jpeg_quality > 0:
             out = sensor.jpeg_roundtrip(out, self.spec.sensor.jpeg_quality)

@@ -81,27 +81,35 @@ class AutoExposure:
 
 def noise_sigma(radiance: np.ndarray, read_noise: float, shot_noise: float,
                 out: np.ndarray | None = None) -> np.ndarray:
-    """σ = √(σ_read² + g_shot · radiance) per pixel and channel, at unit gain."""
-    variance = cv2.addWeighted(radiance, shot_noise, radiance, 0.0, read_noise ** 2, dst=out)
+    """σ = √(σ_read² + g_shot · radiance) per pixel and channel, at unit gain, into ``out``
+    if given (of the radiance's shape; it may be a view)."""
+    variance = cv2.addWeighted(radiance, shot_noise, radiance, 0.0, read_noise ** 2)
     cv2.max(variance, 0.0, dst=variance)
-    return cv2.sqrt(variance, dst=variance)
+    return cv2.sqrt(variance, dst=variance if out is None else out)
+
+
+#: Rows of the frame the sensor works through at a time: a band's scaled noise (460 KB at
+#: 640 px) stays in the core's cache between the two passes over it.
+SENSOR_BAND_ROWS = 60
 
 
 def sensor_output(radiance: np.ndarray, gain: float, noise: np.ndarray, sigma: np.ndarray,
-                  out: np.ndarray, window: tuple[slice, slice] | None = None,
-                  window_sigma: np.ndarray | None = None) -> np.ndarray:
+                  out: np.ndarray) -> np.ndarray:
     """``gain · radiance`` plus its noise, rounded to uint8 into ``out`` (all (h, w, 3)).
 
-    ``noise`` is unit Gaussian, ``sigma`` the noise's σ at unit gain (:func:`noise_sigma`),
-    except in ``window`` where it is ``window_sigma``. At gain g the σ is taken as √g · σ
-    (exact for shot noise; read noise is amplified by g, within a few per cent of √g for
-    the gains auto-exposure reaches here, 0.9–1.1).
+    ``noise`` is unit Gaussian, ``sigma`` the noise's σ at unit gain (:func:`noise_sigma`).
+    At gain g the σ is taken as √g · σ (exact for shot noise; read noise is amplified by g,
+    within a few per cent of √g for the gains auto-exposure reaches here, 0.9–1.1).
     """
     root_gain = math.sqrt(max(gain, 0.0))
-    scaled = cv2.multiply(noise, sigma, scale=root_gain)
-    if window is not None and window_sigma is not None:
-        cv2.multiply(noise[window], window_sigma, dst=scaled[window], scale=root_gain)
-    return cv2.addWeighted(radiance, gain, scaled, 1.0, 0.0, dst=out, dtype=cv2.CV_8U)
+    rows = radiance.shape[0]
+    scaled = np.empty((min(SENSOR_BAND_ROWS, rows), *radiance.shape[1:]), dtype=np.float32)
+    for top in range(0, rows, SENSOR_BAND_ROWS):
+        band = slice(top, min(top + SENSOR_BAND_ROWS, rows))
+        part = scaled[:band.stop - top]
+        cv2.multiply(noise[band], sigma[band], dst=part, scale=root_gain)
+        cv2.addWeighted(radiance[band], gain, part, 1.0, 0.0, dst=out[band], dtype=cv2.CV_8U)
+    return out
 
 
 def jpeg_roundtrip(image: np.ndarray, quality: int) -> np.ndarray:
