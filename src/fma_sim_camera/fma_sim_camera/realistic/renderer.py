@@ -67,6 +67,38 @@ class Part:
     casts_shadow: bool = True
 
 
+#: A part closer than this (px, every point of its outline and axis) to where its surface
+#: was made keeps that surface: its shading differs by a fraction of a level.
+_SURFACE_STEP_PX = 0.02
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """Where a part was when its surface was made."""
+
+    box: Window
+    polygon: np.ndarray
+    axis: np.ndarray | None
+    radius: float
+
+    @staticmethod
+    def of(part: Part, box: Window) -> _Shape:
+        return _Shape(box, np.array(part.polygon, dtype=float),
+                      None if part.axis is None else np.array(part.axis, dtype=float),
+                      part.radius)
+
+    def near(self, part: Part, box: Window) -> bool:
+        """Is ``part`` in ``box`` within :data:`_SURFACE_STEP_PX` of this shape?"""
+        if box != self.box or part.radius != self.radius or (part.axis is None) != (
+                self.axis is None):
+            return False
+        pairs = [(np.asarray(part.polygon, dtype=float), self.polygon)]
+        if part.axis is not None and self.axis is not None:
+            pairs.append((np.asarray(part.axis, dtype=float), self.axis))
+        return all(a.shape == b.shape and float(np.max(np.abs(a - b))) <= _SURFACE_STEP_PX
+                   for a, b in pairs)
+
+
 @dataclass
 class _Geometry:
     """What a part needs to be drawn in its box, while it stays put (see _geometries)."""
@@ -74,6 +106,7 @@ class _Geometry:
     coverage: np.ndarray
     surface: SurfaceMaps
     gains: TextureGains
+    made_from: _Shape  # where the part was when its surface was made
     light_key: tuple | None = None  # the light the colour below was shaded under
     colour: np.ndarray | None = None
     _coverage3: np.ndarray | None = field(default=None, repr=False)
@@ -340,8 +373,13 @@ class RealisticRenderer:
 
     def _geometries(self, items: Sequence[tuple[Part, Window]]) -> list[_Geometry]:
         """Coverage, surface and texture of each part in its box, and its shading under a
-        light: reused while it stays put (and the shading while the light does)."""
-        keys, found, missing = [], [], []
+        light: reused while it stays put (and the shading while the light does).
+
+        A part that moved by less than :data:`_SURFACE_STEP_PX` from where its surface was
+        made (a finger squeezing an object creeps by a thousandth of a pixel a frame)
+        keeps its surface, texture and shading; its coverage, the truth, is new.
+        """
+        keys, found, missing, nearby = [], [], [], []
         for index, (part, box) in enumerate(items):
             axis = part.axis.tobytes() if part.axis is not None else b''
             key = (box, np.asarray(part.polygon, dtype=float).tobytes(), axis, part.radius)
@@ -350,18 +388,25 @@ class RealisticRenderer:
             found.append(cached[1] if cached is not None and cached[0] == key else None)
             if found[-1] is None:
                 missing.append(index)
+                nearby.append(cached is not None and cached[1].made_from.near(part, box))
         coverages = area_coverages([items[i][0].polygon for i in missing],
                                    [items[i][1] for i in missing]) if missing else []
-        for index, coverage in zip(missing, coverages, strict=True):
+        for index, coverage, near in zip(missing, coverages, nearby, strict=True):
             part, box = items[index]
-            material = part.material
-            if part.axis is not None:
-                surface = round_surface(part.axis, part.radius, box, material.threads,
-                                        material.thread_pitch_px)
+            if near:
+                old = self._geometry_cache[part.name][1]
+                geometry = _Geometry(coverage, old.surface, old.gains, old.made_from,
+                                     old.light_key, old.colour)
             else:
-                surface = flat_surface(coverage, part.radius, part.anchor, box)
-            grain = sample_texture(self._texture(part, surface), surface)
-            geometry = _Geometry(coverage, surface, texture_gains(material, grain))
+                material = part.material
+                if part.axis is not None:
+                    surface = round_surface(part.axis, part.radius, box, material.threads,
+                                            material.thread_pitch_px)
+                else:
+                    surface = flat_surface(coverage, part.radius, part.anchor, box)
+                grain = sample_texture(self._texture(part, surface), surface)
+                geometry = _Geometry(coverage, surface, texture_gains(material, grain),
+                                     _Shape.of(part, box))
             self._geometry_cache[part.name] = (keys[index], geometry)
             found[index] = geometry
         return [g for g in found if g is not None]
