@@ -15,13 +15,15 @@ bank, once per seed). Per step it times:
   step (not included in ``step``).
 
 In the realistic look the render is also split into its stages (each a median over the
-steps): ``shadows`` (both shadow masks), ``geometry`` (coverage, normals and texture of the
-parts that moved, in one batch per group), each part's shading and compositing (``part
-<name>``: light, motion smear, blending; the shading is kept while the part and the light
-stay put), ``lens`` (defocus of the window),
-``sensor`` (exposure, shot and read noise, rounding to 8 bits for the whole frame) and
-``rest`` (the base copied, the window's bookkeeping, vignetting, auto-exposure). The issue's
-target is the realistic render within 8 ms median on one core.
+steps): ``shadows`` (the light both groups' shadows leave), ``geometry`` (coverage, normals
+and texture of the parts that moved, in one batch per group), each part's shading and
+compositing (``part <name>``: light, motion smear, blending; the shading is kept while the
+part and the light stay put), ``lens`` (defocus of the window), ``sensor`` (exposure, shot
+and read noise, rounding to 8 bits for the whole frame), ``window bookkeeping`` (the
+window's copy of the base, the shadows' darkening, the vignetting, each part's box and
+smear) and ``rest`` (the last frame's window put back where this one does not draw, the
+window's noise σ, the frame's noise, auto-exposure). The issue's target is the realistic
+render within 8 ms median on one core.
 
 Prints median and 95th percentile in ms per scenario and the step's per phase.
 """
