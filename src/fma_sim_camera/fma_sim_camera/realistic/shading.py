@@ -67,6 +67,11 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
     _, labels = cv2.distanceTransformWithLabels(seeds.reshape(height, width), cv2.DIST_L2, 5,
                                                 labelType=cv2.DIST_LABEL_PIXEL)
     labels = labels.astype(np.intp)  # once, not in each lookup
+    seed_labels = labels.reshape(-1)[flat]
+    if not np.array_equal(seed_labels, np.arange(1, len(flat) + 1)):  # (another OpenCV)
+        renumber = np.zeros(int(labels.max()) + 1, dtype=np.intp)
+        renumber[seed_labels] = np.arange(1, len(flat) + 1)
+        labels = renumber[labels]
     last = len(samples) - 1
     tables = np.zeros((6, len(chosen) + 1), dtype=np.float32)
     tables[0, 1:] = samples[chosen, 0] - x0
