@@ -94,7 +94,9 @@ def round_surface(axis: np.ndarray, radius: float, window: tuple[int, int, int, 
     dy -= along * sty
     u = sarc + along
     across = stx * dy - sty * dx  # signed: left of the axis positive
-    distance = cv2.magnitude(dx, dy)
+    # (Not cv2.magnitude: its result depends on the arrays' alignment in memory, by a unit
+    # in the last place, which would make frames depend on the allocator.)
+    distance = cv2.sqrt(dx * dx + dy * dy)
     radius32 = float(np.float32(max(radius, 1e-6)))
     # n = (d / r, √(1 − |d|²/r²)); past the tube (pixels the outline grazes) in the image plane
     scale = np.float32(1.0) / cv2.max(distance, radius32)
