@@ -42,7 +42,7 @@ from fma_sim_camera.realistic.shading import (
     sample_texture,
     texture_gains,
 )
-from fma_sim_camera.realistic.shadows import shadow_mask, shadow_offset
+from fma_sim_camera.realistic.shadows import shadow_light, shadow_offset
 from fma_sim_camera.realistic.textures import texture
 from fma_sim_camera.render import area_coverages, frame_noise
 from fma_sim_camera.scenario import RealisticSpec
@@ -67,6 +67,38 @@ class Part:
     casts_shadow: bool = True
 
 
+#: A part closer than this (px, every point of its outline and axis) to where its surface
+#: was made keeps that surface: its shading differs by a fraction of a level.
+_SURFACE_STEP_PX = 0.02
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """Where a part was when its surface was made."""
+
+    box: Window
+    polygon: np.ndarray
+    axis: np.ndarray | None
+    radius: float
+
+    @staticmethod
+    def of(part: Part, box: Window) -> _Shape:
+        return _Shape(box, np.array(part.polygon, dtype=float),
+                      None if part.axis is None else np.array(part.axis, dtype=float),
+                      part.radius)
+
+    def near(self, part: Part, box: Window) -> bool:
+        """Is ``part`` in ``box`` within :data:`_SURFACE_STEP_PX` of this shape?"""
+        if box != self.box or part.radius != self.radius or (part.axis is None) != (
+                self.axis is None):
+            return False
+        pairs = [(np.asarray(part.polygon, dtype=float), self.polygon)]
+        if part.axis is not None and self.axis is not None:
+            pairs.append((np.asarray(part.axis, dtype=float), self.axis))
+        return all(a.shape == b.shape and float(np.max(np.abs(a - b))) <= _SURFACE_STEP_PX
+                   for a, b in pairs)
+
+
 @dataclass
 class _Geometry:
     """What a part needs to be drawn in its box, while it stays put (see _geometries)."""
@@ -74,8 +106,17 @@ class _Geometry:
     coverage: np.ndarray
     surface: SurfaceMaps
     gains: TextureGains
+    made_from: _Shape  # where the part was when its surface was made
     light_key: tuple | None = None  # the light the colour below was shaded under
     colour: np.ndarray | None = None
+    _coverage3: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def coverage3(self) -> np.ndarray:
+        """The coverage in three channels, as OpenCV's products with a colour take it."""
+        if self._coverage3 is None:
+            self._coverage3 = cv2.merge([self.coverage] * 3)
+        return self._coverage3
 
 
 #: The light moves less than this (px) or changes by less than this share: shading kept.
@@ -89,6 +130,21 @@ class _PartMemory:
 
     centroid: np.ndarray  # where it was in the last frame (its motion smears the next)
     texture: np.ndarray | None = field(default=None, repr=False)
+
+
+def _outside(old: tuple[slice, slice], new: tuple[slice, slice] | None
+             ) -> list[tuple[slice, slice]]:
+    """The rectangle ``old`` (rows, columns) less ``new``, as at most four rectangles."""
+    if new is None:
+        return [old]
+    top, bottom = max(old[0].start, new[0].start), min(old[0].stop, new[0].stop)
+    left, right = max(old[1].start, new[1].start), min(old[1].stop, new[1].stop)
+    if top >= bottom or left >= right:  # apart
+        return [old]
+    pieces = [(slice(old[0].start, top), old[1]), (slice(bottom, old[0].stop), old[1]),
+              (slice(top, bottom), slice(old[1].start, left)),
+              (slice(top, bottom), slice(right, old[1].stop))]
+    return [(r, c) for r, c in pieces if r.stop > r.start and c.stop > c.start]
 
 
 def _stream(name: str) -> int:
@@ -119,11 +175,13 @@ class RealisticRenderer:
         self._base_scene = self._make_base(static_parts)
         lens = sensor.defocus(self._base_scene, spec.sensor.defocus_sigma)
         self._base_image = np.ascontiguousarray(lens * self._vignette, dtype=np.float32)
-        # The frame before the sensor; only the window of the last frame differs from the base.
+        # The frame before the sensor and its noise's σ: only the window of the last frame
+        # differs from the base's.
         self._work = self._base_image.copy()
-        self._dirty: tuple[slice, slice] | None = None
         self._sigma_base = sensor.noise_sigma(self._base_image, spec.sensor.read_noise,
                                               spec.sensor.shot_noise)
+        self._sigma = self._sigma_base.copy()
+        self._dirty: tuple[slice, slice] | None = None
         # Pixels of margin round the window for blur kernels to see what is beside it.
         self._margin = math.ceil(3.0 * spec.sensor.defocus_sigma) + 2
 
@@ -180,29 +238,30 @@ class RealisticRenderer:
         self._previous_time = time
         light_position = self.light_position(time)
         image = self._work
-        if self._dirty is not None:  # back to the base where the last frame drew
-            np.copyto(image[self._dirty], self._base_image[self._dirty])
-            self._dirty = None
         window = self._window(parts, light_position)
-        changed, window_sigma = None, None
-        if window is not None:
-            changed = self._render_window(image, parts, window, light_position, dt)
-            self._dirty = changed
-            window_sigma = sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
-                                              self.spec.sensor.shot_noise)
+        changed = self._inner(window) if window is not None else None
+        if self._dirty is not None:  # back to the base where the last frame drew and this
+            for rows, columns in _outside(self._dirty, changed):  # one will not draw again
+                np.copyto(image[rows, columns], self._base_image[rows, columns])
+                np.copyto(self._sigma[rows, columns], self._sigma_base[rows, columns])
+        self._dirty = changed
+        if window is not None and changed is not None:  # (either both or neither)
+            self._render_window(image, parts, window, light_position, dt)
+            sensor.noise_sigma(image[changed], self.spec.sensor.read_noise,
+                               self.spec.sensor.shot_noise, out=self._sigma[changed])
         noise = frame_noise(self.seed, frame_index, self.height, self.width, 1.0)
         out = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        sensor.sensor_output(image, self.exposure_gain(time), noise, self._sigma_base, out,
-                             changed, window_sigma)
+        sensor.sensor_output(image, self.exposure_gain(time), noise, self._sigma, out)
         self._exposure.update(float(np.mean(cv2.mean(out)[:3])), time)
         if self.spec.sensor.jpeg_quality > 0:
             out = sensor.jpeg_roundtrip(out, self.spec.sensor.jpeg_quality)
         return out
 
     def _render_window(self, image: np.ndarray, parts: Sequence[Part], window: Window,
-                       light_position: np.ndarray, dt: float | None) -> tuple[slice, slice]:
-        """Draw the moving parts into ``image`` within ``window``; the rows and columns
-        of ``image`` it changed."""
+                       light_position: np.ndarray, dt: float | None) -> None:
+        """Draw the moving parts into ``image`` within ``window``: all of its pixels in
+        :meth:`_inner` (``window`` without the margin its blur needs, but at the image's
+        edges)."""
         x0, y0, w, h = window
         region = self._base_scene[y0:y0 + h, x0:x0 + w].copy()
         objects = [p for p in parts if not p.gripper]
@@ -211,22 +270,25 @@ class RealisticRenderer:
         key /= np.linalg.norm(key)
         offset = shadow_offset(key, self.spec.shadow_depth * self.pixels_per_metre)
         softness = self.spec.shadow_softness * self.pixels_per_metre
-        strength = np.float32(self.spec.shadow_strength)
+        strength = self.spec.shadow_strength
         for group in (objects, gripper):
             casters = [p.polygon for p in group if p.casts_shadow]
             if casters:
-                shade = shadow_mask(casters, offset, softness, window)
-                cv2.multiply(region, cv2.merge([np.float32(1.0) - strength * shade] * 3),
-                             dst=region)
+                light, reach = shadow_light(casters, offset, softness, window, strength)
+                if light.size:  # region[reach] is a view: OpenCV writes into it
+                    cv2.multiply(region[reach], light, dst=region[reach])
             self._draw_group(region, group, window, light_position, dt)
         lens = sensor.defocus(region, self.spec.sensor.defocus_sigma)
-        m = self._margin
-        inner = (slice(m if y0 > 0 else 0, h - m if y0 + h < self.height else h),
-                 slice(m if x0 > 0 else 0, w - m if x0 + w < self.width else w))
-        ys = slice(y0 + inner[0].start, y0 + inner[0].stop)
-        xs = slice(x0 + inner[1].start, x0 + inner[1].stop)
+        ys, xs = self._inner(window)
+        inner = (slice(ys.start - y0, ys.stop - y0), slice(xs.start - x0, xs.stop - x0))
         cv2.multiply(lens[inner], self._vignette[ys, xs], dst=image[ys, xs])
-        return ys, xs
+
+    def _inner(self, window: Window) -> tuple[slice, slice]:
+        """The rows and columns of the image that rendering ``window`` sets."""
+        x0, y0, w, h = window
+        m = self._margin
+        return (slice(y0 + m if y0 > 0 else 0, y0 + h - m if y0 + h < self.height else y0 + h),
+                slice(x0 + m if x0 > 0 else 0, x0 + w - m if x0 + w < self.width else x0 + w))
 
     def _window(self, parts: Sequence[Part], light_position: np.ndarray) -> Window | None:
         """The pixels the moving parts, their shadows, smear and blur can reach."""
@@ -292,26 +354,32 @@ class RealisticRenderer:
                                         self.spec.light.ambient)
             geometry.light_key = light_key
         colour = geometry.colour
-        alpha = coverage
+        alpha = geometry.coverage3
         if kernel is not None:
-            colour = cv2.filter2D(cv2.multiply(colour, cv2.merge([coverage] * 3)), -1, kernel,
+            colour = cv2.filter2D(cv2.multiply(colour, alpha), -1, kernel,
                                   borderType=cv2.BORDER_CONSTANT)
-            alpha = cv2.filter2D(coverage, -1, kernel, borderType=cv2.BORDER_CONSTANT)
-            # Back from premultiplied: the smeared colour where the smeared part is.
-            colour = np.asarray(colour, dtype=np.float32) / np.maximum(
-                alpha, np.float32(1e-6))[..., None]
+            alpha = cv2.merge([cv2.filter2D(coverage, -1, kernel,
+                                            borderType=cv2.BORDER_CONSTANT)] * 3)
+            # Back from premultiplied: the smeared colour where the smeared part is. (Three
+            # channels on both sides: numpy's broadcasting over the last axis is slow.)
+            np.divide(colour, np.maximum(alpha, np.float32(1e-6)), out=colour)
         bx, by, bw, bh = box
         wx, wy = bx - window[0], by - window[1]
         target = region[wy:wy + bh, wx:wx + bw]  # a view: OpenCV writes into it
         # target += α · (colour − target)
         difference = cv2.subtract(colour, target)
-        cv2.multiply(difference, cv2.merge([alpha, alpha, alpha]), dst=difference)
+        cv2.multiply(difference, alpha, dst=difference)
         cv2.add(target, difference, dst=target)
 
     def _geometries(self, items: Sequence[tuple[Part, Window]]) -> list[_Geometry]:
         """Coverage, surface and texture of each part in its box, and its shading under a
-        light: reused while it stays put (and the shading while the light does)."""
-        keys, found, missing = [], [], []
+        light: reused while it stays put (and the shading while the light does).
+
+        A part that moved by less than :data:`_SURFACE_STEP_PX` from where its surface was
+        made (a finger squeezing an object creeps by a thousandth of a pixel a frame)
+        keeps its surface, texture and shading; its coverage, the truth, is new.
+        """
+        keys, found, missing, nearby = [], [], [], []
         for index, (part, box) in enumerate(items):
             axis = part.axis.tobytes() if part.axis is not None else b''
             key = (box, np.asarray(part.polygon, dtype=float).tobytes(), axis, part.radius)
@@ -320,18 +388,25 @@ class RealisticRenderer:
             found.append(cached[1] if cached is not None and cached[0] == key else None)
             if found[-1] is None:
                 missing.append(index)
+                nearby.append(cached is not None and cached[1].made_from.near(part, box))
         coverages = area_coverages([items[i][0].polygon for i in missing],
                                    [items[i][1] for i in missing]) if missing else []
-        for index, coverage in zip(missing, coverages, strict=True):
+        for index, coverage, near in zip(missing, coverages, nearby, strict=True):
             part, box = items[index]
-            material = part.material
-            if part.axis is not None:
-                surface = round_surface(part.axis, part.radius, box, material.threads,
-                                        material.thread_pitch_px)
+            if near:
+                old = self._geometry_cache[part.name][1]
+                geometry = _Geometry(coverage, old.surface, old.gains, old.made_from,
+                                     old.light_key, old.colour)
             else:
-                surface = flat_surface(coverage, part.radius, part.anchor, box)
-            grain = sample_texture(self._texture(part, surface), surface)
-            geometry = _Geometry(coverage, surface, texture_gains(material, grain))
+                material = part.material
+                if part.axis is not None:
+                    surface = round_surface(part.axis, part.radius, box, material.threads,
+                                            material.thread_pitch_px)
+                else:
+                    surface = flat_surface(coverage, part.radius, part.anchor, box)
+                grain = sample_texture(self._texture(part, surface), surface)
+                geometry = _Geometry(coverage, surface, texture_gains(material, grain),
+                                     _Shape.of(part, box))
             self._geometry_cache[part.name] = (keys[index], geometry)
             found[index] = geometry
         return [g for g in found if g is not None]
