@@ -219,7 +219,10 @@ def test_alternating_bad_commands_are_logged_once_per_kind_per_5_s(node_processe
     assert "unknown chamber name 'finger4_a'" in lines[0]
     assert 'is nan (must be finite)' in lines[1]
     assert 'command has 1 names but 0 effort values' in lines[2]
-    while time.monotonic() - started < 5.3:  # past the 5 s of the first lines
+    # Past the 5 s of the first lines, by the stamp the driver logged the first one with (its
+    # first commands may come in a burst, well after the first was sent).
+    first_logged = float(lines[0].split('[')[2].split(']')[0])
+    while time.time() < first_logged + 5.3:
         time.sleep(0.05)
     publisher.publish(bad[2])
     deadline = time.monotonic() + 5.0
