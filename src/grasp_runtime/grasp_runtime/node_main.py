@@ -90,19 +90,22 @@ def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = Non
     """
     with ros_process(args) as stop:
         nodes = make_nodes()
-        ask_for_priority(nodes)
-        # What start-up made (modules, tables, compiled kernels) lives as long as the process:
-        # out of the garbage collector's sight, a collection in the loop scans only what the
-        # frames make.
-        gc.collect()
-        gc.freeze()
-        executor = make_executor() if make_executor is not None else SingleThreadedExecutor()
+        executor: Executor | None = None
         try:
+            ask_for_priority(nodes)
+            # What start-up made (modules, tables, compiled kernels) lives as long as the
+            # process: out of the garbage collector's sight, a collection in the loop scans
+            # only what the frames make.
+            gc.collect()
+            gc.freeze()
+            executor = make_executor() if make_executor is not None else \
+                SingleThreadedExecutor()
             for node in nodes:
                 executor.add_node(node)
             spin_until_stopped(executor, stop)
         finally:
-            executor.shutdown(timeout_sec=1.0)
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
             with contextlib.ExitStack() as destroy:  # reversed: the first runs first
                 for node in reversed(nodes):
                     destroy.callback(node.destroy_node)
