@@ -25,6 +25,7 @@ and runs as it would have; the loop's targets are measured without either too
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 import os
 from pathlib import Path
@@ -49,6 +50,21 @@ def process_threads(pid: int | None = None) -> list[int]:
         return [pid]
 
 
+def _every_thread(apply: Callable[[int], None], pid: int | None) -> tuple[int, str | None]:
+    """``apply(tid)`` for every thread of the process: how many took it, and why the first
+    refusal refused (None: none did; a thread that ended meanwhile is no refusal)."""
+    granted = 0
+    for tid in process_threads(pid):
+        try:
+            apply(tid)
+            granted += 1
+        except ProcessLookupError:
+            continue
+        except OSError as failure:
+            return granted, failure.strerror
+    return granted, None if granted else 'no thread left'
+
+
 def request_realtime(priority: int, pid: int | None = None) -> PriorityResult:
     """Put every thread of the process under SCHED_FIFO at ``priority`` (1-99; 0 asks for
     nothing). Threads started afterwards inherit it from the thread that starts them."""
@@ -59,20 +75,9 @@ def request_realtime(priority: int, pid: int | None = None) -> PriorityResult:
     if not hasattr(os, 'sched_setscheduler'):
         return PriorityResult(priority, False, 0, 'this platform has no SCHED_FIFO: '
                               'running at normal priority')
-    threads = process_threads(pid)
-    granted = 0
-    error: OSError | None = None
-    for tid in threads:
-        try:
-            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-            granted += 1
-        except ProcessLookupError:  # the thread ended meanwhile
-            continue
-        except OSError as failure:
-            error = failure
-            break
-    if error is not None or not granted:
-        why = error.strerror if error is not None else 'no thread left'
+    granted, why = _every_thread(
+        lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority)), pid)
+    if why is not None:
         return PriorityResult(priority, False, granted, (
             f'cannot run under SCHED_FIFO priority {priority} ({why}): running at normal '
             f'priority; allow it with an rtprio limit for this user ({rtprio_hint()}) or '
@@ -88,19 +93,9 @@ def request_niceness(niceness: int, pid: int | None = None) -> PriorityResult:
         return PriorityResult(0, False, 0, 'niceness 0: normal priority')
     if not -20 <= niceness <= 19:
         raise ValueError(f'niceness {niceness}: -20 to 19')
-    granted = 0
-    error: OSError | None = None
-    for tid in process_threads(pid):
-        try:
-            os.setpriority(os.PRIO_PROCESS, tid, niceness)
-            granted += 1
-        except ProcessLookupError:
-            continue
-        except OSError as failure:
-            error = failure
-            break
-    if error is not None or not granted:
-        why = error.strerror if error is not None else 'no thread left'
+    granted, why = _every_thread(
+        lambda tid: os.setpriority(os.PRIO_PROCESS, tid, niceness), pid)
+    if why is not None:
         return PriorityResult(niceness, False, granted, (
             f'cannot run at niceness {niceness} ({why}): running at normal priority; allow it '
             'with a nice limit for this user ("@realtime - nice -20" in '
