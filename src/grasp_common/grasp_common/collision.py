@@ -64,30 +64,63 @@ def _paired_point_to_segment(points: np.ndarray, start: np.ndarray,
     return vector_length(offset - t[:, None] * direction)
 
 
+def _distance_to_box(points: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
+    """(M,) distance from each of ``points`` to the (filled) box (x_min, y_min, x_max, y_max)."""
+    x_min, y_min, x_max, y_max = box
+    dx = np.maximum(np.maximum(x_min - points[:, 0], points[:, 0] - x_max), 0.0)
+    dy = np.maximum(np.maximum(y_min - points[:, 1], points[:, 1] - y_max), 0.0)
+    return np.hypot(dx, dy)
+
+
+def _segments_near_box(points: np.ndarray, box: tuple[float, float, float, float],
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each segment's start, end and length, and a lower bound of its distance to ``box``.
+
+    A point of a segment is within half its length of one end, and a distance to a convex
+    set changes by no more than the point moves: min(end distances) − length/2 bounds it.
+    """
+    end = following(points)
+    length = vector_length(end - points)
+    to_box = _distance_to_box(points, box)
+    return end, length, np.minimum(to_box, following(to_box)) - 0.5 * length
+
+
 def outline_distance(a: Points, b: Points) -> float:
-    """Minimum distance in pixels between outlines ``a`` and ``b``; 0 when they overlap."""
+    """Minimum distance in pixels between outlines ``a`` and ``b``; 0 when they overlap.
+
+    Exact, and pruned twice. (1) A segment of ``a`` farther from ``b``'s bounding box than
+    an upper bound of the answer (one point of ``a`` to every point of ``b``, and back)
+    cannot hold the nearest point; nor the other way round. (2) Of the segment pairs left,
+    only those whose start points are within ``best`` + both lengths of each other can come
+    nearer than the nearest pair of start points, ``best``: for those the exact
+    segment-to-segment distance is taken, 0 when they cross (the paper's point-to-segment
+    sets, with its point-to-point set as their ends). With a finger a few pixels from the
+    object that leaves a few dozen of the M·N pairs. One outline inside the other has
+    distance 0 too.
+    """
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    a_next, b_next = following(a), following(b)
-    a_length, b_length = vector_length(a_next - a), vector_length(b_next - b)
-    # point to point: d[i, j] = |a_i − b_j|
-    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
-    i, j = np.nonzero(d <= a_length[:, None] + b_length[None, :])
-    if len(i) and segments_intersect(a[i], a_next[i], b[j], b_next[j]).any():
-        return 0.0
+    # A point of one inside the other: nested, or crossing; 0 either way.
     if points_in_polygon(a[:1], b)[0] or points_in_polygon(b[:1], a)[0]:
         return 0.0
-    best = float(d.min())
-    # point of a to segment j of b (from b_j to b_{j+1}), where either end is near enough
-    near = np.minimum(d, np.roll(d, -1, axis=1)) <= best + b_length[None, :]
-    i, j = np.nonzero(near)
-    if len(i):
-        best = min(best, float(_paired_point_to_segment(a[i], b[j], b_next[j]).min()))
-    # segment i of a to point j of b
-    near = np.minimum(d, np.roll(d, -1, axis=0)) <= best + a_length[:, None]
-    i, j = np.nonzero(near)
-    if len(i):
-        best = min(best, float(_paired_point_to_segment(b[j], a[i], a_next[i]).min()))
-    return best
+    a_end, a_length, a_low = _segments_near_box(a, bounding_box(b))
+    b_end, b_length, b_low = _segments_near_box(b, bounding_box(a))
+    upper = min(float(vector_length(b - a[int(np.argmin(a_low))]).min()),
+                float(vector_length(a - b[int(np.argmin(b_low))]).min()))
+    keep_a, keep_b = np.flatnonzero(a_low <= upper), np.flatnonzero(b_low <= upper)
+    a, a_end, a_length = a[keep_a], a_end[keep_a], a_length[keep_a]
+    b, b_end, b_length = b[keep_b], b_end[keep_b], b_length[keep_b]
+    # start to start: d[i, j] = |a_i − b_j|, a distance the answer is at most
+    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    best = min(upper, float(d.min()))
+    # segment i of a and segment j of b: every point within its length of its start
+    i, j = np.nonzero(d <= best + a_length[:, None] + b_length[None, :])
+    a, a_end, b, b_end = a[i], a_end[i], b[j], b_end[j]
+    if segments_intersect(a, a_end, b, b_end).any():
+        return 0.0
+    return min(best, float(np.min([_paired_point_to_segment(a, b, b_end),
+                                   _paired_point_to_segment(a_end, b, b_end),
+                                   _paired_point_to_segment(b, a, a_end),
+                                   _paired_point_to_segment(b_end, a, a_end)])))
 
 
 def closest_points(a: Points, b: Points) -> tuple[float, np.ndarray, np.ndarray]:

@@ -126,3 +126,24 @@ def test_the_pruned_distance_is_the_brute_force_one(seed):
         centre = shift * direction / np.linalg.norm(direction)
         b = wobbly(centre, rng.uniform(2, 60), int(rng.integers(10, 150)))
         assert outline_distance(a, b) == pytest.approx(brute_force_distance(a, b), abs=1e-9)
+
+
+@pytest.mark.parametrize('seed', range(200))
+def test_long_edges_past_a_box_corner_are_not_pruned(seed):
+    # A few points and long edges: an edge can pass the other outline's bounding box nearer
+    # than both its ends, which the box pruning must allow for.
+    rng = np.random.default_rng(1000 + seed)
+    a = rng.uniform(0, 100, size=(int(rng.integers(3, 8)), 2))
+    b = rng.uniform(0, 100, size=(int(rng.integers(3, 8)), 2)) + rng.uniform(-80, 80, size=2)
+    assert outline_distance(a, b) == pytest.approx(brute_force_distance(a, b), abs=1e-9)
+    assert outline_distance(b, a) == pytest.approx(outline_distance(a, b), abs=1e-9)
+
+
+def test_an_edge_crossing_the_corner_of_the_other_box_is_measured():
+    # b's long edge (−30, 25) → (25, −30) passes a's corner (0, 0) at 5/√2 px, while both
+    # its ends are 30 px from a's box, farther than b's third point is from (0, 0) (20.5 px).
+    a = np.array([[0.0, 0.0], [0.0, 50.0], [50.0, 50.0], [50.0, 0.0]])
+    b = np.array([[-30.0, 25.0], [25.0, -30.0], [-14.5, -14.5]])
+    expected = 5.0 / np.sqrt(2.0)
+    assert outline_distance(a, b) == pytest.approx(expected)
+    assert outline_distance(a, b) == pytest.approx(brute_force_distance(a, b))
