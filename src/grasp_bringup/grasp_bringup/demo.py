@@ -152,15 +152,14 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     Ctrl-C and SIGTERM (recorded by ``stop``) end the wait between two spins: the graph is
     stopped and :class:`StopRequestedError` raised after that.
     """
-    from rclpy.executors import SingleThreadedExecutor
-
     from grasp_bringup.supervisor_watch import SupervisorWatch
+    from grasp_runtime import fastest_executor
 
     tag = f'[{out_dir.name}]'
     out_dir.mkdir(parents=True, exist_ok=True)
     group = ProcessGroup(out_dir / 'logs')
     watch = SupervisorWatch(context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor, _ = fastest_executor(context)
     executor.add_node(watch)
     busy = start_busy_loops(background_load, timeout + 60.0, out_dir / 'logs')
     started = time.monotonic()

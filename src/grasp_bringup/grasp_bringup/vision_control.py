@@ -10,7 +10,8 @@ image in the executor's queue. The topics are all still published, for recorders
 and anyone else; ``/contacts`` has this one publisher (start no ``contact_monitor`` beside
 it). The camera and the driver stay processes of their own: the driver's vent on a command
 time-out must never wait behind vision. Both nodes spin on one thread, on rclpy's
-EventsExecutor where rclpy has it (:func:`grasp_runtime.node_main.fastest_executor`).
+EventsExecutor where rclpy has it (:func:`grasp_runtime.node_main.fastest_executor`, as every
+process of the workspace).
 
     ros2 run grasp_bringup vision_control --ros-args \\
         --params-file snake_tracker.yaml --params-file supervisor.yaml
@@ -23,11 +24,9 @@ pressure), then the tracker.
 
 from __future__ import annotations
 
-from rclpy.executors import Executor
 from rclpy.node import Node
 
 from grasp_runtime import run_nodes
-from grasp_runtime.node_main import fastest_executor
 from grasp_supervisor.supervisor_node import SupervisorNode
 from grasp_vision_snakes.pipeline import TrackedFrame
 from grasp_vision_snakes.snake_tracker_node import SnakeTrackerNode
@@ -50,18 +49,7 @@ def make_nodes() -> list[Node]:
 
 
 def main(args: list[str] | None = None) -> None:
-    nodes: list[Node] = []
-
-    def make() -> list[Node]:
-        nodes.extend(make_nodes())
-        return nodes
-
-    def executor() -> Executor:
-        chosen, name = fastest_executor()
-        nodes[0].get_logger().info(f'tracker and supervisor in one process, on rclpy\'s {name}')
-        return chosen
-
-    run_nodes(make, args, executor)
+    run_nodes(make_nodes, args)
 
 
 if __name__ == '__main__':

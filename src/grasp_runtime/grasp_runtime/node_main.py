@@ -34,6 +34,9 @@ from rclpy.signals import SignalHandlerOptions
 from grasp_runtime.priority import request_niceness, request_realtime
 from grasp_runtime.stop_request import StopRequest
 
+# What :func:`fastest_executor` names rclpy's EventsExecutor.
+EVENTS_EXECUTOR = 'EventsExecutor'
+
 # Longest a stop signal waits to be seen: the spin loop's wait between two looks.
 STOP_POLL_S = 0.1
 
@@ -86,7 +89,8 @@ def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = Non
     The nodes are destroyed in the order ``make_nodes`` gives them (the one that must stop
     first, first), each even if one before it fails to. When ``make_nodes`` raises, the
     nodes it made before are its own to destroy. ``make_executor``: the executor (made after
-    the nodes; default rclpy's SingleThreadedExecutor).
+    the nodes; default :func:`fastest_executor`, said once in the first node's log when it
+    has to be the SingleThreadedExecutor).
     """
     with ros_process(args) as stop:
         nodes = make_nodes()
@@ -98,8 +102,12 @@ def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = Non
             # only what the frames make.
             gc.collect()
             gc.freeze()
-            executor = make_executor() if make_executor is not None else \
-                SingleThreadedExecutor()
+            if make_executor is not None:
+                executor = make_executor()
+            else:
+                executor, name = fastest_executor()
+                if name != EVENTS_EXECUTOR and nodes:
+                    nodes[0].get_logger().info(f'spinning on the {name}')
             for node in nodes:
                 executor.add_node(node)
             spin_until_stopped(executor, stop)
@@ -139,12 +147,14 @@ def fastest_executor(context: Context | None = None) -> tuple[Executor, str]:
     The SingleThreadedExecutor rebuilds its wait set in Python before every callback: with
     a tracker and a supervisor in one process (two nodes, their parameter services, timers
     and subscriptions) that took about a millisecond a callback, some 18 % of the process's
-    time at 30 Hz (cProfile of ``vision_control``). The EventsExecutor (rclpy
-    ``experimental``, in Jazzy since rclpy 7.1) dispatches from C++ and took none of it.
+    time at 30 Hz (cProfile of ``vision_control``); in the camera, the driver and the
+    recorder, which do little else, it was 25 %, 55 % and 83 % of their samples (py-spy,
+    30 Hz). The EventsExecutor (rclpy ``experimental``, in Jazzy since rclpy 7.1)
+    dispatches from C++ and took none of it.
     """
     try:
         from rclpy.experimental import EventsExecutor
     except ImportError:
         return SingleThreadedExecutor(context=context), 'SingleThreadedExecutor (this ' \
             'rclpy has no EventsExecutor)'
-    return EventsExecutor(context=context), 'EventsExecutor'
+    return EventsExecutor(context=context), EVENTS_EXECUTOR

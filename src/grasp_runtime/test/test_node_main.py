@@ -73,7 +73,8 @@ def fake_rclpy(monkeypatch, signals_back):
 
     monkeypatch.setattr(node_main.rclpy, 'init', init)
     monkeypatch.setattr(node_main.rclpy, 'try_shutdown', lambda: log.append('shutdown'))
-    monkeypatch.setattr(node_main, 'SingleThreadedExecutor', FakeExecutor)
+    monkeypatch.setattr(node_main, 'fastest_executor',
+                        lambda context=None: (FakeExecutor(), node_main.EVENTS_EXECUTOR))
     return log, state
 
 

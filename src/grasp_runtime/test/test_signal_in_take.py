@@ -21,20 +21,24 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from grasp_runtime import StopRequest, spin_until_stopped
+from grasp_runtime import StopRequest, fastest_executor, spin_until_stopped
 
 
-@pytest.fixture
-def probe(monkeypatch):
+@pytest.fixture(params=['SingleThreadedExecutor', 'fastest'])
+def probe(monkeypatch, request):
     """A node that takes one String from itself; ``arm()`` makes the next String constructed
-    (the one rclpy builds in take_message) send SIGINT to this process."""
+    (the one rclpy builds in take_message) send SIGINT to this process. On rclpy's
+    SingleThreadedExecutor and on the one the workspace's processes spin on."""
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = Node('take_probe', context=context)
     received: list[str] = []
     node.create_subscription(String, 'probe', lambda m: received.append(m.data), 10)
     publisher = node.create_publisher(String, 'probe', 10)
-    executor = SingleThreadedExecutor(context=context)
+    if request.param == 'fastest':
+        executor, _ = fastest_executor(context)
+    else:
+        executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     armed = {'on': False}
     construct = String.__init__
