@@ -105,6 +105,12 @@ def test_command_stamps_are_judged_on_the_sim_clock(node_processes, ros_graph, s
         assert time.monotonic() < deadline, 'a command of the paused frame was not taken'
         time.sleep(0.02)
     sim_clock.advance(2 * TIMEOUT_S)  # now the stamp is 1.0 s old in sim time
+    # /clock and the command are two topics: the command must not overtake the clock.
+    # /fma/state is stamped with the driver's ROS clock: once one carries the new time, the
+    # driver has seen it.
+    moved_ns = frame_ns + int(2 * TIMEOUT_S * 1e9)
+    states.wait_for(1, timeout=5.0, predicate=lambda m: (
+        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec >= moved_ns))
     since = len(states.messages)
     deadline = time.monotonic() + 5.0
     while True:
