@@ -9,7 +9,7 @@ Subscribes ``camera/image_raw`` (sensor-data QoS: always the freshest frame; wit
 
 A process that runs this node beside its consumer (``grasp_bringup``'s ``vision_control``)
 registers a frame listener (:meth:`SnakeTrackerNode.add_frame_listener`): it gets every
-frame's messages by a call, right after they were published, instead of through DDS.
+frame's messages by a call, before they are published, instead of through DDS.
 """
 
 from __future__ import annotations
@@ -205,7 +205,8 @@ class SnakeTrackerNode(Node):
         return response
 
     def add_frame_listener(self, listener: FrameListener) -> None:
-        """Call ``listener(frame)`` after each frame's polygons, contacts and status went out."""
+        """Call ``listener(frame)`` with each frame, before its contacts, polygons and status
+        are published (a controller in this process acts first)."""
         self._frame_listeners.append(listener)
 
     def _on_image(self, message: Image | CompressedImage) -> None:
@@ -226,18 +227,19 @@ class SnakeTrackerNode(Node):
                                         f'({self.decode_errors} so far)')
                 self._last_error_log = now
             return
-        # The control loop waits for the polygons and contacts: they go first, the debug
-        # image last.
-        for name, polygon in frame.polygons.items():
-            self.polygon_publishers[name].publish(polygon)
-        if self.contacts_publisher is not None and frame.contacts is not None:
-            self.contacts_publisher.publish(frame.contacts)
         self.frames += 1
         self._frame_times = [*self._frame_times[-99:], frame.process_seconds]
         frame.status.status.append(self._node_status(age, frame.process_seconds))
-        self.status_publisher.publish(frame.status)
+        # The control loop waits for this frame: a controller in this process first (a
+        # publish to other processes costs 0.1-0.5 ms each), then the contacts and the
+        # polygons, the debug image last.
         for listener in self._frame_listeners:
             listener(frame)
+        if self.contacts_publisher is not None and frame.contacts is not None:
+            self.contacts_publisher.publish(frame.contacts)
+        for name, polygon in frame.polygons.items():
+            self.polygon_publishers[name].publish(polygon)
+        self.status_publisher.publish(frame.status)
         if want_debug:
             self._debug_worker.submit(frame)
 
