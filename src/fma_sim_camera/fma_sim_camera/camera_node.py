@@ -223,7 +223,9 @@ class CameraNode(Node):
         self._publish_rate.tick(self._seconds())
         if frame.truth and self._value('publish_ground_truth'):
             for name, polygon in frame.truth.items():
-                self._truth_pubs[name].publish(polygon_message(polygon, header))
+                publisher = self._truth_pubs[name]
+                if publisher.get_subscription_count() > 0:  # a message costs 0.1-0.3 ms
+                    publisher.publish(polygon_message(polygon, header))
         if self.compressed_pub.get_subscription_count() > 0:
             self._publish_compressed(frame, header)
 
