@@ -19,6 +19,7 @@ from sensor_msgs.msg import CompressedImage, Image, JointState
 
 from grasp_common.stamps import stamp_to_ns
 from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
+from grasp_vision_snakes.algorithm.greedy_backend import outline_distance_for
 from grasp_vision_snakes.algorithm.tracker import (
     ObjectResult,
     ObjectSpec,
@@ -75,7 +76,9 @@ class TrackingPipeline:
             names = [spec.name for spec in self.objects]
             if len(names) < 2:
                 raise ValueError(f'contacts need two objects or more; tracking {names}')
-            self.contact_monitor = ContactMonitor(parse_pairs(self.pairs, names))
+            self.contact_monitor = ContactMonitor(
+                parse_pairs(self.pairs, names),
+                distance=outline_distance_for(self.params.greedy.kernel))
 
     def track(self, image: Image | CompressedImage, debug_image: bool = False) -> TrackedFrame:
         """Track one frame; raises ImageDecodeError (a ValueError) for an unusable image.

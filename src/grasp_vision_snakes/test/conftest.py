@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
+
+from grasp_vision_snakes.algorithm import greedy_backend
 
 
 def _random_polygons(rng, count):
@@ -26,3 +30,20 @@ def _random_polygons(rng, count):
 def random_polygons():
     """``random_polygons(rng, count)``: degenerate-rich polygons for the fast-path tests."""
     return _random_polygons
+
+
+@pytest.fixture
+def fresh_backend(monkeypatch):
+    """The backend as in a new process (numba not tried yet)."""
+    state = greedy_backend._Compiled()
+    monkeypatch.setattr(greedy_backend, '_COMPILED', state)
+    return state
+
+
+@pytest.fixture
+def without_numba(monkeypatch):
+    """numba as if it were not installed (the kernel's module not imported yet)."""
+    monkeypatch.setitem(sys.modules, 'numba', None)
+    monkeypatch.delitem(sys.modules, 'grasp_vision_snakes.algorithm.greedy_kernel')
+    monkeypatch.delitem(sys.modules, 'grasp_vision_snakes.algorithm.distance_kernel',
+                        raising=False)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from dataclasses import replace
 import logging
-import sys
 
 import numpy as np
 import pytest
@@ -296,21 +295,6 @@ def test_auto_and_numba_choose_the_kernel_and_numpy_the_reference():
         greedy_backend.choose('fortran')
     with pytest.raises(ValueError, match='kernel must be one of'):
         GreedyParameters(kernel='fortran')
-
-
-@pytest.fixture
-def fresh_backend(monkeypatch):
-    """The backend as in a new process (numba not tried yet)."""
-    state = greedy_backend._Compiled()
-    monkeypatch.setattr(greedy_backend, '_COMPILED', state)
-    return state
-
-
-@pytest.fixture
-def without_numba(monkeypatch):
-    """numba as if it were not installed (the kernel's module not imported yet)."""
-    monkeypatch.setitem(sys.modules, 'numba', None)
-    monkeypatch.delitem(sys.modules, 'grasp_vision_snakes.algorithm.greedy_kernel')
 
 
 def _fit_twice(kernel: str):

@@ -15,7 +15,7 @@ that it holds no frame back.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -58,7 +58,10 @@ class ContactMonitor:
     """Collects polygons by stamp and emits the pairwise distances of complete frames."""
 
     def __init__(self, pairs: list[tuple[str, str]], max_pending_frames: int = 30, *,
-                 every: bool = False) -> None:
+                 every: bool = False,
+                 distance: Callable[[Points, Points], float] = outline_distance) -> None:
+        """``distance``: how two outlines are measured (the compiled one is the tracker's
+        choice: :func:`~grasp_vision_snakes.algorithm.greedy_backend.outline_distance_for`)."""
         if not pairs and not every:
             raise ValueError('a contact monitor needs at least one pair of objects')
         self.pairs = pairs
@@ -69,6 +72,7 @@ class ContactMonitor:
         self._latest: dict[str, int] = {}
         self._previous: dict[str, tuple[int, float]] = {}
         self.dropped_frames = 0
+        self.distance = distance
 
     @classmethod
     def every_pair(cls, objects: Iterable[str] = (),
@@ -146,7 +150,7 @@ class ContactMonitor:
             if a not in polygons or b not in polygons:
                 continue
             name = pair_name(a, b)
-            distance = outline_distance(polygons[a], polygons[b])
+            distance = self.distance(polygons[a], polygons[b])
             rate = 0.0
             if name in self._previous:
                 previous_stamp, previous_distance = self._previous[name]

@@ -1,10 +1,15 @@
-"""Which implementation runs the greedy fit: the compiled kernel or the numpy reference.
+"""Which implementation runs the greedy fit (and the contact distance): the compiled kernels
+or the numpy references.
 
 :attr:`GreedyParameters.kernel <grasp_vision_snakes.algorithm.greedy.GreedyParameters>`:
 
 - ``numpy``: :func:`greedy.fit_snakes`, the reference;
 - ``numba``: :func:`greedy_kernel.fit_snakes`, the same fit compiled (the same values);
 - ``auto`` (the default): ``numba`` where numba imports and the kernel compiles.
+
+The contact distance follows the same choice (:func:`outline_distance_for`): the tracker
+that measures its own contacts (``publish_contacts``) runs :mod:`distance_kernel` where the
+fit runs on numba, else :func:`grasp_common.collision.outline_distance`.
 
 Where numba is missing, or the kernel fails to compile, the fit runs on numpy, and says why
 once: a warning on the logger ``grasp_vision_snakes.greedy`` (or, after :func:`warm_up`, in the
@@ -15,6 +20,7 @@ that call on a tiny snake, so that a node can do it before its first frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 import importlib
 import logging
@@ -22,6 +28,8 @@ from types import ModuleType
 
 import numpy as np
 
+from grasp_common.collision import outline_distance
+from grasp_common.polygons import Points
 from grasp_vision_snakes.algorithm import greedy
 from grasp_vision_snakes.algorithm.features import FeatureMaps
 from grasp_vision_snakes.algorithm.greedy import FitResult, GreedyParameters
@@ -52,10 +60,11 @@ class KernelChoice:
 
 
 class _Compiled:
-    """The kernel module once imported, or why it cannot be used (for this process)."""
+    """The kernel modules once imported, or why they cannot be used (for this process)."""
 
     def __init__(self) -> None:
         self.module: ModuleType | None = None
+        self.distance: ModuleType | None = None
         self.reason = ''  # set once numba has failed: what went wrong
         self.said = False  # the fallback has been reported
 
@@ -63,12 +72,13 @@ class _Compiled:
         if self.module is None and not self.reason:
             try:
                 self.module = importlib.import_module(f'{__package__}.greedy_kernel')
+                self.distance = importlib.import_module(f'{__package__}.distance_kernel')
             except Exception as error:  # ImportError, or numba's own (its numpy too new ...)
                 self.fail(f'numba is not importable ({type(error).__name__}: {error})')
         return self.module
 
     def fail(self, reason: str) -> None:
-        self.module, self.reason = None, reason
+        self.module, self.distance, self.reason = None, None, reason
 
 
 _COMPILED = _Compiled()
@@ -117,6 +127,26 @@ def fit_snakes(
     return greedy.fit_snakes(snakes, maps, params, image_size, max_iterations)
 
 
+def outline_distance_for(requested: str) -> Callable[[Points, Points], float]:
+    """The outline distance to measure contacts with, for the fit's ``kernel``: the compiled
+    one where the fit runs on numba (and it compiled), else the numpy reference."""
+    choice = choose(requested)
+    distance = _COMPILED.distance
+    if choice.used != 'numba' or distance is None:
+        return outline_distance
+
+    def compiled(a: Points, b: Points) -> float:
+        kernel = _COMPILED.distance
+        if kernel is not None:
+            try:
+                return kernel.outline_distance(a, b)
+            except _compile_errors() as error:
+                _numba_failed(error)
+                _say_once(choose(requested))
+        return outline_distance(a, b)
+    return compiled
+
+
 def _compile_errors() -> tuple[type[Exception], ...]:
     """What a failing compilation raises: numba's errors (typing, lowering) and LLVM's."""
     import numba.core.errors
@@ -125,15 +155,17 @@ def _compile_errors() -> tuple[type[Exception], ...]:
 
 
 def warm_up(requested: str = 'auto') -> KernelChoice:
-    """Compile the kernel (or load it from numba's cache) by fitting a tiny snake, so that
-    the first frame does not wait for it; what runs the fit. Reports nothing itself: the
+    """Compile the kernels (or load them from numba's cache) by fitting a tiny snake and
+    measuring its distance to another, so that the first frame does not wait for them;
+    what runs the fit. Reports nothing itself: the
     caller says :meth:`KernelChoice.describe` (a fallback is then not logged again)."""
     choice = choose(requested)
-    module = _COMPILED.module
-    if choice.used == 'numba' and module is not None:
+    module, distance = _COMPILED.module, _COMPILED.distance
+    if choice.used == 'numba' and module is not None and distance is not None:
         try:
             snake, maps = _tiny_scene()
             module.fit_snakes([snake], maps, GreedyParameters(max_iterations=2), (16, 16))
+            distance.outline_distance(snake, snake + 10.0)
         except _compile_errors() as error:
             _numba_failed(error)
             choice = choose(requested)
@@ -162,7 +194,7 @@ def _tiny_scene() -> tuple[np.ndarray, FeatureMaps]:
 
 
 def main() -> None:
-    """``python -m grasp_vision_snakes.algorithm.greedy_backend``: compile the kernel into
+    """``python -m grasp_vision_snakes.algorithm.greedy_backend``: compile the kernels into
     numba's cache (``make build`` does, so that no node compiles it on its first start) and
     say what runs the fit."""
     import time
