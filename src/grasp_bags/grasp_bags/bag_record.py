@@ -239,7 +239,7 @@ def main(args: list[str] | None = None) -> int:
         if options.realtime_priority:
             priority = request_realtime(options.realtime_priority)
             log(priority.message if priority.granted else f'warning: {priority.message}')
-        executor, _ = fastest_executor()  # the wait set in Python took 83 % of its CPU
+        executor, _ = fastest_executor(nodes=[node])  # the Python wait set: 83 % of its CPU
         try:
             executor.add_node(node)
             spin_until_stopped(executor, stop, until=lambda: node.finished)

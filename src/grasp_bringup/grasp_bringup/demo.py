@@ -159,7 +159,7 @@ def run_scenario(plan: ScenarioPlan, out_dir: Path, context, timeout: float,
     out_dir.mkdir(parents=True, exist_ok=True)
     group = ProcessGroup(out_dir / 'logs')
     watch = SupervisorWatch(context=context)
-    executor, _ = fastest_executor(context)
+    executor, _ = fastest_executor(context, [watch])  # its probes take MessageInfo
     executor.add_node(watch)
     busy = start_busy_loops(background_load, timeout + 60.0, out_dir / 'logs')
     started = time.monotonic()

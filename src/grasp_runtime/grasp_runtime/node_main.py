@@ -21,7 +21,7 @@ has exited.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 import contextlib
 import gc
 
@@ -30,6 +30,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 
 from grasp_runtime.priority import request_niceness, request_realtime
 from grasp_runtime.stop_request import StopRequest
@@ -105,7 +106,7 @@ def run_nodes(make_nodes: Callable[[], list[Node]], args: list[str] | None = Non
             if make_executor is not None:
                 executor = make_executor()
             else:
-                executor, name = fastest_executor()
+                executor, name = fastest_executor(nodes=nodes)
                 if name != EVENTS_EXECUTOR and nodes:
                     nodes[0].get_logger().info(f'spinning on the {name}')
             for node in nodes:
@@ -140,9 +141,10 @@ def ask_for_priority(nodes: list[Node]) -> None:
             logger.warning(result.message)
 
 
-def fastest_executor(context: Context | None = None) -> tuple[Executor, str]:
-    """rclpy's EventsExecutor where this rclpy has it, else the SingleThreadedExecutor;
-    and which one it is, for the log.
+def fastest_executor(context: Context | None = None,
+                     nodes: Iterable[Node] = ()) -> tuple[Executor, str]:
+    """rclpy's EventsExecutor where this rclpy has it and ``nodes`` allow it, else the
+    SingleThreadedExecutor; and which one it is, for the log.
 
     The SingleThreadedExecutor rebuilds its wait set in Python before every callback: with
     a tracker and a supervisor in one process (two nodes, their parameter services, timers
@@ -150,11 +152,22 @@ def fastest_executor(context: Context | None = None) -> tuple[Executor, str]:
     time at 30 Hz (cProfile of ``vision_control``); in the camera, the driver and the
     recorder, which do little else, it was 25 %, 55 % and 83 % of their samples (py-spy,
     30 Hz). The EventsExecutor (rclpy ``experimental``, in Jazzy since rclpy 7.1)
-    dispatches from C++ and took none of it.
+    dispatches from C++ and took none of it. It cannot call a subscription callback that
+    takes the message's ``MessageInfo`` too (rclpy 7.1.6: ``SystemError: null argument to
+    internal routine`` in ``spin_once``): nodes with one get the SingleThreadedExecutor.
     """
+    if any(_takes_message_info(node) for node in nodes):
+        return SingleThreadedExecutor(context=context), 'SingleThreadedExecutor (a ' \
+            'subscription callback takes MessageInfo, which the EventsExecutor cannot pass)'
     try:
         from rclpy.experimental import EventsExecutor
     except ImportError:
         return SingleThreadedExecutor(context=context), 'SingleThreadedExecutor (this ' \
             'rclpy has no EventsExecutor)'
     return EventsExecutor(context=context), EVENTS_EXECUTOR
+
+
+def _takes_message_info(node: Node) -> bool:
+    with_info = Subscription.CallbackType.WithMessageInfo
+    return any(getattr(subscription, '_callback_type', None) is with_info
+               for subscription in node.subscriptions)

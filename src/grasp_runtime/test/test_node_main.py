@@ -74,7 +74,7 @@ def fake_rclpy(monkeypatch, signals_back):
     monkeypatch.setattr(node_main.rclpy, 'init', init)
     monkeypatch.setattr(node_main.rclpy, 'try_shutdown', lambda: log.append('shutdown'))
     monkeypatch.setattr(node_main, 'fastest_executor',
-                        lambda context=None: (FakeExecutor(), node_main.EVENTS_EXECUTOR))
+                        lambda context=None, nodes=(): (FakeExecutor(), node_main.EVENTS_EXECUTOR))
     return log, state
 
 
