@@ -445,8 +445,11 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
         'latency_ms_p95': round(float(np.percentile(latency, 95)), 2),
         'latency_ms_p99': round(float(np.percentile(latency, 99)), 2),
         'hop_ms_median': {name: _median(values) for name, values in hops.items()},
+        'hop_ms_p95': {name: _percentile(values, 95) for name, values in hops.items()},
         'tracker_process_ms_frame_median': _median(
             [ms for _, ms, _ in times.values() if ms is not None]),
+        'tracker_process_ms_frame_p95': _percentile(
+            [ms for _, ms, _ in times.values() if ms is not None], 95),
         'tracker_latency_ms_median': round(float(np.median(tracker_latency)), 2),
         'tracker_process_ms_median': _float(listener.tracker_status.get('process_ms_median')),
         'object_statuses': listener.levels(start, end),
@@ -456,8 +459,12 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
 
 
 def _median(values: list[float]) -> float | None:
+    return _percentile(values, 50)
+
+
+def _percentile(values: list[float], q: float) -> float | None:
     finite = [v for v in values if np.isfinite(v)]
-    return round(float(np.median(finite)), 2) if finite else None
+    return round(float(np.percentile(finite, q)), 2) if finite else None
 
 
 def _float(text: str | None) -> float | None:
@@ -555,6 +562,12 @@ def main() -> None:
               f'{r["dropped"]:>4}/{r["frames"]:<4} {r["latency_ms_median"]:>6.1f} '
               f'{r["latency_ms_p95"]:>6.1f} {r["latency_ms_p99"]:>6.1f} | {cells} | '
               f'{process or float("nan"):>7.1f}')
+        p95 = r.get('hop_ms_p95') or {}
+        if p95:
+            print('        p95: ' + ', '.join(f'{k} {v:.1f}' for k, v in p95.items()
+                                           if v is not None)
+                  + (f', process {r["tracker_process_ms_frame_p95"]:.1f}'
+                     if r.get('tracker_process_ms_frame_p95') is not None else ''))
         if r.get('cpu_percent'):
             print('        CPU % of a core: ' + ', '.join(
                 f'{name} {value:g}' for name, value in r['cpu_percent'].items()))
