@@ -31,8 +31,8 @@ def wobbly(rng: np.random.Generator, centre, radius: float, count: int) -> np.nd
 
 def assert_same_distance(a: np.ndarray, b: np.ndarray) -> float:
     expected = outline_distance(a, b)
-    assert distance_kernel.outline_distance(a, b) == pytest.approx(expected, abs=1e-9)
-    assert distance_kernel.outline_distance(b, a) == pytest.approx(expected, abs=1e-9)
+    assert distance_kernel.compiled_outline_distance(a, b) == pytest.approx(expected, abs=1e-9)
+    assert distance_kernel.compiled_outline_distance(b, a) == pytest.approx(expected, abs=1e-9)
     return expected
 
 
@@ -73,7 +73,7 @@ def test_parallel_fingers_and_touching_ones(gap, expected):
     right = rectangle(130 + gap, 150, 160 + gap, 310, 84)
     assert assert_same_distance(left, right) == pytest.approx(expected)
     inner = rectangle(105, 160, 120, 300, 40)  # nested: no edge meets the other
-    assert distance_kernel.outline_distance(left, inner) == 0.0
+    assert distance_kernel.compiled_outline_distance(left, inner) == 0.0
 
 
 def test_the_contact_distance_follows_the_fits_kernel():
@@ -117,7 +117,7 @@ def test_a_distance_kernel_that_fails_to_compile_falls_back_once(fresh_backend,
         calls.append(a)
         raise numba.core.errors.TypingError('Failed in nopython mode pipeline')
 
-    monkeypatch.setattr(distance_kernel, 'outline_distance', failing)
+    monkeypatch.setattr(distance_kernel, 'compiled_outline_distance', failing)
     distance = greedy_backend.outline_distance_for('auto')
     a, b = rectangle(0, 0, 10, 40, 20), rectangle(14, 0, 20, 40, 20)
     with caplog.at_level(logging.WARNING, logger='grasp_vision_snakes.greedy'):

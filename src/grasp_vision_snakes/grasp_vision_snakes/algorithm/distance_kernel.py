@@ -105,8 +105,9 @@ def _outline_distance(a: np.ndarray, b: np.ndarray) -> float:
     return best
 
 
-def outline_distance(a: np.ndarray, b: np.ndarray) -> float:
+def compiled_outline_distance(a: np.ndarray, b: np.ndarray) -> float:
     """Minimum distance in pixels between outlines ``a`` and ``b``; 0 when they overlap
-    (:func:`grasp_common.collision.outline_distance`, compiled)."""
+    (:func:`grasp_common.collision.outline_distance`, compiled: its own name, for the
+    definition stays grasp_common's)."""
     return float(_outline_distance(np.ascontiguousarray(a, dtype=np.float64),
                                    np.ascontiguousarray(b, dtype=np.float64)))

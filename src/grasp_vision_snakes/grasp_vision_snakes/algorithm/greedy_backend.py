@@ -139,7 +139,7 @@ def outline_distance_for(requested: str) -> Callable[[Points, Points], float]:
         kernel = _COMPILED.distance
         if kernel is not None:
             try:
-                return kernel.outline_distance(a, b)
+                return kernel.compiled_outline_distance(a, b)
             except _compile_errors() as error:
                 _numba_failed(error)
                 _say_once(choose(requested))
@@ -165,7 +165,7 @@ def warm_up(requested: str = 'auto') -> KernelChoice:
         try:
             snake, maps = _tiny_scene()
             module.fit_snakes([snake], maps, GreedyParameters(max_iterations=2), (16, 16))
-            distance.outline_distance(snake, snake + 10.0)
+            distance.compiled_outline_distance(snake, snake + 10.0)
         except _compile_errors() as error:
             _numba_failed(error)
             choice = choose(requested)
