@@ -2,7 +2,9 @@
 
 Each child keeps one core busy with pure Python arithmetic (a normal, nice 0 process, as a
 second application on the robot's computer would be) until its time is up: it ends by itself
-even when whoever started it dies; :func:`stop_busy_loops` ends it earlier. No ROS here.
+even when whoever started it dies; :func:`stop_busy_loops` ends it earlier. It puts itself
+under the normal scheduler at niceness 0 first, whatever its parent runs at (a benchmark's
+listener at the driver's priority). No ROS here.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from grasp_runtime.processes import ChildProcess
 #: The child's program: spin until the deadline given as its one argument (seconds).
 BUSY_LOOP = '''
 import sys, time
+from grasp_runtime.priority import become_normal
+become_normal()
 deadline = time.monotonic() + float(sys.argv[1])
 x = 0
 while time.monotonic() < deadline:

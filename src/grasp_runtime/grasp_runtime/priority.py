@@ -17,6 +17,13 @@ threads that deliver messages too), from two parameters of the loop's nodes:
   for 90 s, until the kernel's real-time throttling let the normal processes through. Give
   every process of the graph a real-time priority, or none.
 
+Neither is inherited by the processes a process of the loop starts: both are set with
+``SCHED_RESET_ON_FORK``, so that a child (a busy loop of a benchmark, a recorder, a tool run
+from a node) starts under the normal scheduler at niceness 0. Without it, a benchmark whose
+listener stood at the driver's SCHED_FIFO 30 started its "busy process" at SCHED_FIFO 30
+too: a real-time busy loop above the whole graph, which starved the recorder and held the
+camera at 31.5 of 60 frames a second.
+
 Where the platform refuses (no ``CAP_SYS_NICE``, a ``nice``/``rtprio`` limit in
 ``/etc/security/limits.conf``, a container, not Linux), the process says so once in its log
 and runs as it would have; the loop's targets are measured without either too
@@ -26,6 +33,7 @@ and runs as it would have; the loop's targets are measured without either too
 from __future__ import annotations
 
 from collections.abc import Callable
+import contextlib
 from dataclasses import dataclass
 import os
 from pathlib import Path
@@ -65,9 +73,14 @@ def _every_thread(apply: Callable[[int], None], pid: int | None) -> tuple[int, s
     return granted, None if granted else 'no thread left'
 
 
+#: Added to a policy: the process's children start under SCHED_OTHER at niceness ≥ 0 (Linux).
+RESET_ON_FORK = getattr(os, 'SCHED_RESET_ON_FORK', 0)
+
+
 def request_realtime(priority: int, pid: int | None = None) -> PriorityResult:
     """Put every thread of the process under SCHED_FIFO at ``priority`` (1-99; 0 asks for
-    nothing). Threads started afterwards inherit it from the thread that starts them."""
+    nothing). Threads started afterwards inherit it from the thread that starts them;
+    processes it starts do not (:data:`RESET_ON_FORK`)."""
     if priority == 0:
         return PriorityResult(0, False, 0, 'realtime_priority 0: normal scheduling')
     if not 1 <= priority <= 99:
@@ -76,7 +89,8 @@ def request_realtime(priority: int, pid: int | None = None) -> PriorityResult:
         return PriorityResult(priority, False, 0, 'this platform has no SCHED_FIFO: '
                               'running at normal priority')
     granted, why = _every_thread(
-        lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority)), pid)
+        lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO | RESET_ON_FORK,
+                                          os.sched_param(priority)), pid)
     if why is not None:
         return PriorityResult(priority, False, granted, (
             f'cannot run under SCHED_FIFO priority {priority} ({why}): running at normal '
@@ -88,19 +102,36 @@ def request_realtime(priority: int, pid: int | None = None) -> PriorityResult:
 
 def request_niceness(niceness: int, pid: int | None = None) -> PriorityResult:
     """Set every thread of the process to ``niceness`` (-20..19; 0 asks for nothing). Linux
-    keeps a niceness per thread: threads started afterwards inherit it."""
+    keeps a niceness per thread: threads started afterwards inherit it; processes it starts
+    do not, when it is below 0 (:data:`RESET_ON_FORK`, on a thread still under SCHED_OTHER)."""
     if niceness == 0:
         return PriorityResult(0, False, 0, 'niceness 0: normal priority')
     if not -20 <= niceness <= 19:
         raise ValueError(f'niceness {niceness}: -20 to 19')
-    granted, why = _every_thread(
-        lambda tid: os.setpriority(os.PRIO_PROCESS, tid, niceness), pid)
+    granted, why = _every_thread(lambda tid: _set_niceness(tid, niceness), pid)
     if why is not None:
         return PriorityResult(niceness, False, granted, (
             f'cannot run at niceness {niceness} ({why}): running at normal priority; allow it '
             'with a nice limit for this user ("@realtime - nice -20" in '
             '/etc/security/limits.conf) or CAP_SYS_NICE, or set niceness 0 to stop asking'))
     return PriorityResult(niceness, True, granted, f'niceness {niceness} for {granted} threads')
+
+
+def _set_niceness(tid: int, niceness: int) -> None:
+    os.setpriority(os.PRIO_PROCESS, tid, niceness)
+    if niceness < 0 and RESET_ON_FORK and os.sched_getscheduler(tid) == os.SCHED_OTHER:
+        os.sched_setscheduler(tid, os.SCHED_OTHER | RESET_ON_FORK, os.sched_param(0))
+
+
+def become_normal() -> None:
+    """This process under SCHED_OTHER at niceness 0 or above, whatever its parent had: what a
+    child that must be an ordinary process (a benchmark's busy loop) calls first. Lowering
+    one's own priority is always allowed."""
+    if hasattr(os, 'sched_setscheduler'):
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    if hasattr(os, 'getpriority') and os.getpriority(os.PRIO_PROCESS, 0) < 0:
+        os.setpriority(os.PRIO_PROCESS, 0, 0)
 
 
 def request_normal(pid: int | None = None) -> None:

@@ -36,3 +36,40 @@ def test_bad_counts_are_refused(tmp_path):
         start_busy_loops(-1, 1.0, tmp_path)
     with pytest.raises(ValueError, match='positive'):
         start_busy_loops(1, 0.0, tmp_path)
+
+
+def _run(program: str) -> str:
+    """``program`` in a python process of its own (its priority must not become this one's)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, '-c', program], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+def test_a_busy_loop_is_a_normal_process_whatever_its_parent_runs_at(tmp_path):
+    # The parent raises itself by hand, without SCHED_RESET_ON_FORK (as any program could):
+    # the busy loop still runs under SCHED_OTHER at niceness 0.
+    out = _run(f'''
+import os, time
+from pathlib import Path
+from grasp_runtime.background_load import start_busy_loops, stop_busy_loops
+try:
+    os.setpriority(os.PRIO_PROCESS, 0, -5)
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+except OSError:
+    print('not allowed'); raise SystemExit(0)
+children = start_busy_loops(1, 10.0, Path({str(tmp_path)!r}))
+os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))  # this one: back to normal
+try:
+    time.sleep(1.0)
+    pid = children[0].pid
+    print(os.sched_getscheduler(pid) == os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, pid))
+finally:
+    stop_busy_loops(children)
+''')
+    if out == 'not allowed':
+        pytest.skip('this user may not raise a priority (no CAP_SYS_NICE)')
+    assert out == 'True 0'

@@ -34,7 +34,8 @@ def test_every_thread_of_the_process_gets_the_priority(scheduler):
     result = priority.request_realtime(20)
     assert result.granted and result.threads == len(threads) == len(calls)
     assert {c[0] for c in calls} == set(threads)
-    assert all(c[1:] == (os.SCHED_FIFO, 20) for c in calls)
+    # children of the process start normal ones (SCHED_RESET_ON_FORK)
+    assert all(c[1:] == (os.SCHED_FIFO | priority.RESET_ON_FORK, 20) for c in calls)
     assert 'SCHED_FIFO priority 20' in result.message
 
 
@@ -77,15 +78,22 @@ def niceness(monkeypatch):
         calls.append((which, tid, value))
 
     monkeypatch.setattr(priority.os, 'setpriority', set_priority)
+    policies: list[tuple[int, int]] = []
+    monkeypatch.setattr(priority.os, 'sched_setscheduler',
+                        lambda tid, policy, param: policies.append((tid, policy)))
+    state['policies'] = policies
     return calls, state
 
 
 def test_every_thread_gets_the_niceness(niceness):
-    calls, _ = niceness
+    calls, state = niceness
     threads = priority.process_threads()
     result = priority.request_niceness(-10)
     assert result.granted and result.threads == len(threads)
     assert calls == [(os.PRIO_PROCESS, tid, -10) for tid in threads]
+    # children of the process start at niceness 0 (SCHED_RESET_ON_FORK)
+    assert state['policies'] == [(tid, os.SCHED_OTHER | priority.RESET_ON_FORK)
+                                 for tid in threads]
     assert priority.request_niceness(0).asked == 0 and len(calls) == len(threads)
     with pytest.raises(ValueError, match='-20 to 19'):
         priority.request_niceness(-21)
@@ -99,3 +107,31 @@ def test_a_refused_niceness_says_how_to_allow_it(niceness):
     result = priority.request_niceness(-15)
     assert not result.granted and 'cannot run at niceness -15' in result.message
     assert 'limits.conf' in result.message and 'niceness 0' in result.message
+
+
+def test_the_processes_a_raised_process_starts_are_normal_ones():
+    """Real kernel calls, in a process of their own: after request_niceness and
+    request_realtime, a child starts under SCHED_OTHER at niceness 0 (SCHED_RESET_ON_FORK)."""
+    import subprocess
+    import sys
+
+    program = '''
+import os, subprocess, sys
+from grasp_runtime import priority
+nice = priority.request_niceness(-5)
+fifo = priority.request_realtime(1)
+if not (nice.granted and fifo.granted):
+    print('not allowed'); raise SystemExit(0)
+assert os.sched_getscheduler(0) & ~priority.RESET_ON_FORK == os.SCHED_FIFO
+assert os.getpriority(os.PRIO_PROCESS, 0) == -5
+child = subprocess.run([sys.executable, '-c', 'import os; print(os.sched_getscheduler(0) '
+                        '== os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, 0))'],
+                       capture_output=True, text=True, check=True)
+print(child.stdout.strip())
+'''
+    done = subprocess.run([sys.executable, '-c', program], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    if done.stdout.strip() == 'not allowed':
+        pytest.skip('this user may not raise a priority (no CAP_SYS_NICE)')
+    assert done.stdout.strip() == 'True 0'
