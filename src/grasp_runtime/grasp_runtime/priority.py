@@ -11,10 +11,9 @@ threads that deliver messages too), from two parameters of the loop's nodes:
   scheduler's preference on waking, ahead of a busy process at 0. Nothing is starved: a
   process below the loop still runs, only less. This is the default.
 - ``realtime_priority`` (1-99; 0, the default: not asked): SCHED_FIFO, ahead of every normal
-  thread, always. Opt-in: measured here, a real-time camera and driver waited on the DDS
-  traffic of a normal-priority process that other work starved (the recorder; a tracker
-  compiling its kernel at start-up), and with a busy process beside them the graph stalled
-  for 90 s, until the kernel's real-time throttling let the normal processes through. Give
+  thread, always. Opt-in: a real-time process that waits on the DDS traffic of a
+  normal-priority one that other work starves stalls, and at 60 Hz the real-time graph
+  showed half-second stalls (p99) where the default niceness met the 30 Hz targets. Give
   every process of the graph a real-time priority, or none.
 
 Neither is inherited by the processes a process of the loop starts: both are set with
