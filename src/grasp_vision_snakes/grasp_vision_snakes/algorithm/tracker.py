@@ -137,6 +137,16 @@ class ObjectResult:
     appearance: str = ''  # the object model it was tracked with: 'histogram' or 'hsv_box'
 
 
+@dataclass(frozen=True)
+class _Claim:
+    """An object's claim on the pixels of its region (:meth:`SnakeTracker._claim`)."""
+
+    region: Region
+    crop: np.ndarray  # the frame's pixels of the region
+    inside: np.ndarray  # uint8, 255 inside the object's snake
+    strength: np.ndarray  # uint8: its posterior, colour mask or inside
+
+
 @dataclass
 class _ObjectState:
     spec: ObjectSpec
@@ -404,32 +414,44 @@ class SnakeTracker:
         state.reference_area = reference or state.reference_area
         return True
 
-    def _claimed_by_others(self, state: _ObjectState, rgb: np.ndarray) -> np.ndarray | None:
+    def _claimed_by_others(self, state: _ObjectState, rgb: np.ndarray,
+                           claims: dict[str, _Claim] | None = None) -> np.ndarray | None:
         """uint8 mask (whole frame, 255 = claimed) of the pixels inside another object's snake
         that the other object's model claims more strongly than this one's: a finger in front
         of a bolt keeps its pixels although the bolt's outline surrounds them, and the bolt's
         snake and model leave them alone. None when there is no other snake.
 
         The other's claim is its posterior (histogram) or its colour mask (HSV box); this
-        object's is its posterior, or one half before it has a model.
+        object's is its posterior, or one half before it has a model. ``claims``: each
+        object's own claim on its region, made once a frame for every object that asks
+        (:meth:`_claim`; made here when not given).
         """
         others = [s for s in self._states.values() if s is not state and s.snake is not None]
         if not others:
             return None
         claimed = np.zeros(rgb.shape[:2], np.uint8)
         for other in others:
-            assert other.snake is not None, 'others are the objects with a snake'
-            region = Region.around(other.snake, 1, rgb.shape)
-            crop = np.ascontiguousarray(rgb[region.y0:region.y1, region.x0:region.x1])
-            inside = polygon_mask(crop.shape[:2], other.snake, (region.x0, region.y0))
-            other_claim = other.model.posterior(crop) if other.model is not None else \
-                object_mask(crop, other.colour) if other.colour is not None else inside
-            own_claim = state.model.posterior(crop) if state.model is not None else 127
+            claim = claims[other.spec.name] if claims is not None and other.spec.name in claims \
+                else self._claim(other, rgb)
+            region = claim.region
+            own_claim = state.model.posterior(claim.crop) if state.model is not None else 127
             # OpenCV takes the scalar 127; its stubs want an array.
-            stronger = cv2.compare(other_claim, own_claim, cv2.CMP_GT)  # type: ignore[arg-type]
+            stronger = cv2.compare(claim.strength, own_claim, cv2.CMP_GT)  # type: ignore[arg-type]
             target = claimed[region.y0:region.y1, region.x0:region.x1]
-            cv2.bitwise_or(target, cv2.bitwise_and(inside, stronger), dst=target)
+            cv2.bitwise_or(target, cv2.bitwise_and(claim.inside, stronger), dst=target)
         return claimed
+
+    @staticmethod
+    def _claim(other: _ObjectState, rgb: np.ndarray) -> _Claim:
+        """What ``other`` claims of its own region: its posterior (or colour mask, or the
+        inside of its snake), the same for every object it is compared with this frame."""
+        assert other.snake is not None, 'only an object with a snake claims pixels'
+        region = Region.around(other.snake, 1, rgb.shape)
+        crop = np.ascontiguousarray(rgb[region.y0:region.y1, region.x0:region.x1])
+        inside = polygon_mask(crop.shape[:2], other.snake, (region.x0, region.y0))
+        strength = other.model.posterior(crop) if other.model is not None else \
+            object_mask(crop, other.colour) if other.colour is not None else inside
+        return _Claim(region, crop, inside, strength)
 
     def _segment_range(self, state: _ObjectState, snake: Points) -> tuple[float, float]:
         """Shortest and longest segment of a resampled snake. A histogram snake keeps to at
@@ -510,7 +532,12 @@ class SnakeTracker:
         results: dict[str, ObjectResult] = {}
         histogram = [s for s in active if s.uses_histogram]
         gray = to_gray(rgb) if histogram and self.params.image_motion else None
-        others = [self._claimed_by_others(s, rgb) if s.uses_histogram else None for s in active]
+        # Each object's claim on its region once a frame, for the histogram objects it is
+        # another object to (it was made for every pair: twice as many posteriors).
+        claims = {s.spec.name: self._claim(s, rgb) for s in active
+                  if any(h is not s for h in histogram)}
+        others = [self._claimed_by_others(s, rgb, claims) if s.uses_histogram else None
+                  for s in active]
         starts = [self._start_of(s, rgb, gray if s.uses_histogram else None, claimed,
                                  notes[s.spec.name] is not None)
                   for s, claimed in zip(active, others, strict=True)]
