@@ -4,14 +4,14 @@ The loop's shortest path on one host. Run as five processes, a frame crosses cam
 snake_tracker → contact_monitor → supervisor → driver, and every hop is a DDS message and a
 process that must be woken and scheduled (on a busy two-core machine that wait, not the
 work, is most of the latency). Here the tracker measures the contacts itself
-(``publish_contacts``) and hands each frame to the supervisor by a call, right after
-publishing it: the supervisor decides within the tracker's callback, never behind the next
-image in the executor's queue. The topics are all still published, for recorders, viewers
-and anyone else; ``/contacts`` has this one publisher (start no ``contact_monitor`` beside
-it). The camera and the driver stay processes of their own: the driver's vent on a command
-time-out must never wait behind vision. Both nodes spin on one thread, on rclpy's
-EventsExecutor where rclpy has it (:func:`grasp_runtime.node_main.fastest_executor`, as every
-process of the workspace).
+(``publish_contacts``) and hands each frame's outlines, contacts and status to the
+supervisor by a call, before it makes and publishes its messages: the supervisor decides
+within the tracker's callback, never behind the next image in the executor's queue. The
+topics are all still published, for recorders, viewers and anyone else; ``/contacts`` has
+this one publisher (start no ``contact_monitor`` beside it). The camera and the driver stay
+processes of their own: the driver's vent on a command time-out must never wait behind
+vision. Both nodes spin on one thread, on rclpy's EventsExecutor where rclpy has it
+(:func:`grasp_runtime.node_main.fastest_executor`, as every process of the workspace).
 
     ros2 run grasp_bringup vision_control --ros-args \\
         --params-file snake_tracker.yaml --params-file supervisor.yaml
@@ -24,6 +24,7 @@ pressure), then the tracker.
 
 from __future__ import annotations
 
+import numpy as np
 from rclpy.node import Node
 
 from grasp_runtime import run_nodes
@@ -42,7 +43,10 @@ def make_nodes() -> list[Node]:
         raise
 
     def hand_over(frame: TrackedFrame) -> None:
-        supervisor.take_vision(frame.polygons, frame.contacts, frame.status)
+        # The outlines as the polygon messages carry them (Point32: float32), so that the
+        # supervisor decides on the values a subscriber of snakes/<object> would see.
+        outlines = {name: outline.astype(np.float32) for name, outline in frame.outlines.items()}
+        supervisor.take_vision(outlines, frame.contacts, frame.status)
 
     tracker.add_frame_listener(hand_over)
     return [supervisor, tracker]

@@ -11,11 +11,12 @@ follows ``use_sim_time`` (a paused replay trips nothing). With ``use_sim_time`` 
 ``/clock`` yet that clock reads 0: a run started then would see its first ``/clock`` as a
 jump of decades and time out at once, so start (and frames, for autostart) wait for it.
 
-In-process vision: a process that runs the tracker beside the supervisor (``grasp_bringup``'s
-``vision_control``) makes it with ``vision_topics=False`` and hands it each frame's messages
-by a call (:meth:`SupervisorNode.take_vision`): the same checks, no DDS hop and no wait
-behind the next image in the executor. It then subscribes to none of ``/snakes/<object>``,
-``/contacts`` and ``/snakes/status``.
+In-process vision: a process that runs the tracker beside the supervisor
+(``grasp_bringup``'s ``vision_control``) makes it with ``vision_topics=False`` and hands it
+each frame's outlines, contacts and status by a call (:meth:`SupervisorNode.take_vision`):
+the same checks, no DDS hop, no messages made and read again, and no wait behind the next
+image in the executor. It then subscribes to none of ``/snakes/<object>``, ``/contacts`` and
+``/snakes/status``.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from std_srvs.srv import Trigger
 
 from grasp_common.chambers import CHAMBER_NAMES
 from grasp_common.log_throttle import LogThrottle
-from grasp_common.polygons import as_polygon
+from grasp_common.polygons import Points, as_polygon
 from grasp_common.stamps import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
 from grasp_runtime import qos, run_node
 from grasp_runtime.bounded_polygons import BoundedPolygonSubscription
@@ -196,26 +197,33 @@ class SupervisorNode(Node):
         """An oversize (or unreadable) polygon, dropped unread: the topic did not go quiet."""
         self.logic.inputs.refused(self._snake_topics[name], self._now(), why)
 
-    def take_vision(self, polygons: Mapping[str, PolygonStamped], contacts: JointState | None,
+    def take_vision(self, outlines: Mapping[str, Points], contacts: JointState | None,
                     status: DiagnosticArray) -> None:
-        """One frame of the tracker in this process: its polygons, contacts (None when not
-        measured) and status, as the subscriptions would have delivered them."""
+        """One frame of the tracker in this process: each object's outline ((N, 2) pixels,
+        the points its polygon message carries), the contacts (None when not measured) and
+        the status, whose header stamps the frame: as the subscriptions would have delivered
+        them, without the messages made and read again."""
         self._on_snake_status(status)
-        for name, polygon in polygons.items():
+        stamp_ns = stamp_to_ns(status.header.stamp)
+        for name, outline in outlines.items():
             if name in self._snake_topics:
-                self._on_snake(name, polygon)
+                self._take_snake(name, stamp_ns, outline)
         if contacts is not None:
             self._on_contacts(contacts)
 
     def _on_snake(self, name: str, msg: PolygonStamped) -> None:
+        self._take_snake(name, stamp_to_ns(msg.header.stamp),
+                         [(p.x, p.y) for p in msg.polygon.points])
+
+    def _take_snake(self, name: str, stamp_ns: int,
+                    points: Points | list[tuple[float, float]]) -> None:
         topic = self._snake_topics[name]
         try:
-            polygon = as_polygon([(p.x, p.y) for p in msg.polygon.points])
+            polygon = as_polygon(points)
         except ValueError as exc:
             self.logic.inputs.refused(topic, self._now(), str(exc))
             self._warn_once(f'snake:{name}', f'ignoring snakes/{name}: {exc}')
             return
-        stamp_ns = stamp_to_ns(msg.header.stamp)
         self._heard(name, topic, stamp_ns)
         for frame in self._assembler.add_snake(name, stamp_ns, polygon):
             self._on_frame(frame)

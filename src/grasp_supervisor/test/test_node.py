@@ -142,8 +142,10 @@ def test_vision_handed_over_in_process_runs_the_loop_without_vision_topics(ros_g
             world.setpoints = np.array(commands.messages[-1].effort)
         obs = world.observe()
         inputs.publish_state(obs)
-        messages = inputs.vision_messages(obs)
-        ros_graph.executor.create_task(lambda m=messages: node.take_vision(*m))
+        _, contacts, status = inputs.vision_messages(obs)
+        outlines = {name: np.asarray(p, float) for name, p in obs.snakes.items()}
+        ros_graph.executor.create_task(
+            lambda o=outlines, c=contacts, s=status: node.take_vision(o, c, s))
         handed.add(obs.stamp_ns)
         time.sleep(1.0 / 30.0)
     assert node.logic.phase.value == 'done', node.logic.reason

@@ -10,12 +10,14 @@ polygons it hears to the same class. No rclpy here.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonStamped
 import numpy as np
 from sensor_msgs.msg import CompressedImage, Image, JointState
+from std_msgs.msg import Header
 
 from grasp_common.stamps import stamp_to_ns
 from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
@@ -38,15 +40,26 @@ from grasp_vision_snakes.messages import (
 
 @dataclass
 class TrackedFrame:
-    """The messages of one frame, all stamped with the image's header."""
+    """The results of one frame, and its messages, all stamped with the image's header."""
 
-    polygons: dict[str, PolygonStamped]  # objects not lost
+    outlines: dict[str, np.ndarray]  # the published (N, 2) outline of each object not lost
     status: DiagnosticArray
     results: list[ObjectResult]
     rgb: np.ndarray  # the decoded frame, for the debug image
     contacts: JointState | None = None  # with ``pairs``: the frame's contact distances
     debug_image: Image | None = None
     process_seconds: float = 0.0  # decoding and tracking, not the debug image
+
+    @property
+    def header(self) -> Header:
+        return self.status.header
+
+    @cached_property
+    def polygons(self) -> dict[str, PolygonStamped]:
+        """One PolygonStamped per outline, made when first asked for: a controller in the
+        process takes :attr:`outlines` and acts before the messages are made (0.35 ms)."""
+        return {name: polygon_message(outline, self.header)
+                for name, outline in self.outlines.items()}
 
     def make_debug_image(self) -> Image:
         """The frame with the snakes drawn, as an Image stamped like it (kept in ``debug_image``).
@@ -90,12 +103,9 @@ class TrackingPipeline:
         rgb = image_message_to_rgb(image)
         results = self.tracker.process(rgb)
         header = image.header
-        polygons = {
-            r.name: polygon_message(r.polygon, header) for r in results if r.polygon is not None
-        }
-        frame = TrackedFrame(polygons, status_message(results, header), results, rgb)
+        outlines = {r.name: r.polygon for r in results if r.polygon is not None}
+        frame = TrackedFrame(outlines, status_message(results, header), results, rgb)
         if self.contact_monitor is not None:
-            outlines = {r.name: r.polygon for r in results if r.polygon is not None}
             for measured in self.contact_monitor.add_frame(stamp_to_ns(header.stamp), outlines):
                 frame.contacts = contacts_message(measured, header)
         frame.process_seconds = time.perf_counter() - started

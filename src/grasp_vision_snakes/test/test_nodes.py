@@ -306,7 +306,13 @@ def test_the_tracker_publishes_the_contacts_itself_and_hands_each_frame_over(ros
         Parameter('right.color_range', value=[170, 100, 80, 10, 255, 255]),
         Parameter('publish_contacts', value=True)])
     handed = []
-    node.add_frame_listener(handed.append)
+    made_before = []  # whether the polygon messages existed when the listener was called
+
+    def listener(frame) -> None:
+        made_before.append('polygons' in frame.__dict__)
+        handed.append(frame)
+
+    node.add_frame_listener(listener)
     contacts = ros_graph.record(JointState, 'contacts')
     images = ros_graph.publisher(Image, 'camera/image_raw', RELIABLE)
     ros_graph.wait_for_subscribers(images)
@@ -317,7 +323,10 @@ def test_the_tracker_publishes_the_contacts_itself_and_hands_each_frame_over(ros
     assert last.header.stamp.sec == 3 and list(last.name) == ['left|right']
     assert last.position[0] == pytest.approx(150 - 60 - 50, abs=2.0)  # the gap, px
     assert len(handed) == 3 and handed[-1].contacts.position[0] == last.position[0]
-    assert set(handed[-1].polygons) == {'left', 'right'}
+    assert set(handed[-1].outlines) == {'left', 'right'}
+    assert made_before == [False] * 3  # the listener acts before any message is made
+    points = [(p.x, p.y) for p in handed[-1].polygons['left'].polygon.points]
+    assert np.allclose(points, handed[-1].outlines['left'], atol=1e-4)
     assert handed[-1].status.header.stamp.sec == 3
     values = {v.key: v.value for v in handed[-1].status.status[-1].values}
     assert float(values['process_ms']) > 0 and 'image_age_ms' in values
