@@ -117,10 +117,10 @@ def outline_distance(a: Points, b: Points) -> float:
     a, a_end, b, b_end = a[i], a_end[i], b[j], b_end[j]
     if segments_intersect(a, a_end, b, b_end).any():
         return 0.0
-    return min(best, float(np.min([_paired_point_to_segment(a, b, b_end),
-                                   _paired_point_to_segment(a_end, b, b_end),
-                                   _paired_point_to_segment(b, a, a_end),
-                                   _paired_point_to_segment(b_end, a, a_end)])))
+    # Of a pair's four end-to-segment distances, the starts' two: each end is the start of
+    # the next segment, whose pair is pruned only where it is farther than the answer.
+    return min(best, float(_paired_point_to_segment(a, b, b_end).min()),
+               float(_paired_point_to_segment(b, a, a_end).min()))
 
 
 def closest_points(a: Points, b: Points) -> tuple[float, np.ndarray, np.ndarray]:
