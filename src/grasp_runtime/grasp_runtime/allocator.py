@@ -4,9 +4,9 @@ A 640×480 rgb8 frame is 900 KB, above glibc's threshold for serving an allocati
 ``mmap`` (128 KB, raised at run time only to the largest block freed so far, and then undone
 by trimming). So each frame a process receives was copied into fresh pages three times (Fast
 DDS's sample, the deserialised message, the Python ``array``), every page faulted in and
-zeroed by the kernel, and handed back on ``free``: 3.4-3.7 ms of CPU a frame in a subscriber
-that did nothing else, against 0.87 ms with the two settings below (``python -c`` subscriber
-of 225 frames at 60 Hz, measured with ``getrusage``). The camera, the tracker and the
+zeroed by the kernel, and handed back on ``free``: 3.2-3.7 ms of CPU a frame in a subscriber
+that did nothing else, against 0.81-0.87 ms with the two settings below (frames at 60 Hz,
+``getrusage``: ``python bench/loop_costs.py --parts receive``). The camera, the tracker and the
 recorder all handle such frames, at 30-60 Hz.
 
 :func:`keep_freed_memory` (called by :func:`grasp_runtime.node_main.ros_process` for every

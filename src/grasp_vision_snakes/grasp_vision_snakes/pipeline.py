@@ -57,7 +57,8 @@ class TrackedFrame:
     @cached_property
     def polygons(self) -> dict[str, PolygonStamped]:
         """One PolygonStamped per outline, made when first asked for: a controller in the
-        process takes :attr:`outlines` and acts before the messages are made (0.35 ms)."""
+        process takes :attr:`outlines` and acts before the messages are made (about 0.3 ms for
+        three objects: ``bench/loop_costs.py``)."""
         return {name: polygon_message(outline, self.header)
                 for name, outline in self.outlines.items()}
 

@@ -231,7 +231,7 @@ class SnakeTrackerNode(Node):
         self._frame_times = [*self._frame_times[-99:], frame.process_seconds]
         frame.status.status.append(self._node_status(age, frame.process_seconds))
         # The control loop waits for this frame: a controller in this process first (a
-        # publish to other processes costs 0.1-0.5 ms each), then the contacts and the
+        # publish to other processes converts and delivers the message), then the contacts and the
         # polygons, the debug image last.
         for listener in self._frame_listeners:
             listener(frame)
