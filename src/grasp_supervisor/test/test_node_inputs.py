@@ -90,11 +90,15 @@ def test_late_contacts_raise_no_stale_warning_and_a_stuck_stamp_does(node_proces
     for _ in range(30):
         obs = world.observe()
         inputs.frame(obs, send=OBJECTS)
-        time.sleep(1 / 60)
+        # Two topics have no order between them: the late contacts follow the next frame's
+        # snakes by 30 ms, and the frames come at 16 a second, so that on a loaded machine
+        # too they arrive after them and none is lost from a queue (failed once in CI at
+        # 30 frames a second with 16 ms between them).
+        time.sleep(0.03)
         if previous is not None:
             inputs.frame(previous, send=('contacts',))  # late: the next frame has begun
         previous = obs
-        time.sleep(1 / 60)
+        time.sleep(1 / 30)
     statuses.wait_for(1, timeout=10.0, predicate=lambda m: any(
         kv.key == 'late_messages' and int(kv.value) >= 20 for kv in m.status[0].values))
     values = _status_values(statuses)
