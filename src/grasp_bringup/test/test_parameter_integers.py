@@ -119,13 +119,25 @@ class ParameterClient:
                 raise TimeoutError(f'/{node}: no {name} parameter service after 20 s')
 
     def _call(self, kind: str, request: Any) -> Any:
-        future = self.clients[kind].call_async(request)
+        """The response, the request sent again every 2 s without one, for up to 10 s.
+
+        ``wait_for_service`` is true once this client has matched the service; the node
+        may not have matched this client's response reader yet, and Fast DDS then drops
+        the response ("failed to send response (timeout)", seen once in CI). Every
+        request here is idempotent (a get, or a set of the same value), so resending it
+        is safe, as ``ros2 param`` run again would be.
+        """
+        client = self.clients[kind]
         deadline = time.monotonic() + 10.0
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f'parameter service {kind} did not answer within 10 s')
-            time.sleep(0.005)
-        return future.result()
+        while time.monotonic() < deadline:
+            future = client.call_async(request)
+            resend_at = min(deadline, time.monotonic() + 2.0)
+            while not future.done() and time.monotonic() < resend_at:
+                time.sleep(0.005)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+        raise TimeoutError(f'parameter service {kind} did not answer within 10 s')
 
     def get(self, names: list[str]) -> dict[str, tuple[int, Any]]:
         response = self._call('get', GetParameters.Request(names=names))
