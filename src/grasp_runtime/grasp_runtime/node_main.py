@@ -33,6 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from grasp_runtime.allocator import keep_freed_memory
+from grasp_runtime.opencv_threads import limit_opencv_threads
 from grasp_runtime.priority import request_niceness, request_realtime
 from grasp_runtime.stop_request import StopRequest
 
@@ -47,13 +48,16 @@ STOP_POLL_S = 0.1
 def ros_process(args: list[str] | None = None) -> Iterator[StopRequest]:
     """``rclpy.init(args)`` without rclpy's signal handlers, for the block; then shut down.
 
-    First the allocator is told to keep freed frames (:mod:`grasp_runtime.allocator`).
+    First the allocator is told to keep freed frames (:mod:`grasp_runtime.allocator`) and
+    OpenCV, where the process imported it, to run on the calling thread
+    (:mod:`grasp_runtime.opencv_threads`).
 
     Yields the :class:`StopRequest` that records SIGINT and SIGTERM from before ``init``
     until the process exits (once one arrived, later ones are ignored to the end). The
     block destroys its nodes; ``rclpy.try_shutdown()`` runs after that, however it ends.
     """
     keep_freed_memory()  # frame-sized blocks from the heap: no page faults a frame
+    limit_opencv_threads()  # no worker pool spinning on sched_yield beside the loop
     with StopRequest(keep_after_stop=True) as stop:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         try:

@@ -71,6 +71,13 @@ def fake_rclpy(monkeypatch, signals_back):
     def init(args=None, signal_handler_options=None) -> None:
         log.append(f'init {args} {signal_handler_options}')
 
+    def setting(name: str):
+        return lambda: state['settings'].append((name, len(log)))
+
+    # the process-wide settings, recorded with how much of the log came before them
+    state['settings'] = []
+    monkeypatch.setattr(node_main, 'keep_freed_memory', setting('allocator'))
+    monkeypatch.setattr(node_main, 'limit_opencv_threads', setting('opencv threads'))
     monkeypatch.setattr(node_main.rclpy, 'init', init)
     monkeypatch.setattr(node_main.rclpy, 'try_shutdown', lambda: log.append('shutdown'))
     monkeypatch.setattr(node_main, 'fastest_executor',
@@ -215,3 +222,11 @@ def test_a_process_of_nodes_without_the_parameter_asks_for_nothing(fake_rclpy, m
     state['spin'] = _after(1, lambda: os.kill(os.getpid(), signal.SIGINT))
     run_node(lambda: FakeNode(log), ['prog'])
     assert 'destroy' in log
+
+
+def test_the_allocator_and_opencv_are_set_before_rclpy_starts(fake_rclpy):
+    log, state = fake_rclpy
+    state['spin'] = lambda: os.kill(os.getpid(), signal.SIGINT)
+    run_node(lambda: FakeNode(log))
+    assert state['settings'] == [('allocator', 0), ('opencv threads', 0)]
+    assert log[0].startswith('init')
