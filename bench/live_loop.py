@@ -23,7 +23,11 @@ What is measured, in the listening window (by receipt time here):
 - ``command_hz``: ``/fma/command`` messages with a stamp not seen before (the supervisor
   stamps each command with the image that caused it; its keep-alive repeats are left out);
 - ``dropped``: camera frames of the window (up to the last command's stamp) that caused no
-  command, i.e. frames the loop skipped;
+  command, i.e. frames the loop skipped; and where they and the frames the camera did not
+  make went: ``camera_ticks_missed`` (gaps of more than 1.5 periods between the camera's
+  stamps, each counting the frames that fit in it), ``dropped_before_tracker`` (frames made
+  that the tracker never processed: no ``/snakes/bolt`` with their stamp) and
+  ``dropped_after_tracker`` (tracked, no command);
 - ``latency_ms`` median / p95 / p99: receipt of the command here − its header stamp (the
   image's stamp, set by the camera when it publishes the frame);
 - per hop, medians from the image stamp: ``in`` (the frame's arrival in the tracker, its
@@ -429,9 +433,20 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
         'contacts': [(r - s) / 1e6 for r, s in contacts if s in frame_stamps],
         'command': list(latency),
     }
+    # Where frames were lost: ticks the camera missed (gaps between its stamps of more than
+    # 1.5 periods, each counted as the frames that fit in it), frames it made that the
+    # tracker never processed (no /snakes message) and frames processed without an output.
+    ordered = np.sort(np.array(sorted(frame_stamps), dtype=np.int64))
+    period_ns = 1e9 / rate
+    gaps = np.diff(ordered) / period_ns if len(ordered) > 1 else np.array([])
+    tracked = {s for _, s in snakes}
     return {
         'rate_hz': rate,
         'output': output,
+        'camera_ticks_missed': int(np.sum(np.round(gaps[gaps > 1.5]) - 1)),
+        'dropped_before_tracker': len([s for s in considered if s not in tracked]),
+        'dropped_after_tracker': len([s for s in considered
+                                      if s in tracked and s not in produced]),
         'window_s': round(seconds, 2),
         'camera_hz': round(len(frames) / seconds, 1),
         'images_hz': round(len(images) / seconds, 1),
@@ -568,6 +583,10 @@ def main() -> None:
                                            if v is not None)
                   + (f', process {r["tracker_process_ms_frame_p95"]:.1f}'
                      if r.get('tracker_process_ms_frame_p95') is not None else ''))
+        if r['dropped'] or r.get('camera_ticks_missed'):
+            print(f'        lost: {r["camera_ticks_missed"]} camera ticks missed; of the frames '
+                  f'made, {r["dropped_before_tracker"]} never tracked, '
+                  f'{r["dropped_after_tracker"]} tracked without {r["output"]}')
         if r.get('cpu_percent'):
             print('        CPU % of a core: ' + ', '.join(
                 f'{name} {value:g}' for name, value in r['cpu_percent'].items()))

@@ -65,7 +65,7 @@ def test_bag_play_of_a_sample_drives_the_live_tracker(node_processes, ros_graph)
     player = node_processes.start('grasp_bags', 'bag_play', BAGS / 'touch', '--topics',
                                   '/camera/image_raw', '--wait-for-subscribers', 1)
     assert player.process.wait(timeout=30.0) == 0, player.output()
-    # The tracker takes the freshest frame (sensor-data QoS, depth 1): on a loaded machine
+    # The tracker takes the freshest frames (best effort, depth 2): on a loaded machine
     # it may skip one, as it would a live camera's. Nearly every played frame is tracked.
     images = BagReader(BAGS / 'touch').messages(['/camera/image_raw'])
     assert sum(1 for _ in images) == 35

@@ -26,11 +26,15 @@ IMAGES = TopicQos(depth=5)
 #: Image subscribers take sensor-data QoS (rclpy's ``qos_profile_sensor_data``): best
 #: effort, depth 5, so a slow subscriber gets the freshest frames and never a backlog.
 SENSOR_DATA = TopicQos(depth=5, reliable=False)
-#: The tracker, the loop's image subscriber, keeps only the newest frame: best effort, depth 1.
+#: The tracker, the loop's image subscriber, keeps the newest two frames: best effort, depth 2.
 #: With depth 5 a tracker slower than the camera for a while worked its way through the five
 #: frames queued, each five frames old: measured at 60 Hz on a busy machine, frames arrived in
-#: its callback 85 ms after their stamps, where the newest is at most one frame behind.
-LATEST_FRAME = TopicQos(depth=1, reliable=False)
+#: its callback 85 ms after their stamps. With depth 1 every stall of the tracker's process
+#: longer than a frame lost a frame: at 60 Hz beside a busy process 30-66 frames of ~1150 were
+#: never tracked, against 1-8 with depth 2, whose latency was no worse (median 8.8-9.9 against
+#: 11.9-17.1 ms, p95 17-29 against 28-36 ms; ``bench/live_loop.py``, three runs of each, taking
+#: turns). A frame waits at most one frame behind the newest.
+LATEST_FRAME = TopicQos(depth=2, reliable=False)
 #: Everything else: reliable, depth 10.
 DEFAULT = TopicQos(depth=10)
 #: Latched state (``/supervisor/phase``): a late subscriber gets the last value at once.

@@ -1,6 +1,6 @@
 """ROS shell of the tracker: images in, one snake per object out.
 
-Subscribes ``camera/image_raw`` (sensor-data QoS: always the freshest frame; with
+Subscribes ``camera/image_raw`` (best effort, the two freshest frames; with
 ``image_transport: compressed``, ``camera/image_raw/compressed``) and
 ``snakes/<object>/init``; publishes ``snakes/<object>``, ``snakes/status`` and
 ``snakes/debug_image``, and with ``publish_contacts`` also ``contacts``; serves
@@ -101,8 +101,8 @@ class SnakeTrackerNode(Node):
                 max_points=lambda: self.parameters['max_polygon_points'], warnings=self._dropped)
             for name in self.objects
         ]
-        # The newest frame only (depth 1): a tracker behind the camera skips to it, never
-        # works through a queue of old frames.
+        # The newest two frames (depth 2): a stall of one frame costs no frame, and a tracker
+        # behind the camera never works through a queue of old frames.
         if self.image_transport == 'compressed':
             self.create_subscription(CompressedImage, 'camera/image_raw/compressed',
                                      self._on_image, qos.LATEST_FRAME)

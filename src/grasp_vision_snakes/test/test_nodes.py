@@ -135,7 +135,7 @@ def test_a_bad_image_is_skipped_not_fatal(ros_graph, tracker):
     wrong.encoding = '32FC1'
     short = image_message(disc_frame(100), 2)
     short.data = short.data[:100]
-    # One at a time: the tracker keeps only the newest frame (depth 1).
+    # One at a time: the tracker keeps only the newest two frames (depth 2).
     for count, bad in enumerate((wrong, short), start=1):
         images.publish(bad)
         deadline = time.monotonic() + 10.0
