@@ -21,7 +21,10 @@ simulator's subscriptions and service; the sources hold the logic, without ROS.
 Time: the frame timer, the stamps, ``/diagnostics`` and the achieved rate it reports all run
 on the node's ROS clock, which follows ``use_sim_time`` (a replay at half speed is 30 fps of
 sim time, not a camera that is too slow). A device's reconnection back-off runs on steady
-time in its capture thread: it is about the hardware.
+time in its capture thread: it is about the hardware. A paced source's tick that comes a
+period or more late also makes the frame whose tick rcl skipped, as a camera's buffers keep
+it (:mod:`~fma_sim_camera.frame_pacer`); ``/diagnostics`` counts those (``frames_caught_up``)
+and the ones a longer stall lost (``frames_lost_late``).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from std_srvs.srv import Trigger
 from fma_sim_camera.device_source import DeviceSource
 from fma_sim_camera.diagnostics import summarize
 from fma_sim_camera.file_source import FileSource
+from fma_sim_camera.frame_pacer import FramePacer
 from fma_sim_camera.frame_source import (
     FrameSource,
     SourceError,
@@ -129,6 +133,7 @@ class CameraNode(Node):
         self._image_msg: Image | None = None
         self._publish_rate = RateMeter()
         self._timer = None
+        self._pacer = FramePacer(1.0 / float(self._value('framerate')))
         self._diagnostic_ticks = 0
 
         self._source = self._make_source(self._value('source'))
@@ -204,8 +209,14 @@ class CameraNode(Node):
     def _restart_timer(self) -> None:
         if self._timer is not None:
             self.destroy_timer(self._timer)
-        self._timer = self.create_timer(1.0 / float(self._value('framerate')),
-                                        self._source.tick)
+        period = 1.0 / float(self._value('framerate'))
+        self._pacer.restart(period)
+        self._timer = self.create_timer(period, self._on_frame_tick)
+
+    def _on_frame_tick(self) -> None:
+        # A tick a period late also makes the frame whose tick rcl skipped (frame_pacer).
+        for _ in range(self._pacer.frames_due(self._seconds())):
+            self._source.tick()
 
     # ------------------------------------------------------------------ what the source yields
     def _publish(self, frame: SourceFrame) -> None:
@@ -307,7 +318,8 @@ class CameraNode(Node):
         level, message = summarize(snapshot, self._published, achieved, requested)
         values = {'source': source, 'frames_published': self._published,
                   'requested_rate': f'{requested:.2f}', 'achieved_rate': f'{achieved:.2f}',
-                  **snapshot.values}
+                  'frames_caught_up': self._pacer.caught_up,
+                  'frames_lost_late': self._pacer.lost, **snapshot.values}
         if snapshot.rate_label and self._diagnostic_ticks % 10 == 0:
             self.get_logger().info(f'{snapshot.rate_label}: {achieved:.1f} fps delivered '
                                    f'(asked {requested:g})')
