@@ -5,11 +5,11 @@ process had no CPU for that long), rcl does not call it twice: it skips the miss
 simulated world advances one frame a tick, so each skipped tick slowed the world against the
 wall clock and was a frame no one ever saw: beside a busy process at 60 Hz the simulated
 camera made 54.6-59.3 frames a second, 59.7-60.0 with the frames of late ticks made too
-(``bench/live_loop.py``, three runs of each, taking turns). A real camera does not skip: its frames wait in the
-driver's buffers and a late driver takes them out one after the other. A tick that comes a
-period or more late therefore makes the frame it missed as well, up to :data:`MAX_FRAMES_A_TICK`
-frames (a longer stall loses the rest, as a camera's full buffers do); :attr:`FramePacer.caught_up`
-and :attr:`FramePacer.lost` count both.
+(``bench/live_loop.py``, three runs of each, taking turns). A real camera does not skip: its
+frames wait in the driver's buffers and a late driver takes them out one after the other. A
+tick that comes a period or more late therefore makes the frame it missed as well, up to
+:data:`MAX_FRAMES_A_TICK` frames (a longer stall loses the rest, as a camera's full buffers
+do); :attr:`FramePacer.caught_up` and :attr:`FramePacer.lost` count both.
 
 Times are seconds on the timer's clock (the node's ROS clock: with ``use_sim_time`` it can
 stand still or jump back; a jump back starts the schedule again). No ROS here.
