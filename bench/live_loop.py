@@ -436,7 +436,7 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
     # Where frames were lost: ticks the camera missed (gaps between its stamps of more than
     # 1.5 periods, each counted as the frames that fit in it), frames it made that the
     # tracker never processed (no /snakes message) and frames processed without an output.
-    ordered = np.sort(np.array(sorted(frame_stamps), dtype=np.int64))
+    ordered = np.array(sorted(frame_stamps), dtype=np.int64)
     period_ns = 1e9 / rate
     gaps = np.diff(ordered) / period_ns if len(ordered) > 1 else np.array([])
     tracked = {s for _, s in snakes}
