@@ -36,19 +36,11 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+from timing import timed  # noqa: E402
 
 BENCH = Path(__file__).resolve().parent
 WORKSPACE = BENCH.parent
 PARTS = ('distance', 'pipeline', 'receive')
-
-
-def rectangle(x0: float, y0: float, x1: float, y1: float, count: int) -> np.ndarray:
-    """``count`` points along a rectangle's outline (a finger)."""
-    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
-    lengths = np.hypot(*np.diff(corners, axis=0).T)
-    along = np.linspace(0.0, lengths.sum(), count, endpoint=False)
-    return np.column_stack([np.interp(along, np.r_[0, np.cumsum(lengths)], corners[:, k])
-                            for k in (0, 1)])
 
 
 def disc(centre: tuple[float, float], radius: float, count: int) -> np.ndarray:
@@ -66,14 +58,15 @@ def per_call_us(function: Callable[[], object], repeats: int) -> float:
 
 def measure_distance(repeats: int) -> None:
     from grasp_common.collision import outline_distance
+    from grasp_testing.synthetic_images import rectangle_outline
     from grasp_vision_snakes.algorithm.distance_kernel import compiled_outline_distance
 
     bolt = disc((320.0, 300.0), 40.0, 90)
-    cases = {f'finger {gap:g} px from the bolt': (rectangle(250 - gap, 150, 280 - gap, 310, 84),
-                                                  bolt)
+    cases = {f'finger {gap:g} px from the bolt':
+             (rectangle_outline(250 - gap, 150, 280 - gap, 310, 84), bolt)
              for gap in (0.5, 3.0, 20.0, 150.0)}
-    cases['two fingers 370 px apart'] = (rectangle(100, 150, 130, 310, 84),
-                                         rectangle(500, 150, 530, 310, 84))
+    cases['two fingers 370 px apart'] = (rectangle_outline(100, 150, 130, 310, 84),
+                                         rectangle_outline(500, 150, 530, 310, 84))
     compiled_outline_distance(*cases['two fingers 370 px apart'])  # compile or load the cache
     print('contact distance, µs a pair (84- and 90-point outlines)')
     print(f'  {"case":<30} {"numpy":>8} {"compiled":>9} {"ratio":>6}')
@@ -109,15 +102,6 @@ def measure_pipeline(frames: int) -> None:
              ('polygon messages', pipeline_module, 'polygon_message')]
     spent: dict[str, list[float]] = {label: [] for label, _, _ in parts}
     originals = [(owner, name, getattr(owner, name)) for _, owner, name in parts]
-
-    def timed(function: Callable, record: list[float]) -> Callable:
-        def wrapper(*args, **kwargs):
-            started = time.perf_counter()
-            try:
-                return function(*args, **kwargs)
-            finally:
-                record.append(time.perf_counter() - started)
-        return wrapper
 
     looks = (('flat', 'grasp_extract_tracker.yaml'),
              ('realistic', 'grasp_extract_realistic_tracker.yaml'))

@@ -27,13 +27,13 @@ for _variable in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 
 import argparse  # noqa: E402
 from collections import defaultdict  # noqa: E402
-from collections.abc import Callable  # noqa: E402
 from dataclasses import dataclass, field  # noqa: E402
 import time  # noqa: E402
 
 import compare_peers  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from timing import timed  # noqa: E402
 
 from grasp_vision_snakes.algorithm import features, greedy, tracker  # noqa: E402
 from grasp_vision_snakes.algorithm.energies import window_offsets  # noqa: E402
@@ -48,16 +48,6 @@ STAGES = (
     ('greedy step', greedy, '_greedy_step'),
     ('validation pass', greedy, 'keep_valid_moves'),
 )
-
-
-def timed(function: Callable, record: list[float]) -> Callable:
-    def wrapper(*args, **kwargs):
-        started = time.perf_counter()
-        try:
-            return function(*args, **kwargs)
-        finally:
-            record.append(time.perf_counter() - started)
-    return wrapper
 
 
 @dataclass

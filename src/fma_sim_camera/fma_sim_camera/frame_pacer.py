@@ -31,11 +31,9 @@ class FramePacer:
     """
 
     def __init__(self, period_s: float, max_frames: int = MAX_FRAMES_A_TICK) -> None:
-        if not (math.isfinite(period_s) and period_s > 0.0):
-            raise ValueError(f'period must be a positive number of seconds, got {period_s}')
         if max_frames < 1:
             raise ValueError(f'max_frames must be at least 1, got {max_frames}')
-        self.period_s = float(period_s)
+        self.period_s = _checked(period_s)
         self.max_frames = int(max_frames)
         self._due: float | None = None  # the nominal time of the next frame
         self.caught_up = 0  # frames made for ticks the timer skipped
@@ -44,10 +42,9 @@ class FramePacer:
     def frames_due(self, now: float) -> int:
         """Frames to make at a tick at ``now``: 1, or more when the tick is a period late."""
         period = self.period_s
-        if self._due is None or now < self._due - period:  # the first tick; a clock jump back
-            self._due = now + period
-            return 1
-        if now < self._due:  # earlier than the schedule: the schedule was anchored late
+        # The first tick; one earlier than the schedule (anchored on a late tick), or the
+        # clock jumped back: the schedule starts from this tick.
+        if self._due is None or now < self._due:
             self._due = now + period
             return 1
         behind = int((now - self._due) // period) + 1  # nominal times passed, this one's too
@@ -60,7 +57,11 @@ class FramePacer:
     def restart(self, period_s: float | None = None) -> None:
         """Start the schedule again at the next tick (a new rate, a restarted timer)."""
         if period_s is not None:
-            if not (math.isfinite(period_s) and period_s > 0.0):
-                raise ValueError(f'period must be a positive number of seconds, got {period_s}')
-            self.period_s = float(period_s)
+            self.period_s = _checked(period_s)
         self._due = None
+
+
+def _checked(period_s: float) -> float:
+    if not (math.isfinite(period_s) and period_s > 0.0):
+        raise ValueError(f'period must be a positive number of seconds, got {period_s}')
+    return float(period_s)

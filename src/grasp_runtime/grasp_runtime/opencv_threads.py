@@ -4,10 +4,11 @@ OpenCV runs a call such as ``cvtColor`` or ``GaussianBlur`` on a pool of one thr
 and its workers then wait for the next call by spinning on ``sched_yield`` for a while
 before they sleep. The workspace's nodes call OpenCV on small images or regions, often, in
 processes that share two cores with the rest of the graph: the pool's worker in the camera
-took 7.6 % of a core at 60 Hz, three quarters of it in ``sched_yield`` (``perf``), and the
-graph's processes at 60 Hz went from 44 and 42 % of a core (camera, vision_control) to 34 and
-36 % on one thread; the tracker's own time per frame did not grow (``bench/live_loop.py``,
-two runs of the same machine, ``OPENCV_FOR_THREADS_NUM=1`` against none).
+took 7.6 % of a core at 60 Hz, three quarters of it in ``sched_yield`` (``perf``), and beside
+a busy process at 60 Hz the camera and vision_control went from 44-50 and 42-48 % of a core
+to 34-40 and 36-41 % on one thread; the tracker's own time per frame did not grow
+(``bench/live_loop.py --rates 60 --background-load 1 --record``, three runs each, taking
+turns; ``OPENCV_FOR_THREADS_NUM=2`` gives the pool back).
 
 :func:`limit_opencv_threads` (called by :func:`grasp_runtime.node_main.ros_process` for every
 process of the workspace) calls ``cv2.setNumThreads(1)`` in a process that has imported

@@ -41,6 +41,17 @@ def ellipse_outline(centre, semi_axes, angle_degrees: float = 0.0, count: int = 
     return object_on_left(points)
 
 
+def rectangle_outline(x0: float, y0: float, x1: float, y1: float, count: int) -> np.ndarray:
+    """``count`` points evenly along the rectangle [x0, x1] × [y0, y1] (a finger's outline at
+    the tracker's spacing, where :func:`square_outline` gives the corners only)."""
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]], float)
+    lengths = np.hypot(*np.diff(corners, axis=0).T)
+    along = np.linspace(0.0, lengths.sum(), count, endpoint=False)
+    points = np.column_stack([np.interp(along, np.r_[0, np.cumsum(lengths)], corners[:, k])
+                              for k in (0, 1)])
+    return object_on_left(points)
+
+
 def square_outline(centre, side: float, angle_degrees: float = 0.0) -> np.ndarray:
     """The 4 corners of a square of ``side`` px around ``centre``, rotated by the angle."""
     h = side / 2.0

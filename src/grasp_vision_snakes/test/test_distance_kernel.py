@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from grasp_common.collision import outline_distance
+from grasp_testing.synthetic_images import rectangle_outline
 from grasp_vision_snakes.algorithm import greedy_backend
 from grasp_vision_snakes.pipeline import TrackingPipeline
 
@@ -57,22 +58,13 @@ def test_the_compiled_distance_is_the_reference_on_long_edges(seed):
     assert_same_distance(a, b)
 
 
-def rectangle(x0: float, y0: float, x1: float, y1: float, count: int) -> np.ndarray:
-    """``count`` points along a rectangle's outline, the tracker's spacing of a finger."""
-    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
-    lengths = np.hypot(*np.diff(corners, axis=0).T)
-    along = np.linspace(0.0, lengths.sum(), count, endpoint=False)
-    return np.column_stack([np.interp(along, np.r_[0, np.cumsum(lengths)], corners[:, k])
-                            for k in (0, 1)])
-
-
 @pytest.mark.parametrize(('gap', 'expected'), [(370.0, 370.0), (3.0, 3.0), (0.0, 0.0),
                                                (-5.0, 0.0)])
 def test_parallel_fingers_and_touching_ones(gap, expected):
-    left = rectangle(100, 150, 130, 310, 84)
-    right = rectangle(130 + gap, 150, 160 + gap, 310, 84)
+    left = rectangle_outline(100, 150, 130, 310, 84)
+    right = rectangle_outline(130 + gap, 150, 160 + gap, 310, 84)
     assert assert_same_distance(left, right) == pytest.approx(expected)
-    inner = rectangle(105, 160, 120, 300, 40)  # nested: no edge meets the other
+    inner = rectangle_outline(105, 160, 120, 300, 40)  # nested: no edge meets the other
     assert distance_kernel.compiled_outline_distance(left, inner) == 0.0
 
 
@@ -80,7 +72,7 @@ def test_the_contact_distance_follows_the_fits_kernel():
     assert greedy_backend.outline_distance_for('numpy') is outline_distance
     compiled = greedy_backend.outline_distance_for('auto')
     assert compiled is not outline_distance
-    a, b = rectangle(0, 0, 10, 40, 20), rectangle(13, 0, 20, 40, 20)
+    a, b = rectangle_outline(0, 0, 10, 40, 20), rectangle_outline(13, 0, 20, 40, 20)
     assert compiled(a, b) == pytest.approx(3.0)
 
 
@@ -119,7 +111,7 @@ def test_a_distance_kernel_that_fails_to_compile_falls_back_once(fresh_backend,
 
     monkeypatch.setattr(distance_kernel, 'compiled_outline_distance', failing)
     distance = greedy_backend.outline_distance_for('auto')
-    a, b = rectangle(0, 0, 10, 40, 20), rectangle(14, 0, 20, 40, 20)
+    a, b = rectangle_outline(0, 0, 10, 40, 20), rectangle_outline(14, 0, 20, 40, 20)
     with caplog.at_level(logging.WARNING, logger='grasp_vision_snakes.greedy'):
         assert distance(a, b) == pytest.approx(4.0)
         assert distance(a, b) == pytest.approx(4.0)
