@@ -19,7 +19,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import CompressedImage, JointState
 from std_msgs.msg import Float64, Header
 
-from fma_sim_camera.messages import camera_info_message, image_message, polygon_message
+from fma_sim_camera.messages import camera_info_message, image_message, polygon_bytes
 from fma_sim_camera.world import World
 from grasp_bags.writer import BagWriter
 
@@ -89,7 +89,7 @@ def write_sample(name: str, out: Path) -> Path:
                       serialize_message(info))
             for part, polygon in frame.truth.items():
                 bag.write(f'/sim/ground_truth/{part}', 'geometry_msgs/msg/PolygonStamped',
-                          stamp, serialize_message(polygon_message(polygon, header)))
+                          stamp, polygon_bytes(polygon, header))
     return path
 
 

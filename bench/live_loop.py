@@ -69,6 +69,7 @@ import time
 import numpy as np
 
 from grasp_common.dds import reserve_domain_id
+from grasp_common.polygon_wire import header_stamp
 from grasp_runtime.background_load import start_busy_loops, stop_busy_loops
 from grasp_runtime.node_main import fastest_executor
 from grasp_runtime.priority import request_niceness, request_normal, request_realtime
@@ -129,16 +130,19 @@ class Listener:
         self.object_levels: list[tuple[int, int, str]] = []  # (receipt, level, message)
         node = graph.helper
         reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        # Serialized (raw): only the stamp is read, so that this listener takes as little of
+        # the machine as it can from the loop it measures.
         node.create_subscription(CameraInfo, '/camera/camera_info',
-                                 self._recorder('camera_info'), reliable)
-        if images:  # costs this process a deserialised 640x480 frame per message
+                                 self._recorder('camera_info'), reliable, raw=True)
+        if images:  # costs this process a 640x480 frame per message
             node.create_subscription(Image, '/camera/image_raw', self._recorder('image'),
-                                     qos_profile_sensor_data)
+                                     qos_profile_sensor_data, raw=True)
         node.create_subscription(PolygonStamped, '/snakes/bolt', self._recorder('snake'),
-                                 reliable)
+                                 reliable, raw=True)
         node.create_subscription(JointState, '/fma/command', self._recorder('command'),
-                                 reliable)
-        node.create_subscription(JointState, '/contacts', self._recorder('contacts'), reliable)
+                                 reliable, raw=True)
+        node.create_subscription(JointState, '/contacts', self._recorder('contacts'), reliable,
+                                 raw=True)
         node.create_subscription(DiagnosticArray, '/snakes/status', self._on_status, reliable)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -171,9 +175,10 @@ class Listener:
         return {**counts, 'commonest_not_ok': reasons.most_common(1)[0][0] if reasons else None}
 
     def _recorder(self, kind: str):
-        def record(message) -> None:
+        def record(data: bytes) -> None:
             received = time.time_ns()
-            stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+            sec, nanosec = header_stamp(data)
+            stamp = sec * 10**9 + nanosec
             with self.lock:
                 self.events[kind].append((received, stamp))
         return record
@@ -378,11 +383,14 @@ def measure_rate(source: str, rate: float, duration: float, domain_id: int, env:
             time.sleep(0.05)
         time.sleep(1.0)  # let the first frames' start-up pass
         cpu_before = {c.name: c.cpu_seconds() for c in children}
+        listener_before = time.process_time()  # this process: the listener's threads
         start = time.time_ns()
         time.sleep(duration)
         end = time.time_ns()
         cpu = {c.name: round(100 * ((c.cpu_seconds() or 0.0) - (cpu_before[c.name] or 0.0))
                              / ((end - start) / 1e9), 1) for c in children}
+        cpu['listener (this bench)'] = round(
+            100 * (time.process_time() - listener_before) / ((end - start) / 1e9), 1)
         time.sleep(0.5)  # what is still in flight for the window's last frames
         crashed = [getattr(p, 'name', None) or Path(p.command[0]).name
                    for p in everything if not p.running()]

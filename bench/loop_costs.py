@@ -8,15 +8,19 @@
 2. ``pipeline``: ``TrackingPipeline.track`` on grasp_extract at 640×480 (the frames
    ``live_loop.py`` replays) with contacts on, ms a frame of each part: decoding, the image
    motion (histogram objects), features, fit, judgement, sub-pixel outline, contacts, status
-   message, and the polygon messages the node makes after its frame listeners; for the flat
+   message, and the polygons' bytes the node makes after its frame listeners; for the flat
    look with the sample bag's HSV boxes (``bags/grasp_extract_tracker.yaml``) and the
    realistic look with the histogram model (``bags/grasp_extract_realistic_tracker.yaml``).
 3. ``receive``: the CPU a subscriber spends on each 640×480 ``rgb8`` frame it takes (a child
    publishes 225 at 60 Hz, another subscribes on the tracker's QoS and reads ``getrusage``),
    with glibc's default allocator and with ``grasp_runtime.allocator.keep_freed_memory``.
    DDS stays on loopback, in a domain reserved for the run.
+4. ``polygon``: the CPU a publisher spends on each PolygonStamped of 84 points it sends to a
+   subscriber in another process: built from Point32 objects and published, against its CDR
+   bytes written from numpy (``grasp_common.polygon_wire.polygon_stamped_bytes``) and
+   published as they are; 300 of each, taking turns, at 60 Hz.
 
-    source tools/env.sh && python bench/loop_costs.py [--parts distance pipeline receive]
+    source tools/env.sh && python bench/loop_costs.py [--parts distance pipeline receive polygon]
 
 Not run by ``run_all.py``: a diagnosis. On a shared machine compare the ratios of one run.
 """
@@ -40,7 +44,7 @@ from timing import timed  # noqa: E402
 
 BENCH = Path(__file__).resolve().parent
 WORKSPACE = BENCH.parent
-PARTS = ('distance', 'pipeline', 'receive')
+PARTS = ('distance', 'pipeline', 'receive', 'polygon')
 
 
 def disc(centre: tuple[float, float], radius: float, count: int) -> np.ndarray:
@@ -99,7 +103,7 @@ def measure_pipeline(frames: int) -> None:
              ('contacts', contacts.ContactMonitor, 'add_frame'),
              ('status message', pipeline_module, 'status_message'),
              ('the frame (track)', pipeline_module.TrackingPipeline, 'track'),
-             ('polygon messages', pipeline_module, 'polygon_message')]
+             ('polygon bytes', pipeline_module, 'polygon_stamped_bytes')]
     spent: dict[str, list[float]] = {label: [] for label, _, _ in parts}
     originals = [(owner, name, getattr(owner, name)) for _, owner, name in parts]
 
@@ -125,7 +129,7 @@ def measure_pipeline(frames: int) -> None:
                 record.clear()
             for message in messages[20:]:
                 frame = pipeline.track(message)
-                assert frame.polygons  # made after track(), as the node does after its listeners
+                assert frame.serialized_polygons  # after track(), as the node after its listeners
             counted = len(messages) - 20
             points = {n: len(o) for n, o in frame.outlines.items()}
             print(f'pipeline, {look} look, {counted} frames of grasp_extract at 640x480 '
@@ -189,12 +193,17 @@ for _ in range(300):
 '''
 
 
-def measure_receive() -> None:
-    from grasp_common.dds import reserve_domain_id
-
+def loopback_env() -> dict[str, str]:
     env = {k: v for k, v in os.environ.items()
            if k not in ('MALLOC_MMAP_THRESHOLD_', 'MALLOC_TRIM_THRESHOLD_')}
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env
+
+
+def measure_receive() -> None:
+    from grasp_common.dds import reserve_domain_id
+
+    env = loopback_env()
     print('a subscriber of 640x480 rgb8 frames at 60 Hz, CPU ms a frame taken')
     with reserve_domain_id() as domain:
         env['ROS_DOMAIN_ID'] = str(domain)
@@ -214,6 +223,71 @@ def measure_receive() -> None:
             print(f'  {label:<22} {float(cpu_ms):6.2f} ms ({count} frames)')
 
 
+POLYGON_SUBSCRIBER = '''
+import sys, time
+import rclpy
+from geometry_msgs.msg import PolygonStamped
+rclpy.init()
+node = rclpy.create_node('loop_costs_polygon_subscriber')
+node.create_subscription(PolygonStamped, 'loop_costs/polygon', lambda m: None, 10)
+deadline = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.1)
+'''
+
+POLYGON_PUBLISHER = '''
+import time
+import numpy as np, rclpy
+from geometry_msgs.msg import PolygonStamped
+from std_msgs.msg import Header
+from grasp_common.polygon_wire import polygon_stamped_bytes
+from grasp_vision_snakes.messages import polygon_message
+rclpy.init()
+node = rclpy.create_node('loop_costs_polygon_publisher')
+publisher = node.create_publisher(PolygonStamped, 'loop_costs/polygon', 10)
+deadline = time.monotonic() + 20
+while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
+    time.sleep(0.05)
+time.sleep(1.0)
+angle = np.linspace(0.0, 2 * np.pi, 84, endpoint=False)
+points = np.column_stack([300 + 40 * np.cos(angle), 200 + 60 * np.sin(angle)])
+header = Header(frame_id='camera')
+ways = {'message': lambda: publisher.publish(polygon_message(points, header)),
+        'bytes': lambda: publisher.publish(polygon_stamped_bytes(points, 0, 0, 'camera'))}
+spent = dict.fromkeys(ways, 0.0)
+for _ in range(300):
+    for way, send in ways.items():
+        started = time.thread_time()
+        send()
+        spent[way] += time.thread_time() - started
+        time.sleep(1 / 120)
+print(' '.join(f'{way}={seconds / 300 * 1e3:.3f}' for way, seconds in spent.items()))
+'''
+
+
+def measure_polygon() -> None:
+    from grasp_common.dds import reserve_domain_id
+
+    env = loopback_env()
+    print('a publisher of PolygonStamped (84 points) to a subscriber in another process, '
+          'CPU ms a polygon')
+    with reserve_domain_id() as domain:
+        env['ROS_DOMAIN_ID'] = str(domain)
+        subscriber = subprocess.Popen([sys.executable, '-c', POLYGON_SUBSCRIBER, '40'], env=env)
+        publisher = subprocess.Popen([sys.executable, '-c', POLYGON_PUBLISHER], env=env,
+                                     stdout=subprocess.PIPE, text=True)
+        try:
+            out, _ = publisher.communicate(timeout=60)
+        finally:
+            for child in (subscriber, publisher):
+                if child.poll() is None:
+                    child.kill()
+                child.wait(timeout=10)
+    figures = dict(item.split('=') for item in out.split())
+    print(f'  Point32 message, published   {float(figures["message"]):6.3f} ms')
+    print(f'  CDR bytes, published raw     {float(figures["bytes"]):6.3f} ms')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--parts', nargs='+', choices=PARTS, default=list(PARTS))
@@ -226,6 +300,8 @@ def main() -> None:
         measure_pipeline(args.frames)
     if 'receive' in args.parts:
         measure_receive()
+    if 'polygon' in args.parts:
+        measure_polygon()
 
 
 if __name__ == '__main__':

@@ -57,7 +57,7 @@ from fma_sim_camera.messages import (
     calibration_message,
     compressed_image_message,
     image_message,
-    polygon_message,
+    polygon_bytes,
 )
 from fma_sim_camera.rate_meter import RateMeter
 from fma_sim_camera.scenario import LOOKS, ScenarioError
@@ -236,7 +236,7 @@ class CameraNode(Node):
             for name, polygon in frame.truth.items():
                 publisher = self._truth_pubs[name]
                 if publisher.get_subscription_count() > 0:  # a message costs 0.1-0.3 ms
-                    publisher.publish(polygon_message(polygon, header))
+                    publisher.publish(polygon_bytes(polygon, header))
         if self.compressed_pub.get_subscription_count() > 0:
             self._publish_compressed(frame, header)
 

@@ -1,5 +1,5 @@
-"""ROS messages of what a source yields: Image, CompressedImage, CameraInfo, PolygonStamped
-(no rclpy).
+"""ROS messages of what a source yields: Image, CompressedImage, CameraInfo, and the CDR
+bytes of a PolygonStamped (no rclpy).
 
 Without cv_bridge (not on PyPI); shared by the camera node, the benchmarks and the tools
 that write sample bags.
@@ -10,12 +10,12 @@ from __future__ import annotations
 import array
 
 import cv2
-from geometry_msgs.msg import Point32, PolygonStamped
 import numpy as np
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 
 from fma_sim_camera.camera_calibration import CameraCalibration
+from grasp_common.polygon_wire import polygon_stamped_bytes
 
 
 def image_message(frame: np.ndarray, header: Header, reuse: Image | None = None) -> Image:
@@ -81,9 +81,9 @@ def camera_info_message(k: np.ndarray, width: int, height: int, header: Header) 
     return calibration_message(CameraCalibration.pinhole(k, width, height), header)
 
 
-def polygon_message(polygon: np.ndarray, header: Header) -> PolygonStamped:
-    """An (N, 2) pixel polygon, z = 0, first point not repeated."""
-    msg = PolygonStamped(header=header)
-    # tolist() gives Python floats: half the time of converting numpy scalars one by one
-    msg.polygon.points = [Point32(x=x, y=y) for x, y in np.asarray(polygon, float).tolist()]
-    return msg
+def polygon_bytes(polygon: np.ndarray, header: Header) -> bytes:
+    """An (N, 2) pixel polygon, z = 0, first point not repeated, as a serialized
+    PolygonStamped: what a publisher sends as it is, at half the CPU of a message built
+    from Point32 objects (``bench/loop_costs.py --parts polygon``)."""
+    return polygon_stamped_bytes(polygon, header.stamp.sec, header.stamp.nanosec,
+                                 header.frame_id)

@@ -1,12 +1,14 @@
-"""The point count of a serialized PolygonStamped, read off its CDR bytes."""
+"""A serialized PolygonStamped: its point count read off its CDR bytes, the bytes written
+from numpy, the header's stamp."""
 
 from __future__ import annotations
 
 import struct
 
+import numpy as np
 import pytest
 
-from grasp_common.polygon_wire import polygon_point_count
+from grasp_common.polygon_wire import header_stamp, polygon_point_count, polygon_stamped_bytes
 
 
 def cdr_polygon(points: int, frame_id: str = '', little: bool = True) -> bytes:
@@ -37,3 +39,26 @@ def test_bytes_that_cannot_hold_what_they_claim_are_refused():
     huge_name = whole[:12] + struct.pack('<I', 1 << 30) + whole[16:]
     with pytest.raises(ValueError, match='does not fit'):
         polygon_point_count(huge_name)
+
+
+@pytest.mark.parametrize('frame_id', ['', 'a', 'ab', 'abc', 'camera_optical_frame'])
+def test_the_bytes_from_numpy_are_the_layout_written_out_by_hand(frame_id):
+    for points in (0, 3, 64):
+        outline = np.column_stack([np.arange(points, dtype=float), np.ones(points)])
+        data = polygon_stamped_bytes(outline, 7, 5, frame_id)
+        assert data == cdr_polygon(points, frame_id)
+        assert polygon_point_count(data) == points and header_stamp(data) == (7, 5)
+        with_z = np.column_stack([outline, np.zeros(points)])
+        assert polygon_stamped_bytes(with_z, 7, 5, frame_id) == data
+
+
+@pytest.mark.parametrize('shape', [(5,), (5, 1), (5, 4), (2, 5, 2)])
+def test_points_of_another_shape_are_refused(shape):
+    with pytest.raises(ValueError, match='expected'):
+        polygon_stamped_bytes(np.zeros(shape), 0, 0)
+
+
+def test_the_stamp_of_either_byte_order_and_a_short_buffer():
+    assert header_stamp(cdr_polygon(0, little=False)) == (7, 5)
+    with pytest.raises(ValueError, match='too short'):
+        header_stamp(cdr_polygon(0)[:11])

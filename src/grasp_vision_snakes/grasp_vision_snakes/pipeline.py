@@ -19,6 +19,7 @@ import numpy as np
 from sensor_msgs.msg import CompressedImage, Image, JointState
 from std_msgs.msg import Header
 
+from grasp_common.polygon_wire import polygon_stamped_bytes
 from grasp_common.stamps import stamp_to_ns
 from grasp_vision_snakes.algorithm.contacts import ContactMonitor, parse_pairs
 from grasp_vision_snakes.algorithm.greedy_backend import outline_distance_for
@@ -60,6 +61,16 @@ class TrackedFrame:
         process takes :attr:`outlines` and acts before the messages are made (about 0.3 ms for
         three objects: ``bench/loop_costs.py``)."""
         return {name: polygon_message(outline, self.header)
+                for name, outline in self.outlines.items()}
+
+    @cached_property
+    def serialized_polygons(self) -> dict[str, bytes]:
+        """:attr:`polygons` as the CDR bytes a publisher sends or a bag holds, written straight
+        from the outlines: 0.2 ms of CPU a polygon published, against 0.5 ms for a message
+        built from Point32 objects (``bench/loop_costs.py --parts polygon``)."""
+        header = self.header
+        return {name: polygon_stamped_bytes(outline, header.stamp.sec, header.stamp.nanosec,
+                                            header.frame_id)
                 for name, outline in self.outlines.items()}
 
     def make_debug_image(self) -> Image:

@@ -237,7 +237,7 @@ class SnakeTrackerNode(Node):
             listener(frame)
         if self.contacts_publisher is not None and frame.contacts is not None:
             self.contacts_publisher.publish(frame.contacts)
-        for name, polygon in frame.polygons.items():
+        for name, polygon in frame.serialized_polygons.items():
             self.polygon_publishers[name].publish(polygon)
         self.status_publisher.publish(frame.status)
         if want_debug:

@@ -175,9 +175,8 @@ def run(args: argparse.Namespace) -> int:
                     continue
                 frames += 1
                 t = raw.log_time_ns
-                for name, polygon in frame.polygons.items():
-                    out.write(f'/snakes/{name}', 'geometry_msgs/msg/PolygonStamped', t,
-                              serialize_message(polygon))
+                for name, polygon in frame.serialized_polygons.items():
+                    out.write(f'/snakes/{name}', 'geometry_msgs/msg/PolygonStamped', t, polygon)
                 out.write('/snakes/status', 'diagnostic_msgs/msg/DiagnosticArray', t,
                           serialize_message(frame.status))
                 if frame.debug_image is not None:

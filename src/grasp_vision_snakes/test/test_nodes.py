@@ -309,7 +309,8 @@ def test_the_tracker_publishes_the_contacts_itself_and_hands_each_frame_over(ros
     made_before = []  # whether the polygon messages existed when the listener was called
 
     def listener(frame) -> None:
-        made_before.append('polygons' in frame.__dict__)
+        made_before.append(any(kind in frame.__dict__
+                               for kind in ('polygons', 'serialized_polygons')))
         handed.append(frame)
 
     node.add_frame_listener(listener)
