@@ -24,9 +24,12 @@ What is measured, in the listening window (by receipt time here):
   stamps each command with the image that caused it; its keep-alive repeats are left out);
 - ``dropped``: camera frames of the window (up to the last command's stamp) that caused no
   command, i.e. frames the loop skipped; and where they and the frames the camera did not
-  make went: ``camera_ticks_missed`` (gaps of more than 1.5 periods between the camera's
-  stamps, each counting the frames that fit in it), ``dropped_before_tracker`` (frames made
-  that the tracker never processed: no ``/snakes/bolt`` with their stamp) and
+  make went: ``camera_ticks_missed`` (the camera's ticks from its first stamp of the window
+  to its last, less the frames it made: a late tick that also made the skipped tick's frame,
+  ``frames_caught_up`` in the camera's ``/diagnostics``, missed none), ``camera_caught_up``
+  (that counter's growth over the window: frames made late but made),
+  ``dropped_before_tracker`` (frames made that the tracker never processed: no
+  ``/snakes/bolt`` with their stamp) and
   ``dropped_after_tracker`` (tracked, no command);
 - ``latency_ms`` median / p95 / p99: receipt of the command here − its header stamp (the
   image's stamp, set by the camera when it publishes the frame);
@@ -128,6 +131,7 @@ class Listener:
         # by image stamp: (image age at the tracker ms, its process ms, receipt here ns)
         self.tracker_times: dict[int, tuple[float | None, float | None, int]] = {}
         self.object_levels: list[tuple[int, int, str]] = []  # (receipt, level, message)
+        self.camera_counts: list[tuple[int, int]] = []  # (receipt, camera frames_caught_up)
         node = graph.helper
         reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         # Serialized (raw): only the stamp is read, so that this listener takes as little of
@@ -144,6 +148,7 @@ class Listener:
         node.create_subscription(JointState, '/contacts', self._recorder('contacts'), reliable,
                                  raw=True)
         node.create_subscription(DiagnosticArray, '/snakes/status', self._on_status, reliable)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, reliable)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(String, '/supervisor/phase',
@@ -163,6 +168,22 @@ class Listener:
                     level = status.level if isinstance(status.level, int) else \
                         int.from_bytes(status.level, 'little')
                     self.object_levels.append((received, level, status.message))
+
+    def _on_diagnostics(self, message) -> None:
+        received = time.time_ns()
+        for status in message.status:
+            values = {v.key: v.value for v in status.values}
+            if 'frames_caught_up' in values:  # the camera's, once a second
+                with self.lock:
+                    self.camera_counts.append((received, int(values['frames_caught_up'])))
+
+    def caught_up(self, start_ns: int, end_ns: int) -> int | None:
+        """How much the camera's frames_caught_up grew from its last report before
+        ``start_ns`` to its last before ``end_ns`` (None: no report on either side)."""
+        with self.lock:
+            before = [n for r, n in self.camera_counts if r < start_ns]
+            until = [n for r, n in self.camera_counts if r < end_ns]
+        return until[-1] - before[-1] if before and until else None
 
     def levels(self, start_ns: int, end_ns: int) -> dict:
         """Object statuses in the window: how many OK, WARN, ERROR, and the commonest not OK."""
@@ -441,17 +462,18 @@ def summarise(listener: Listener, output: str, rate: float, start: int, end: int
         'contacts': [(r - s) / 1e6 for r, s in contacts if s in frame_stamps],
         'command': list(latency),
     }
-    # Where frames were lost: ticks the camera missed (gaps between its stamps of more than
-    # 1.5 periods, each counted as the frames that fit in it), frames it made that the
-    # tracker never processed (no /snakes message) and frames processed without an output.
-    ordered = np.array(sorted(frame_stamps), dtype=np.int64)
-    period_ns = 1e9 / rate
-    gaps = np.diff(ordered) / period_ns if len(ordered) > 1 else np.array([])
+    # Where frames were lost: ticks the camera missed (the ticks its stamps span, less the
+    # frames it made: a tick late by a period makes two frames in a row, which a count of
+    # gaps between stamps took for a missed one), frames it made that the tracker never
+    # processed (no /snakes message) and frames processed without an output.
+    ordered = sorted(frame_stamps)
+    ticks = round((ordered[-1] - ordered[0]) * rate / 1e9) + 1 if ordered else 0
     tracked = {s for _, s in snakes}
     return {
         'rate_hz': rate,
         'output': output,
-        'camera_ticks_missed': int(np.sum(np.round(gaps[gaps > 1.5]) - 1)),
+        'camera_ticks_missed': max(ticks - len(ordered), 0),
+        'camera_caught_up': listener.caught_up(start, end),
         'dropped_before_tracker': len([s for s in considered if s not in tracked]),
         'dropped_after_tracker': len([s for s in considered
                                       if s in tracked and s not in produced]),
@@ -592,8 +614,10 @@ def main() -> None:
                   + (f', process {r["tracker_process_ms_frame_p95"]:.1f}'
                      if r.get('tracker_process_ms_frame_p95') is not None else ''))
         if r['dropped'] or r.get('camera_ticks_missed'):
-            print(f'        lost: {r["camera_ticks_missed"]} camera ticks missed; of the frames '
-                  f'made, {r["dropped_before_tracker"]} never tracked, '
+            caught_up = r.get('camera_caught_up')
+            late = f' ({caught_up} made late, after a late tick)' if caught_up else ''
+            print(f'        lost: {r["camera_ticks_missed"]} camera ticks missed{late}; of the '
+                  f'frames made, {r["dropped_before_tracker"]} never tracked, '
                   f'{r["dropped_after_tracker"]} tracked without {r["output"]}')
         if r.get('cpu_percent'):
             print('        CPU % of a core: ' + ', '.join(
