@@ -200,6 +200,22 @@ def loopback_env() -> dict[str, str]:
     return env
 
 
+def run_pair(measured: list[str], other: list[str], env: dict[str, str]) -> str:
+    """Run the Python programs ``measured`` (its standard output is returned) and ``other``
+    (``-c`` arguments) side by side; both are ended, however it goes."""
+    measuring = subprocess.Popen([sys.executable, '-c', *measured], env=env,
+                                 stdout=subprocess.PIPE, text=True)
+    helper = subprocess.Popen([sys.executable, '-c', *other], env=env)
+    try:
+        out, _ = measuring.communicate(timeout=60)
+    finally:
+        for child in (measuring, helper):
+            if child.poll() is None:
+                child.kill()
+            child.wait(timeout=10)
+    return out
+
+
 def measure_receive() -> None:
     from grasp_common.dds import reserve_domain_id
 
@@ -208,16 +224,7 @@ def measure_receive() -> None:
     with reserve_domain_id() as domain:
         env['ROS_DOMAIN_ID'] = str(domain)
         for allocator in ('glibc default', 'kept'):
-            subscriber = subprocess.Popen([sys.executable, '-c', SUBSCRIBER, allocator],
-                                          env=env, stdout=subprocess.PIPE, text=True)
-            publisher = subprocess.Popen([sys.executable, '-c', PUBLISHER], env=env)
-            try:
-                out, _ = subscriber.communicate(timeout=60)
-            finally:
-                for child in (subscriber, publisher):
-                    if child.poll() is None:
-                        child.kill()
-                    child.wait(timeout=10)
+            out = run_pair([SUBSCRIBER, allocator], [PUBLISHER], env)
             count, cpu_ms = out.split()
             label = 'keep_freed_memory()' if allocator == 'kept' else allocator
             print(f'  {label:<22} {float(cpu_ms):6.2f} ms ({count} frames)')
@@ -273,16 +280,7 @@ def measure_polygon() -> None:
           'CPU ms a polygon')
     with reserve_domain_id() as domain:
         env['ROS_DOMAIN_ID'] = str(domain)
-        subscriber = subprocess.Popen([sys.executable, '-c', POLYGON_SUBSCRIBER, '40'], env=env)
-        publisher = subprocess.Popen([sys.executable, '-c', POLYGON_PUBLISHER], env=env,
-                                     stdout=subprocess.PIPE, text=True)
-        try:
-            out, _ = publisher.communicate(timeout=60)
-        finally:
-            for child in (subscriber, publisher):
-                if child.poll() is None:
-                    child.kill()
-                child.wait(timeout=10)
+        out = run_pair([POLYGON_PUBLISHER], [POLYGON_SUBSCRIBER, '40'], env)
     figures = dict(item.split('=') for item in out.split())
     print(f'  Point32 message, published   {float(figures["message"]):6.3f} ms')
     print(f'  CDR bytes, published raw     {float(figures["bytes"]):6.3f} ms')

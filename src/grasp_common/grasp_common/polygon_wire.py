@@ -9,9 +9,9 @@ each one in its callback. Reading the count costs a few microseconds, whatever t
 
 Writing the bytes: rclpy publishes ``bytes`` as they are (``Publisher.publish`` of a
 serialized message). A polygon message of 84 points built from Point32 objects and
-published costs about 0.54 ms of CPU, its bytes from numpy and published 0.20 ms (``python
-bench/loop_costs.py --parts polygon``), and the loop publishes six a frame (the camera's
-truth, the tracker's snakes). No ROS here.
+published costs 0.54 ms of CPU, its bytes from numpy and published 0.20 ms (0.83 and 0.37
+in a slower spell: ``python bench/loop_costs.py --parts polygon``), and the loop publishes
+six a frame (the camera's truth, the tracker's snakes). No ROS here.
 
 The layout (XCDR1 and XCDR2 alike: the type is final and nothing in it is wider than 4
 bytes): a 4-byte encapsulation header whose second byte's bit 0 says little-endian; then,

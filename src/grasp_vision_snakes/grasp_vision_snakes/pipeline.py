@@ -66,7 +66,7 @@ class TrackedFrame:
     @cached_property
     def serialized_polygons(self) -> dict[str, bytes]:
         """:attr:`polygons` as the CDR bytes a publisher sends or a bag holds, written straight
-        from the outlines: 0.2 ms of CPU a polygon published, against 0.5 ms for a message
+        from the outlines: 0.20 ms of CPU a polygon published, against 0.54 ms for a message
         built from Point32 objects (``bench/loop_costs.py --parts polygon``)."""
         header = self.header
         return {name: polygon_stamped_bytes(outline, header.stamp.sec, header.stamp.nanosec,
