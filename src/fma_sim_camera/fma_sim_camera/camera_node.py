@@ -235,7 +235,7 @@ class CameraNode(Node):
         if frame.truth and self._value('publish_ground_truth'):
             for name, polygon in frame.truth.items():
                 publisher = self._truth_pubs[name]
-                if publisher.get_subscription_count() > 0:  # a message costs 0.1-0.3 ms
+                if publisher.get_subscription_count() > 0:  # a publish costs ~0.2 ms
                     publisher.publish(polygon_bytes(polygon, header))
         if self.compressed_pub.get_subscription_count() > 0:
             self._publish_compressed(frame, header)

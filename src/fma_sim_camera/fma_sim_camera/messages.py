@@ -83,7 +83,7 @@ def camera_info_message(k: np.ndarray, width: int, height: int, header: Header) 
 
 def polygon_bytes(polygon: np.ndarray, header: Header) -> bytes:
     """An (N, 2) pixel polygon, z = 0, first point not repeated, as a serialized
-    PolygonStamped: what a publisher sends as it is, at half the CPU of a message built
-    from Point32 objects (``bench/loop_costs.py --parts polygon``)."""
+    PolygonStamped: what a publisher sends as it is, 0.20 ms of CPU published against 0.54
+    ms for a message built from Point32 objects (``bench/loop_costs.py --parts polygon``)."""
     return polygon_stamped_bytes(polygon, header.stamp.sec, header.stamp.nanosec,
                                  header.frame_id)
