@@ -19,9 +19,10 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import CompressedImage, JointState
 from std_msgs.msg import Float64, Header
 
-from fma_sim_camera.messages import camera_info_message, image_message, polygon_bytes
+from fma_sim_camera.messages import camera_info_message, image_message
 from fma_sim_camera.world import World
 from grasp_bags.writer import BagWriter
+from grasp_common.polygon_wire import polygon_stamped_bytes
 
 START_NS = 1_700_000_000 * 10**9  # the recordings' clock at their first frame
 FRAME_ID = 'camera_optical_frame'
@@ -89,7 +90,7 @@ def write_sample(name: str, out: Path) -> Path:
                       serialize_message(info))
             for part, polygon in frame.truth.items():
                 bag.write(f'/sim/ground_truth/{part}', 'geometry_msgs/msg/PolygonStamped',
-                          stamp, polygon_bytes(polygon, header))
+                          stamp, polygon_stamped_bytes(polygon, header))
     return path
 
 

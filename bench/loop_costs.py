@@ -260,7 +260,7 @@ angle = np.linspace(0.0, 2 * np.pi, 84, endpoint=False)
 points = np.column_stack([300 + 40 * np.cos(angle), 200 + 60 * np.sin(angle)])
 header = Header(frame_id='camera')
 ways = {'message': lambda: publisher.publish(polygon_message(points, header)),
-        'bytes': lambda: publisher.publish(polygon_stamped_bytes(points, 0, 0, 'camera'))}
+        'bytes': lambda: publisher.publish(polygon_stamped_bytes(points, header))}
 spent = dict.fromkeys(ways, 0.0)
 for _ in range(300):
     for way, send in ways.items():

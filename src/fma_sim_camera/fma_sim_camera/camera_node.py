@@ -57,13 +57,13 @@ from fma_sim_camera.messages import (
     calibration_message,
     compressed_image_message,
     image_message,
-    polygon_bytes,
 )
 from fma_sim_camera.rate_meter import RateMeter
 from fma_sim_camera.scenario import LOOKS, ScenarioError
 from fma_sim_camera.sim_source import SimSource, load_world
 from fma_sim_camera.world import World
 from grasp_common.chambers import CHAMBER_NAMES
+from grasp_common.polygon_wire import polygon_stamped_bytes
 from grasp_runtime import qos, run_node
 from grasp_runtime.node_parameters import NodeParameters
 from grasp_runtime.parameter_spec import ParameterSpec
@@ -236,7 +236,7 @@ class CameraNode(Node):
             for name, polygon in frame.truth.items():
                 publisher = self._truth_pubs[name]
                 if publisher.get_subscription_count() > 0:  # a publish costs ~0.2 ms
-                    publisher.publish(polygon_bytes(polygon, header))
+                    publisher.publish(polygon_stamped_bytes(polygon, header))
         if self.compressed_pub.get_subscription_count() > 0:
             self._publish_compressed(frame, header)
 

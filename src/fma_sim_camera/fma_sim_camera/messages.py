@@ -1,5 +1,5 @@
-"""ROS messages of what a source yields: Image, CompressedImage, CameraInfo, and the CDR
-bytes of a PolygonStamped (no rclpy).
+"""ROS messages of what a source yields: Image, CompressedImage, CameraInfo (no rclpy); its
+truth polygons are ``grasp_common.polygon_wire.polygon_stamped_bytes``.
 
 Without cv_bridge (not on PyPI); shared by the camera node, the benchmarks and the tools
 that write sample bags.
@@ -15,7 +15,6 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 
 from fma_sim_camera.camera_calibration import CameraCalibration
-from grasp_common.polygon_wire import polygon_stamped_bytes
 
 
 def image_message(frame: np.ndarray, header: Header, reuse: Image | None = None) -> Image:
@@ -80,10 +79,3 @@ def camera_info_message(k: np.ndarray, width: int, height: int, header: Header) 
     """A distortion-free pinhole CameraInfo with intrinsics ``k``."""
     return calibration_message(CameraCalibration.pinhole(k, width, height), header)
 
-
-def polygon_bytes(polygon: np.ndarray, header: Header) -> bytes:
-    """An (N, 2) pixel polygon, z = 0, first point not repeated, as a serialized
-    PolygonStamped: what a publisher sends as it is, 0.20 ms of CPU published against 0.54
-    ms for a message built from Point32 objects (``bench/loop_costs.py --parts polygon``)."""
-    return polygon_stamped_bytes(polygon, header.stamp.sec, header.stamp.nanosec,
-                                 header.frame_id)

@@ -23,8 +23,11 @@ aligned from the end of that header, ``header.stamp`` (int32 sec, uint32 nanosec
 from __future__ import annotations
 
 import struct
+from typing import Protocol
 
 import numpy as np
+
+from grasp_common.stamps import Stamp
 
 #: The default bound of the nodes' ``max_polygon_points``: a snake has tens to a few hundred
 #: points (the tracker's refined outlines), so 2000 leaves room for any real object.
@@ -47,17 +50,23 @@ def header_stamp(data: bytes) -> tuple[int, int]:
     return int(sec), int(nanosec)
 
 
-def polygon_stamped_bytes(points: np.ndarray, sec: int, nanosec: int,
-                          frame_id: str = '') -> bytes:
+class Header(Protocol):
+    """What is read of a ``std_msgs/Header`` (the message itself, or any such object)."""
+
+    stamp: Stamp
+    frame_id: str
+
+
+def polygon_stamped_bytes(points: np.ndarray, header: Header) -> bytes:
     """The CDR bytes of a PolygonStamped with these (N, 2) or (N, 3) points (z = 0 for
-    (N, 2)), as rclpy's ``serialize_message`` writes them (little-endian)."""
+    (N, 2)) and ``header``, as rclpy's ``serialize_message`` writes them (little-endian)."""
     xy = np.asarray(points, dtype=np.float32)
     if xy.ndim != 2 or xy.shape[1] not in (2, 3):
         raise ValueError(f'points of shape {xy.shape}: (N, 2) or (N, 3) expected')
     xyz = np.zeros((len(xy), 3), '<f4')
     xyz[:, :xy.shape[1]] = xy
-    name = frame_id.encode() + b'\0'
-    head = struct.pack('<iII', sec, nanosec, len(name)) + name
+    name = header.frame_id.encode() + b'\0'
+    head = struct.pack('<iII', header.stamp.sec, header.stamp.nanosec, len(name)) + name
     head += b'\0' * (-len(head) % 4)
     return b''.join((_CDR_LITTLE_ENDIAN, head, struct.pack('<I', len(xyz)), xyz.tobytes()))
 

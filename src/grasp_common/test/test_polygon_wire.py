@@ -4,6 +4,7 @@ from numpy, the header's stamp."""
 from __future__ import annotations
 
 import struct
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -43,19 +44,21 @@ def test_bytes_that_cannot_hold_what_they_claim_are_refused():
 
 @pytest.mark.parametrize('frame_id', ['', 'a', 'ab', 'abc', 'camera_optical_frame'])
 def test_the_bytes_from_numpy_are_the_layout_written_out_by_hand(frame_id):
+    header = SimpleNamespace(stamp=SimpleNamespace(sec=7, nanosec=5), frame_id=frame_id)
     for points in (0, 3, 64):
         outline = np.column_stack([np.arange(points, dtype=float), np.ones(points)])
-        data = polygon_stamped_bytes(outline, 7, 5, frame_id)
+        data = polygon_stamped_bytes(outline, header)
         assert data == cdr_polygon(points, frame_id)
         assert polygon_point_count(data) == points and header_stamp(data) == (7, 5)
         with_z = np.column_stack([outline, np.zeros(points)])
-        assert polygon_stamped_bytes(with_z, 7, 5, frame_id) == data
+        assert polygon_stamped_bytes(with_z, header) == data
 
 
 @pytest.mark.parametrize('shape', [(5,), (5, 1), (5, 4), (2, 5, 2)])
 def test_points_of_another_shape_are_refused(shape):
     with pytest.raises(ValueError, match='expected'):
-        polygon_stamped_bytes(np.zeros(shape), 0, 0)
+        polygon_stamped_bytes(np.zeros(shape), SimpleNamespace(
+            stamp=SimpleNamespace(sec=0, nanosec=0), frame_id=''))
 
 
 def test_the_stamp_of_either_byte_order_and_a_short_buffer():

@@ -28,7 +28,8 @@ def test_the_count_matches_what_rclpy_serialized(frame_id, points):
 @pytest.mark.parametrize('points', [0, 1, 3, 84])
 def test_the_bytes_written_from_numpy_are_what_rclpy_reads(frame_id, points):
     outline = np.random.default_rng(points).uniform(-700.0, 700.0, (points, 2))
-    data = polygon_stamped_bytes(outline, 1_700_000_000, 123, frame_id)
+    data = polygon_stamped_bytes(outline, Header(
+        stamp=Time(sec=1_700_000_000, nanosec=123), frame_id=frame_id))
     message = deserialize_message(data, PolygonStamped)
     assert message.header.frame_id == frame_id
     assert (message.header.stamp.sec, message.header.stamp.nanosec) == (1_700_000_000, 123)

@@ -68,9 +68,7 @@ class TrackedFrame:
         """:attr:`polygons` as the CDR bytes a publisher sends or a bag holds, written straight
         from the outlines: 0.20 ms of CPU a polygon published, against 0.54 ms for a message
         built from Point32 objects (``bench/loop_costs.py --parts polygon``)."""
-        header = self.header
-        return {name: polygon_stamped_bytes(outline, header.stamp.sec, header.stamp.nanosec,
-                                            header.frame_id)
+        return {name: polygon_stamped_bytes(outline, self.header)
                 for name, outline in self.outlines.items()}
 
     def make_debug_image(self) -> Image:
