@@ -145,9 +145,20 @@ def test_the_contact_monitor_drops_a_flood_and_measures_every_frame(node_process
     flood.polygon.points = [Point32(x=float(x), y=float(y)) for x, y in ring(5, 5, 4, 10_000)]
     template = bytearray(serialize_message(flood))
     assert template[1] == 1
+    # Frames without a flood until the first contacts come back: discovery may match the
+    # monitor's /contacts with this recorder a little after the graph lists the publisher,
+    # and what is published before that is not this test's subject.
+    first = 1
+    while not contacts.messages and first < 300:
+        finger.publish(square(0, first))
+        block.publish(square(10 + first % 5, first))
+        first += 1
+        time.sleep(1 / 30)
+    assert contacts.messages, 'no /contacts from the monitor within 10 s of frames'
     started = time.monotonic()
     frames = 60
-    for second in range(1, frames + 1):  # ten oversize polygons after each frame's finger
+    last = first + frames - 1
+    for second in range(first, last + 1):  # ten oversize polygons after each frame's finger
         finger.publish(square(0, second))
         data = _restamped(template, second)
         for _ in range(10):
@@ -155,8 +166,9 @@ def test_the_contact_monitor_drops_a_flood_and_measures_every_frame(node_process
         block.publish(square(10 + second % 5, second))
         time.sleep(1 / 30)
     flood_s = time.monotonic() - started
-    contacts.wait_for(1, timeout=10.0, predicate=lambda m: m.header.stamp.sec == frames)
-    measured = {m.header.stamp.sec: m.position[0] for m in contacts.messages}
+    contacts.wait_for(1, timeout=10.0, predicate=lambda m: m.header.stamp.sec == last)
+    measured = {m.header.stamp.sec: m.position[0] for m in contacts.messages
+                if m.header.stamp.sec >= first}
     assert len(measured) >= 0.9 * frames  # one contacts message a frame
     assert all(measured[s] == pytest.approx(s % 5) for s in measured)  # from the real squares
     out = process.output()
