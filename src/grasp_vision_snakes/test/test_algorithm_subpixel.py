@@ -14,9 +14,10 @@ from functools import partial
 import numpy as np
 import pytest
 
-from grasp_common.collision import outline_distance
+from grasp_common.collision import outline_distance, point_to_segment_distances
 from grasp_common.polygons import object_on_left
 from grasp_testing.synthetic_images import coverage, disc_outline, draw_disc
+from grasp_vision_snakes.algorithm.near_contact import NEAR_PX
 from grasp_vision_snakes.algorithm.segmentation_scores import (
     boundary_distances,
     mean_boundary_distance,
@@ -212,5 +213,8 @@ def test_a_fingertip_near_a_bolt_is_measured_through_the_tracker(gap):
         results = {r.name: r.polygon for r in tracker.process(image)}
     tip_segments = np.hypot(*np.diff(np.vstack([results['tip'], results['tip'][:1]]), axis=0).T)
     assert tip_segments.max() <= 5.5  # the tip got points; the bolt's straight sides did not
-    assert len(results['bolt']) <= len(tracker.snake('bolt')) + 4 * 10  # its corners may
+    # Away from the tip the bolt gets points at its corners only; within NEAR_PX of the
+    # tip its side is sampled every pixel for the fit across the gap (near_contact).
+    to_tip = point_to_segment_distances(results['bolt'], results['tip']).min(axis=1)
+    assert (to_tip > NEAR_PX).sum() <= len(tracker.snake('bolt')) + 4 * 10
     assert outline_distance(results['tip'], results['bolt']) == pytest.approx(gap, abs=0.2)

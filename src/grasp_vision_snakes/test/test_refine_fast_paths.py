@@ -37,7 +37,7 @@ from grasp_vision_snakes.algorithm.subpixel import (
     _LAST_OBJECT,
     _SEARCHED,
     PROFILE_HALF_LENGTH,
-    _outward_steps,
+    outward_steps,
     refine_outlines,
 )
 from grasp_vision_snakes.algorithm.tracker import (
@@ -313,7 +313,7 @@ def test_outward_steps_are_the_axis_of_the_outward_normal(random_polygons):
         n = len(points)
         neighbours = np.stack(((np.arange(n) - 1) % n, (np.arange(n) + 1) % n))
         expected = plain_steps(points, preceding(points), following(points))
-        assert np.array_equal(_outward_steps(points, neighbours).T, expected)
+        assert np.array_equal(outward_steps(points, neighbours).T, expected)
 
 
 def test_the_last_object_pixel_table_is_its_definition():

@@ -126,7 +126,7 @@ def _object_shares(differences: np.ndarray, found: np.ndarray,
     return np.minimum(np.maximum(share, 0.0), 1.0), usable & found  # np.clip, no wrapper
 
 
-def _outward_steps(points: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+def outward_steps(points: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
     """Each point's profile direction (2, P): (±1, 0) or (0, ±1), the image axis its
     outward normal is closest to, x on a tie; (1, 0) where it has none (it will not move).
     ``neighbours`` (2, P): the indices of each point's previous and next point.
@@ -264,7 +264,7 @@ def refine_outlines(
     neighbours = np.arange(count) + _PREVIOUS_NEXT
     for start, end in bounds:
         neighbours[0, start], neighbours[1, end - 1] = end - 1, start
-    step = _outward_steps(points, neighbours)
+    step = outward_steps(points, neighbours)
 
     # The arrays below have the points last (…, P): numpy's inner loops then run over the
     # points, not over 2 coordinates or 3 channels, several times cheaper at these sizes.

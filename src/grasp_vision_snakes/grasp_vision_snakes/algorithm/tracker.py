@@ -54,6 +54,7 @@ from grasp_vision_snakes.algorithm.image_motion import (
     to_gray,
 )
 from grasp_vision_snakes.algorithm.initialisation import polygon_from_colour, polygon_from_posterior
+from grasp_vision_snakes.algorithm.near_contact import GapMemory, refine_near_contact
 from grasp_vision_snakes.algorithm.subpixel import refine_outlines
 from grasp_vision_snakes.algorithm.track_status import LossThresholds, TrackLevel, assess_track
 
@@ -75,6 +76,8 @@ class TrackerParameters:
     motion_prediction: bool = True  # start each frame's fit shifted by the object's velocity
     velocity_smoothing: float = 0.5  # weight of the newest displacement in the velocity
     subpixel_outline: bool = True  # publish the outline refined onto the edge (sub-pixel)
+    # Refit the sides of two outlines that nearly touch across their gap (near_contact.py).
+    near_contact_fit: bool = True
     # Points are added to the published (refined) outline where it bends, until no chord is
     # further than this from the curve (8 px chords cut a fingertip of radius 16 px by 0.5 px).
     # 0: the snake's own points only.
@@ -260,6 +263,7 @@ class SnakeTracker:
             raise ValueError(f'object names must be unique, got {names}')
         self.params = params or TrackerParameters()
         self._previous_gray: np.ndarray | None = None
+        self._gap_memory = GapMemory()  # gap colours and the blur, from wide gaps
         self._states: dict[str, _ObjectState] = {}
         for spec in objects:
             if spec.polygon is None and spec.colour is None:
@@ -592,6 +596,9 @@ class SnakeTracker:
         refined = refine_outlines(
             rgb, outlines, [maps.masks[i] for i, _, _ in chosen],
             [(maps.regions[i].x0, maps.regions[i].y0) for i, _, _ in chosen])
+        if self.params.near_contact_fit and len(refined) > 1:
+            refined = refine_near_contact(rgb, refined, [name for _, name, _ in chosen],
+                                          self._gap_memory)
         for (_, name, _), outline in zip(chosen, refined, strict=True):
             results[name] = replace(results[name], polygon=outline)
 

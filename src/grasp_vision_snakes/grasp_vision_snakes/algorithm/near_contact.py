@@ -1,0 +1,279 @@
+"""The sides of two outlines that nearly touch, moved onto edges fitted across their gap.
+
+After :mod:`~grasp_vision_snakes.algorithm.subpixel` has put every outline on its edges one
+by one, each point of one object's outline within ``NEAR_PX`` of another's is looked at
+again along its image axis (the one its outward normal is closest to, as there): the pixels
+from inside its object, across the gap, into the other, fitted whole by
+:func:`~grasp_vision_snakes.algorithm.gap_fit.fit_gaps`. The point moves to the fitted edge
+of its own object. The fit needs two things a narrow gap does not show; :class:`GapMemory`
+keeps them from the frames where it was wide:
+
+- the gap's colour, per pair of objects: the median, over the profiles where it is three
+  pixels and more, of the pixel at its middle, followed with a decay (a cast shadow makes
+  the gap darker than the surroundings elsewhere);
+- the camera's blur σ: on those same wide profiles, the error of the best fit for each
+  candidate σ, summed over frames with a decay; the smallest is the blur.
+
+Until both are known for a pair its outlines stay as they are.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grasp_common.polygons import bounding_box, boxes_apart, points_in_polygon
+from grasp_vision_snakes.algorithm.gap_fit import (
+    BLUR_CANDIDATES,
+    MARGIN_PX,
+    SEARCH_PX,
+    blur_errors,
+    blur_from_errors,
+    fit_gaps,
+)
+from grasp_vision_snakes.algorithm.subpixel import outward_steps
+
+#: Points this close (px) to another object's outline are refitted across the gap.
+NEAR_PX = 5.0
+#: Where a segment comes near another outline, it is sampled this often (px).
+SAMPLE_PX = 1.0
+#: At most this many points of an outline are refitted against another (the nearest).
+MAX_PROFILES = 10
+#: ... and only those less than this (px) further from it than the nearest: the rest
+#: cannot set the outlines' distance.
+BAND_PX = 2.0
+#: Gaps this wide (px, as the outlines have them) show the gap's colour and the blur.
+WIDE_PX = 3.0
+#: How much of the gap's colour a frame keeps of the last.
+GAP_COLOUR_MEMORY = 0.8
+#: The blur is measured on gaps this wide (px) and more: on narrower ones it trades off
+#: against the gap's width.
+BLUR_WIDE_PX = 3.5
+#: How much of the blur's summed errors a frame keeps of the last.
+BLUR_MEMORY = 0.9
+#: Blur is measured on at most this many wide profiles a frame (its cost is one fit each
+#: per candidate σ).
+_BLUR_PROFILES = 4
+#: Ray offsets along a point's axis, px: MARGIN_PX before it, the gap, MARGIN_PX past it.
+_OFFSETS = np.arange(-MARGIN_PX, MARGIN_PX + int(np.ceil(NEAR_PX + SEARCH_PX)) + 1)
+
+
+@dataclass
+class GapMemory:
+    """What narrow gaps do not show, from the frames where they were wide."""
+
+    gap_colour: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
+    blur_errors: np.ndarray | None = None
+
+    @property
+    def blur(self) -> float | None:
+        """The camera's blur σ (px), once measured."""
+        if self.blur_errors is None:
+            return None
+        return blur_from_errors(self.blur_errors)
+
+    def add_blur_errors(self, errors: np.ndarray) -> None:
+        self.blur_errors = errors if self.blur_errors is None else (
+            BLUR_MEMORY * self.blur_errors + errors)
+
+
+@dataclass(frozen=True)
+class _Profiles:
+    """The gap profiles of one frame: one per point near another object."""
+
+    outline: np.ndarray  # (P,) index of the outline the point is on
+    group: np.ndarray  # (P,) which (outline, other outline) the profile is of
+    point: np.ndarray  # (P,) the point's index in it
+    pair: list[tuple[str, str]]  # the pair of objects (sorted names), per profile
+    step: np.ndarray  # (P, 2) the point's axis, outwards
+    colours: np.ndarray  # (P, K, 3)
+    start_a: np.ndarray  # (P,) the point, in profile pixels
+    start_b: np.ndarray  # (P,) where the other outline crosses the axis
+
+
+def _pair_key(first: str, second: str) -> tuple[str, str]:
+    """The pair's key in :class:`GapMemory`: its names in order."""
+    return (first, second) if first <= second else (second, first)
+
+
+def _ray_crossing(points: np.ndarray, steps: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Per point, the smallest t ≥ −SEARCH_PX at which p + t·step crosses ``polygon``'s
+    outline (inf where it does not)."""
+    start = polygon
+    edge = np.roll(polygon, -1, axis=0) - start  # (N, 2)
+    offset = start[None] - points[:, None]  # (P, N, 2)
+    denominator = steps[:, None, 0] * edge[None, :, 1] - steps[:, None, 1] * edge[None, :, 0]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = (offset[..., 0] * edge[None, :, 1] - offset[..., 1] * edge[None, :, 0]) / denominator
+        s = (offset[..., 0] * steps[:, None, 1] - offset[..., 1] * steps[:, None, 0]) / denominator
+    hit = (denominator != 0) & (s >= 0) & (s < 1) & (t >= -SEARCH_PX)
+    return np.where(hit, t, np.inf).min(axis=1)
+
+
+def _distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """(M,) distance of each point to the closed ``polygon``'s outline, over only its
+    segments that can be within NEAR_PX of the points' box (the rest are further)."""
+    ends = np.roll(polygon, -1, axis=0)
+    lengths = np.hypot(*(ends - polygon).T)
+    box = bounding_box(points)
+    margin = NEAR_PX + 0.5 * lengths
+    near = (_in_box(polygon, box, 0.0) | _in_box(ends, box, 0.0)
+            | ((np.minimum(polygon[:, 0], ends[:, 0]) <= box[2] + margin)
+               & (np.maximum(polygon[:, 0], ends[:, 0]) >= box[0] - margin)
+               & (np.minimum(polygon[:, 1], ends[:, 1]) <= box[3] + margin)
+               & (np.maximum(polygon[:, 1], ends[:, 1]) >= box[1] - margin)))
+    if not near.any():
+        return np.full(len(points), np.inf)
+    start, direction = polygon[near], (ends - polygon)[near]
+    offset = points[:, None] - start[None]  # (M, N, 2)
+    length2 = (direction ** 2).sum(axis=1)
+    t = np.clip((offset * direction).sum(axis=2) / np.where(length2 > 0, length2, 1.0),
+                0.0, 1.0)
+    gap = offset - t[..., None] * direction
+    return np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
+
+
+def _in_box(points: np.ndarray, box: tuple[float, float, float, float], margin: float
+            ) -> np.ndarray:
+    """Which points lie within ``margin`` of the box (x_min, y_min, x_max, y_max)."""
+    return ((points[:, 0] >= box[0] - margin) & (points[:, 0] <= box[2] + margin)
+            & (points[:, 1] >= box[1] - margin) & (points[:, 1] <= box[3] + margin))
+
+
+def _with_samples_near(own: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """``own`` with points added on its segments every ``SAMPLE_PX`` where they come within
+    ``NEAR_PX`` of ``other``: a straight side has its points far apart, and the gap's
+    narrowest place can be anywhere between them."""
+    ends = np.roll(own, -1, axis=0)
+    lengths = np.hypot(*(ends - own).T)
+    # A segment comes within NEAR_PX of ``other`` only if an end is within that and half
+    # its length (the ends tested only in the other's box).
+    candidate = _in_box(own, bounding_box(other), NEAR_PX + lengths.max())
+    if not candidate.any():
+        return own
+    near_end = np.zeros(len(own), dtype=bool)
+    near_end[candidate] = _distances(own[candidate], other) < NEAR_PX + lengths.max() / 2
+    split = (near_end | np.roll(near_end, -1)) & (lengths > SAMPLE_PX)
+    if not split.any():
+        return own
+    pieces = np.where(split, np.ceil(lengths / SAMPLE_PX).astype(np.intp), 1)
+    owner = np.repeat(np.arange(len(own)), pieces)
+    first = np.cumsum(pieces) - pieces
+    fraction = (np.arange(len(owner)) - np.repeat(first, pieces)) / np.repeat(pieces, pieces)
+    samples = own[owner] + fraction[:, None] * (ends - own)[owner]
+    added = np.flatnonzero(fraction > 0)
+    keep = fraction == 0
+    keep[added] = _distances(samples[added], other) < NEAR_PX
+    return samples[keep]
+
+
+def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str]
+              ) -> tuple[_Profiles | None, list[np.ndarray]]:
+    """The gap profiles of the points near another outline (the ``MAX_PROFILES`` nearest
+    of each outline to each other), and the outlines with points added where they are near
+    (:func:`_with_samples_near`)."""
+    height, width = rgb.shape[:2]
+    boxes = [bounding_box(o) for o in outlines]
+    close = [(i, j) for i in range(len(outlines)) for j in range(len(outlines))
+             if i != j and not boxes_apart(boxes[i], boxes[j], NEAR_PX)]
+    outlines = list(outlines)
+    for i, j in close:
+        outlines[i] = _with_samples_near(outlines[i], outlines[j])
+    found = []
+    for i, j in close:
+        own = outlines[i]
+        # Signed: a point inside the other outline (the two overlap) is the nearest.
+        distance = np.full(len(own), np.inf)
+        candidate = np.flatnonzero(_in_box(own, boxes[j], NEAR_PX))
+        if not len(candidate):
+            continue
+        distance[candidate] = _distances(own[candidate], outlines[j])
+        inside = points_in_polygon(own[candidate], outlines[j])
+        distance[candidate[inside]] *= -1.0
+        index = np.flatnonzero((distance < NEAR_PX) & (distance < distance.min() + BAND_PX))
+        index = np.sort(index[np.argsort(distance[index], kind='stable')[:MAX_PROFILES]])
+        if not len(index):
+            continue
+        ring = np.arange(len(own))
+        steps = outward_steps(own, np.stack((ring - 1, ring + 1)) % len(own))[:, index].T
+        t_other = _ray_crossing(own[index], steps, outlines[j])
+        keep = t_other <= NEAR_PX
+        if keep.any():
+            found.append((i, j, index[keep], steps[keep], t_other[keep]))
+    if not found:
+        return None, outlines
+    outline = np.concatenate([np.full(len(f[2]), f[0]) for f in found])
+    group = np.concatenate([np.full(len(f[2]), k) for k, f in enumerate(found)])
+    point = np.concatenate([f[2] for f in found])
+    step = np.concatenate([f[3] for f in found])
+    t_other = np.concatenate([f[4] for f in found])
+    pair = [_pair_key(names[i], names[j]) for i, j, index, _, _ in found for _ in index]
+    points = np.stack([outlines[o][p] for o, p in zip(outline, point, strict=True)])
+    base = np.rint(points)
+    along = ((points - base) * step).sum(axis=1)  # the point's offset on its axis
+    pixels = base[:, None] + _OFFSETS[None, :, None] * step[:, None]  # (P, K, 2)
+    x = np.clip(pixels[..., 0], 0, width - 1).astype(np.intp)
+    y = np.clip(pixels[..., 1], 0, height - 1).astype(np.intp)
+    start_a = MARGIN_PX + along
+    return _Profiles(outline, group, point, pair, step, rgb[y, x].astype(np.float64), start_a,
+                     start_a + np.maximum(t_other, 0.0)), outlines
+
+
+def _gap_colours(profiles: _Profiles) -> tuple[np.ndarray, np.ndarray]:
+    """Which profiles are wide (P,), and on them the colour of the pixel at the middle of
+    the gap (P, 3; NaN elsewhere): at least 1.5 px from both outlines, so background even
+    where an outline is a pixel off."""
+    wide = profiles.start_b - profiles.start_a >= WIDE_PX
+    middle = np.rint(0.5 * (profiles.start_a + profiles.start_b)).astype(np.intp)
+    colour = profiles.colours[np.arange(len(middle)), middle]
+    return wide, np.where(wide[:, None], colour, np.nan)
+
+
+def _median_of_neighbours(values: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Each value the median of itself and its neighbours in its group (consecutive points
+    of one outline near one other): one profile's noise, or a pixel of texture, would
+    otherwise set the outlines' distance, which is a minimum over their points."""
+    before = np.concatenate(([-1], group[:-1])) == group
+    after = np.concatenate((group[1:], [-1])) == group
+    previous = np.where(before, np.roll(values, 1), values)
+    following = np.where(after, np.roll(values, -1), values)
+    both = before & after
+    middle = np.median(np.stack((previous, values, following)), axis=0)
+    return np.where(both, middle, values)
+
+
+def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
+                        memory: GapMemory) -> list[np.ndarray]:
+    """``outlines`` (each (N, 2), object on the left) with every point near another
+    outline moved onto the edge fitted across the gap; ``memory`` is updated and used."""
+    profiles, outlines = _profiles(rgb, outlines, names)
+    if profiles is None:
+        return outlines
+    wide, colour = _gap_colours(profiles)
+    for key in set(profiles.pair):
+        chosen = wide & np.array([p == key for p in profiles.pair])
+        if chosen.any():
+            seen = np.median(colour[chosen], axis=0)
+            last = memory.gap_colour.get(key)
+            memory.gap_colour[key] = seen if last is None else (
+                GAP_COLOUR_MEMORY * last + (1.0 - GAP_COLOUR_MEMORY) * seen)
+    clear = wide & (profiles.start_b - profiles.start_a >= BLUR_WIDE_PX)
+    if clear.any():
+        sample = np.flatnonzero(clear)[:_BLUR_PROFILES]
+        memory.add_blur_errors(blur_errors(
+            profiles.colours[sample], profiles.start_a[sample], profiles.start_b[sample],
+            colour[sample], BLUR_CANDIDATES))
+    sigma = memory.blur
+    known = np.array([p in memory.gap_colour for p in profiles.pair])
+    if sigma is None or not known.any():
+        return outlines
+    chosen = np.flatnonzero(known)
+    gap = np.stack([memory.gap_colour[profiles.pair[k]] for k in chosen])
+    a, _, _ = fit_gaps(profiles.colours[chosen], profiles.start_a[chosen],
+                       profiles.start_b[chosen], gap, sigma)
+    moved = [o.copy() for o in outlines]
+    shift = _median_of_neighbours(a - profiles.start_a[chosen], profiles.group[chosen])
+    for k, delta in zip(chosen, shift, strict=True):
+        moved[profiles.outline[k]][profiles.point[k]] += delta * profiles.step[k]
+    return moved
