@@ -2,7 +2,7 @@
 
     python bench/realistic_tracking.py [--scenarios touch grasp_extract slip]
         [--modes tracker hsv_box hsv_box_learned] [--look realistic] [--seed 0] [--json out.json]
-        [--save PREFIX]
+        [--save PREFIX] [--near-contact-fit]
 
 Each scenario runs its scripted experiment (the pressures and arm commands of
 ``bench/world_step.py``'s SCENARIOS, 1/30 s a step) in ``World.from_scenario(name, seed,
@@ -49,7 +49,7 @@ from fma_sim_camera.world import World
 from grasp_bringup.reporting.figures import polygon_iou, signed_boundary
 from grasp_common.collision import outline_distance
 from grasp_vision_snakes.algorithm.colour_model import HsvRange
-from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker
+from grasp_vision_snakes.algorithm.tracker import ObjectSpec, SnakeTracker, TrackerParameters
 
 CONTACT_PX = 1.0
 NEAR_PX = 20.0
@@ -81,11 +81,13 @@ def _save(prefix: str, scenario: str, mode: str, index: int, image: np.ndarray,
     cv2.imwrite(f'{prefix}_{scenario}_{mode}_{index}.png', cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
 
 
-def run(scenario: str, mode: str, look: str, seed: int, save: str = '') -> dict:
+def run(scenario: str, mode: str, look: str, seed: int, save: str = '',
+        near_contact_fit: bool = False) -> dict:
     """One open-loop run: the figures of one scenario and mode."""
     world = World.from_scenario(scenario, seed, look=look)
     frame = world.frame()
-    tracker = SnakeTracker(_specs(world, frame.truth, mode))
+    tracker = SnakeTracker(_specs(world, frame.truth, mode),
+                           TrackerParameters(near_contact_fit=near_contact_fit))
     steps = [step for _, phase in SCENARIOS[scenario]() for step in phase]
     names = list(world.tracked_names)
     pairs = [(f.name, o.name) for f in world.scenario.fingers for o in world.scenario.objects]
@@ -181,12 +183,15 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--json', type=Path, help='write the figures here')
     parser.add_argument('--save', default='', help='write a few frames as PREFIX_*.png')
+    parser.add_argument('--near-contact-fit', action='store_true',
+                        help="the tracker's near_contact_fit on (off by default)")
     args = parser.parse_args()
     cv2.setNumThreads(1)
     figures: dict[str, dict[str, dict]] = {}
     for scenario in args.scenarios:
         for mode in args.modes:
-            result = run(scenario, mode, args.look, args.seed, args.save)
+            result = run(scenario, mode, args.look, args.seed, args.save,
+                         args.near_contact_fit)
             figures.setdefault(scenario, {})[mode] = result
             print_table(scenario, mode, result)
     if args.json:

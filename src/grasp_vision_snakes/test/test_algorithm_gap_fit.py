@@ -129,3 +129,24 @@ def test_far_apart_outlines_and_an_unmeasured_gap_are_left_as_they_are():
     kept = refine_near_contact(image, outlines, ['a', 'b'], GapMemory())
     assert outline_distance(kept[0], kept[1]) == pytest.approx(
         outline_distance(outlines[0], outlines[1]), abs=1e-9)
+
+
+def test_a_pair_found_touching_is_not_refitted_while_its_outlines_overlap():
+    radius, memory = 16.0, GapMemory()
+    for gap in (4.0, 3.8, 3.6, 0.0):
+        centres = [(40.2, 40.3), (40.2 + 2 * radius + gap, 40.3)]
+        image = np.round(_disc_image(centres, radius, [FINGER, BOLT]))
+        refine_near_contact(image, [_circle(cx, cy, radius - 0.6) for cx, cy in centres],
+                            ['left', 'right'], memory)
+    assert memory.touching == {('left', 'right')}
+    overlapping = [_circle(40.2, 40.3, radius + 0.5), _circle(40.2 + 2 * radius, 40.3, radius)]
+    kept = refine_near_contact(image, overlapping, ['left', 'right'], memory)
+    assert all(np.array_equal(x, y) for x, y in zip(kept, overlapping, strict=True))
+    assert memory.touching == {('left', 'right')}
+    # Apart again: fitted, and no longer touching.
+    centres = [(40.2, 40.3), (40.2 + 2 * radius + 2.0, 40.3)]
+    image = np.round(_disc_image(centres, radius, [FINGER, BOLT]))
+    apart = refine_near_contact(image, [_circle(cx, cy, radius - 0.6) for cx, cy in centres],
+                                ['left', 'right'], memory)
+    assert outline_distance(apart[0], apart[1]) == pytest.approx(2.0, abs=0.15)
+    assert memory.touching == set()

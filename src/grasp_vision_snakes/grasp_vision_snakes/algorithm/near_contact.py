@@ -14,7 +14,10 @@ keeps them from the frames where it was wide:
 - the camera's blur σ: on those same wide profiles, the error of the best fit for each
   candidate σ, summed over frames with a decay; the smallest is the blur.
 
-Until both are known for a pair its outlines stay as they are.
+Until both are known for a pair its outlines stay as they are. The blur, a property of the
+camera, is measured on the first ``BLUR_FRAMES`` frames that show a wide gap, then kept.
+Once the fit finds a pair touching, it is not fitted again while their outlines, refined
+one by one, overlap: the parts are held together (most of a grasp), and there is no gap.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grasp_common.collision import polygons_overlap
 from grasp_common.polygons import bounding_box, boxes_apart, points_in_polygon
 from grasp_vision_snakes.algorithm.gap_fit import (
     BLUR_CANDIDATES,
@@ -43,6 +47,8 @@ MAX_PROFILES = 10
 #: ... and only those less than this (px) further from it than the nearest: the rest
 #: cannot set the outlines' distance.
 BAND_PX = 2.0
+#: A gap fitted this narrow (px) is touching.
+TOUCH_PX = 0.05
 #: Gaps this wide (px, as the outlines have them) show the gap's colour and the blur.
 WIDE_PX = 3.0
 #: How much of the gap's colour a frame keeps of the last.
@@ -50,6 +56,8 @@ GAP_COLOUR_MEMORY = 0.8
 #: The blur is measured on gaps this wide (px) and more: on narrower ones it trades off
 #: against the gap's width.
 BLUR_WIDE_PX = 3.5
+#: The blur (a property of the camera) is measured on this many frames, then kept.
+BLUR_FRAMES = 30
 #: How much of the blur's summed errors a frame keeps of the last.
 BLUR_MEMORY = 0.9
 #: Blur is measured on at most this many wide profiles a frame (its cost is one fit each
@@ -65,6 +73,10 @@ class GapMemory:
 
     gap_colour: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
     blur_errors: np.ndarray | None = None
+    blur_frames: int = 0  # frames the blur was measured on
+    # Pairs the fit found touching on the last frame: while their outlines (as refined one
+    # by one) still overlap, there is no gap to fit, and the fit is skipped.
+    touching: set[tuple[str, str]] = field(default_factory=set)
 
     @property
     def blur(self) -> float | None:
@@ -74,6 +86,7 @@ class GapMemory:
         return blur_from_errors(self.blur_errors)
 
     def add_blur_errors(self, errors: np.ndarray) -> None:
+        self.blur_frames += 1
         self.blur_errors = errors if self.blur_errors is None else (
             BLUR_MEMORY * self.blur_errors + errors)
 
@@ -168,15 +181,22 @@ def _with_samples_near(own: np.ndarray, other: np.ndarray) -> np.ndarray:
     return samples[keep]
 
 
-def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str]
-              ) -> tuple[_Profiles | None, list[np.ndarray]]:
+def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
+              touching: set[tuple[str, str]]
+              ) -> tuple[_Profiles | None, list[np.ndarray], set[tuple[str, str]]]:
     """The gap profiles of the points near another outline (the ``MAX_PROFILES`` nearest
-    of each outline to each other), and the outlines with points added where they are near
-    (:func:`_with_samples_near`)."""
+    of each outline to each other), the outlines with points added where they are near
+    (:func:`_with_samples_near`), and the pairs left out: ``touching`` and their outlines
+    overlap."""
     height, width = rgb.shape[:2]
     boxes = [bounding_box(o) for o in outlines]
+    still = {(i, j) for i in range(len(outlines)) for j in range(i + 1, len(outlines))
+             if _pair_key(names[i], names[j]) in touching
+             and polygons_overlap(outlines[i], outlines[j])}
     close = [(i, j) for i in range(len(outlines)) for j in range(len(outlines))
-             if i != j and not boxes_apart(boxes[i], boxes[j], NEAR_PX)]
+             if i != j and not boxes_apart(boxes[i], boxes[j], NEAR_PX)
+             and (min(i, j), max(i, j)) not in still]
+    skipped = {_pair_key(names[i], names[j]) for i, j in still}
     outlines = list(outlines)
     for i, j in close:
         outlines[i] = _with_samples_near(outlines[i], outlines[j])
@@ -202,7 +222,7 @@ def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str]
         if keep.any():
             found.append((i, j, index[keep], steps[keep], t_other[keep]))
     if not found:
-        return None, outlines
+        return None, outlines, skipped
     outline = np.concatenate([np.full(len(f[2]), f[0]) for f in found])
     group = np.concatenate([np.full(len(f[2]), k) for k, f in enumerate(found)])
     point = np.concatenate([f[2] for f in found])
@@ -217,7 +237,7 @@ def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str]
     y = np.clip(pixels[..., 1], 0, height - 1).astype(np.intp)
     start_a = MARGIN_PX + along
     return _Profiles(outline, group, point, pair, step, rgb[y, x].astype(np.float64), start_a,
-                     start_a + np.maximum(t_other, 0.0)), outlines
+                     start_a + np.maximum(t_other, 0.0)), outlines, skipped
 
 
 def _gap_colours(profiles: _Profiles) -> tuple[np.ndarray, np.ndarray]:
@@ -247,7 +267,7 @@ def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list
                         memory: GapMemory) -> list[np.ndarray]:
     """``outlines`` (each (N, 2), object on the left) with every point near another
     outline moved onto the edge fitted across the gap; ``memory`` is updated and used."""
-    profiles, outlines = _profiles(rgb, outlines, names)
+    profiles, outlines, memory.touching = _profiles(rgb, outlines, names, memory.touching)
     if profiles is None:
         return outlines
     wide, colour = _gap_colours(profiles)
@@ -259,7 +279,7 @@ def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list
             memory.gap_colour[key] = seen if last is None else (
                 GAP_COLOUR_MEMORY * last + (1.0 - GAP_COLOUR_MEMORY) * seen)
     clear = wide & (profiles.start_b - profiles.start_a >= BLUR_WIDE_PX)
-    if clear.any():
+    if clear.any() and memory.blur_frames < BLUR_FRAMES:
         sample = np.flatnonzero(clear)[:_BLUR_PROFILES]
         memory.add_blur_errors(blur_errors(
             profiles.colours[sample], profiles.start_a[sample], profiles.start_b[sample],
@@ -270,8 +290,9 @@ def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list
         return outlines
     chosen = np.flatnonzero(known)
     gap = np.stack([memory.gap_colour[profiles.pair[k]] for k in chosen])
-    a, _, _ = fit_gaps(profiles.colours[chosen], profiles.start_a[chosen],
+    a, b, _ = fit_gaps(profiles.colours[chosen], profiles.start_a[chosen],
                        profiles.start_b[chosen], gap, sigma)
+    memory.touching |= {profiles.pair[k] for k in chosen[b - a < TOUCH_PX]}
     moved = [o.copy() for o in outlines]
     shift = _median_of_neighbours(a - profiles.start_a[chosen], profiles.group[chosen])
     for k, delta in zip(chosen, shift, strict=True):

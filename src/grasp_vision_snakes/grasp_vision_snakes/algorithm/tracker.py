@@ -77,7 +77,9 @@ class TrackerParameters:
     velocity_smoothing: float = 0.5  # weight of the newest displacement in the velocity
     subpixel_outline: bool = True  # publish the outline refined onto the edge (sub-pixel)
     # Refit the sides of two outlines that nearly touch across their gap (near_contact.py).
-    near_contact_fit: bool = True
+    # Off by default: it costs 4-8 ms a frame while parts are near, in numpy (see
+    # docs/snake_algorithm.md, "Near contact"), which the busy-machine latency cannot afford.
+    near_contact_fit: bool = False
     # Points are added to the published (refined) outline where it bends, until no chord is
     # further than this from the curve (8 px chords cut a fingertip of radius 16 px by 0.5 px).
     # 0: the snake's own points only.
