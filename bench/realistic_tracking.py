@@ -2,7 +2,7 @@
 
     python bench/realistic_tracking.py [--scenarios touch grasp_extract slip]
         [--modes tracker hsv_box hsv_box_learned] [--look realistic] [--seed 0] [--json out.json]
-        [--save PREFIX] [--near-contact-fit]
+        [--save PREFIX] [--near-contact-fit on|off]
 
 Each scenario runs its scripted experiment (the pressures and arm commands of
 ``bench/world_step.py``'s SCENARIOS, 1/30 s a step) in ``World.from_scenario(name, seed,
@@ -82,7 +82,7 @@ def _save(prefix: str, scenario: str, mode: str, index: int, image: np.ndarray,
 
 
 def run(scenario: str, mode: str, look: str, seed: int, save: str = '',
-        near_contact_fit: bool = False) -> dict:
+        near_contact_fit: bool = True) -> dict:
     """One open-loop run: the figures of one scenario and mode."""
     world = World.from_scenario(scenario, seed, look=look)
     frame = world.frame()
@@ -183,15 +183,15 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--json', type=Path, help='write the figures here')
     parser.add_argument('--save', default='', help='write a few frames as PREFIX_*.png')
-    parser.add_argument('--near-contact-fit', action='store_true',
-                        help="the tracker's near_contact_fit on (off by default)")
+    parser.add_argument('--near-contact-fit', choices=['on', 'off'], default='on',
+                        help="the tracker's near_contact_fit (default on, as the tracker's)")
     args = parser.parse_args()
     cv2.setNumThreads(1)
     figures: dict[str, dict[str, dict]] = {}
     for scenario in args.scenarios:
         for mode in args.modes:
             result = run(scenario, mode, args.look, args.seed, args.save,
-                         args.near_contact_fit)
+                         args.near_contact_fit == 'on')
             figures.setdefault(scenario, {})[mode] = result
             print_table(scenario, mode, result)
     if args.json:

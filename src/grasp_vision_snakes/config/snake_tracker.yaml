@@ -61,7 +61,7 @@ snake_tracker:
     motion_prediction: true
     velocity_smoothing: 0.5
     subpixel_outline: true
-    near_contact_fit: false         # refit outlines that nearly touch across their gap
+    near_contact_fit: true          # refit outlines that nearly touch across their gap
     outline_max_sagitta_px: 0.1
     reference_area_rate: 0.05
     settling_frames: 5

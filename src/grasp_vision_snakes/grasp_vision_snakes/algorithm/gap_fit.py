@@ -22,8 +22,9 @@ s blurred by a Gaussian of σ and averaged over each pixel [k − ½, k + ½]:
 
 H(u) = u Φ(u/σ) + σ φ(u/σ) the integral of the blurred step (H(u) = max(u, 0) for σ = 0).
 The edges a and b minimise the squared error over every pixel and channel, found on a grid
-(coarse, then fine) with the error of every (a, b) pair from one batched matrix product:
-with r = I − g, u(a) = w_a (A − g) and v(b) = w_b (B − g),
+(0.15 px, then 0.03 px round the best), the error of every (a, b) pair from one batched
+matrix product (:mod:`gap_kernel` has the same as loops), with r = I − g, u(a) = w_a (A − g)
+and v(b) = w_b (B − g),
 
     E(a, b) = |r|² − 2 r·u(a) − 2 r·v(b) + |u(a)|² + |v(b)|² + 2 u(a)·v(b).
 
@@ -35,6 +36,7 @@ each candidate σ, summed over profiles and frames by the tracker).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 import math
 
@@ -124,23 +126,41 @@ def _errors(profiles: np.ndarray, line_a: np.ndarray, line_b: np.ndarray, gap: n
     return np.where(b[:, None, :] >= a[:, :, None], error, np.inf)
 
 
-def _best(error: np.ndarray, a: np.ndarray, b: np.ndarray
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def grid_best(profiles: np.ndarray, line_a: np.ndarray, line_b: np.ndarray, gap: np.ndarray,
+              a: np.ndarray, b: np.ndarray, sigma: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per profile, the candidate (a, b) with the least error E(a, b), and that error
+    (each (P,)): the numpy reference of :func:`gap_kernel.grid_best`."""
+    error = _errors(profiles, line_a, line_b, gap, a, b, sigma)
     flat = error.reshape(len(error), -1).argmin(axis=1)
     i, j = np.unravel_index(flat, error.shape[1:])
     rows = np.arange(len(error))
     return a[rows, i], b[rows, j], error[rows, i, j]
 
 
+def coverage_table(sigma: float) -> tuple[float, float, np.ndarray]:
+    """(first d, step, values) of the table :func:`coverage_below` interpolates in, for the
+    compiled :func:`gap_kernel.grid_best`."""
+    grid, values = _coverage_table(round(float(sigma), 2))
+    return float(grid[0]), _TABLE_STEP, values
+
+
+#: What finds each profile's best (a, b) on a grid: :func:`grid_best`'s signature.
+GridSearch = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                       np.ndarray, float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
 def fit_gaps(profiles: np.ndarray, start_a: np.ndarray, start_b: np.ndarray,
-             gap: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             gap: np.ndarray, sigma: float, search: GridSearch = grid_best
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Edges ``a`` and ``b`` (P,) of each profile, and the squared error of the fit (P,).
 
     ``profiles`` (P, K, C): pixel k of profile p at position k, object A on the low side,
     B on the high; ``start_a``, ``start_b`` (P,): where each edge is thought to be (at
     least ``MARGIN_PX`` from the profile's ends); ``gap`` (P, C): the colour of the
     background between them; ``sigma``: the camera's blur, px. Each edge moves at most
-    ``SEARCH_PX``; b ≥ a (a = b: touching).
+    ``SEARCH_PX``; b ≥ a (a = b: touching). ``search``: :func:`grid_best` or its compiled
+    twin.
     """
     profiles = np.asarray(profiles, dtype=np.float64)
     start_a = np.asarray(start_a, dtype=np.float64)
@@ -159,20 +179,20 @@ def fit_gaps(profiles: np.ndarray, start_a: np.ndarray, start_b: np.ndarray,
     start_a, start_b = start_a - low, start_b - low
     offsets = np.arange(-SEARCH_PX, SEARCH_PX + _COARSE_STEP / 2, _COARSE_STEP)
     a, b = start_a[:, None] + offsets, start_b[:, None] + offsets
-    best_a, best_b, _ = _best(_errors(profiles, line_a, line_b, gap, a, b, sigma), a, b)
+    best_a, best_b, _ = search(profiles, line_a, line_b, gap, a, b, sigma)
     fine = np.arange(-_FINE_HALF, _FINE_HALF + _FINE_STEP / 2, _FINE_STEP)
     a, b = best_a[:, None] + fine, best_b[:, None] + fine
-    best_a, best_b, error = _best(_errors(profiles, line_a, line_b, gap, a, b, sigma), a, b)
+    best_a, best_b, error = search(profiles, line_a, line_b, gap, a, b, sigma)
     return best_a + low, best_b + low, error
 
 
 def blur_errors(profiles: np.ndarray, start_a: np.ndarray, start_b: np.ndarray,
-                gap: np.ndarray, candidates: tuple[float, ...] = BLUR_CANDIDATES
-                ) -> np.ndarray:
+                gap: np.ndarray, candidates: tuple[float, ...] = BLUR_CANDIDATES,
+                search: GridSearch = grid_best) -> np.ndarray:
     """The summed squared error of the best fit of every profile, for each candidate σ
     (len(candidates),): the smallest is the camera's blur, on profiles whose gap is wide
     enough to show both edges apart (two pixels and more)."""
-    return np.array([fit_gaps(profiles, start_a, start_b, gap, s)[2].sum()
+    return np.array([fit_gaps(profiles, start_a, start_b, gap, s, search)[2].sum()
                      for s in candidates])
 
 

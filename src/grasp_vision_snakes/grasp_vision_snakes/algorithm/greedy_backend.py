@@ -9,7 +9,8 @@ or the numpy references.
 
 The contact distance follows the same choice (:func:`outline_distance_for`): the tracker
 that measures its own contacts (``publish_contacts``) runs :mod:`distance_kernel` where the
-fit runs on numba, else :func:`grasp_common.collision.outline_distance`.
+fit runs on numba, else :func:`grasp_common.collision.outline_distance`; so does the
+near-contact refit (:func:`near_contact_kernels_for`, :mod:`gap_kernel`).
 
 Where numba is missing, or the kernel fails to compile, the fit runs on numpy, and says why
 once: a warning on the logger ``grasp_vision_snakes.greedy`` (or, after :func:`warm_up`, in the
@@ -32,7 +33,9 @@ from grasp_common.collision import outline_distance
 from grasp_common.polygons import Points
 from grasp_vision_snakes.algorithm import greedy
 from grasp_vision_snakes.algorithm.features import FeatureMaps
+from grasp_vision_snakes.algorithm.gap_fit import coverage_table
 from grasp_vision_snakes.algorithm.greedy import FitResult, GreedyParameters
+from grasp_vision_snakes.algorithm.near_contact import NUMPY_KERNELS, NearContactKernels
 
 LOGGER = logging.getLogger('grasp_vision_snakes.greedy')
 
@@ -65,6 +68,7 @@ class _Compiled:
     def __init__(self) -> None:
         self.module: ModuleType | None = None
         self.distance: ModuleType | None = None
+        self.gap: ModuleType | None = None
         self.reason = ''  # set once numba has failed: what went wrong
         self.said = False  # the fallback has been reported
 
@@ -73,12 +77,13 @@ class _Compiled:
             try:
                 self.module = importlib.import_module(f'{__package__}.greedy_kernel')
                 self.distance = importlib.import_module(f'{__package__}.distance_kernel')
+                self.gap = importlib.import_module(f'{__package__}.gap_kernel')
             except Exception as error:  # ImportError, or numba's own (its numpy too new ...)
                 self.fail(f'numba is not importable ({type(error).__name__}: {error})')
         return self.module
 
     def fail(self, reason: str) -> None:
-        self.module, self.distance, self.reason = None, None, reason
+        self.module, self.distance, self.gap, self.reason = None, None, None, reason
 
 
 _COMPILED = _Compiled()
@@ -147,6 +152,42 @@ def outline_distance_for(requested: str) -> Callable[[Points, Points], float]:
     return compiled
 
 
+def near_contact_kernels_for(requested: str) -> NearContactKernels:
+    """The near-contact refit's loops for the fit's ``kernel``: compiled (:mod:`gap_kernel`)
+    where the fit runs on numba, else the numpy references (either way the same fit, to
+    rounding)."""
+    choice = choose(requested)
+    if choice.used != 'numba' or _COMPILED.gap is None:
+        return NUMPY_KERNELS
+
+    def distances(points: np.ndarray, polygon: np.ndarray, reach: float) -> np.ndarray:
+        kernel = _COMPILED.gap
+        if kernel is not None:
+            try:
+                return kernel.outline_distances(np.ascontiguousarray(points, np.float64),
+                                                np.ascontiguousarray(polygon, np.float64))
+            except _compile_errors() as error:
+                _numba_failed(error)
+                _say_once(choose(requested))
+        return NUMPY_KERNELS.distances(points, polygon, reach)
+
+    def search(profiles: np.ndarray, line_a: np.ndarray, line_b: np.ndarray,
+               gap: np.ndarray, a: np.ndarray, b: np.ndarray, sigma: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        kernel = _COMPILED.gap
+        if kernel is not None:
+            start, step, table = coverage_table(sigma)
+            try:
+                return kernel.grid_best(*(np.ascontiguousarray(x, np.float64) for x in (
+                    profiles, line_a, line_b, gap, a, b)), start, step, table)
+            except _compile_errors() as error:
+                _numba_failed(error)
+                _say_once(choose(requested))
+        return NUMPY_KERNELS.search(profiles, line_a, line_b, gap, a, b, sigma)
+
+    return NearContactKernels(distances, search, outline_distance_for(requested))
+
+
 def _compile_errors() -> tuple[type[Exception], ...]:
     """What a failing compilation raises: numba's errors (typing, lowering) and LLVM's."""
     import numba.core.errors
@@ -160,12 +201,18 @@ def warm_up(requested: str = 'auto') -> KernelChoice:
     what runs the fit. Reports nothing itself: the
     caller says :meth:`KernelChoice.describe` (a fallback is then not logged again)."""
     choice = choose(requested)
-    module, distance = _COMPILED.module, _COMPILED.distance
-    if choice.used == 'numba' and module is not None and distance is not None:
+    module, distance, gap = _COMPILED.module, _COMPILED.distance, _COMPILED.gap
+    if choice.used == 'numba' and module is not None and distance is not None \
+            and gap is not None:
         try:
             snake, maps = _tiny_scene()
             module.fit_snakes([snake], maps, GreedyParameters(max_iterations=2), (16, 16))
             distance.compiled_outline_distance(snake, snake + 10.0)
+            gap.outline_distances(snake, snake + 10.0)
+            profiles, candidates = np.zeros((1, 4, 3)), np.zeros((1, 2))
+            start, step, table = coverage_table(0.5)
+            gap.grid_best(profiles, profiles, profiles, np.zeros((1, 3)), candidates,
+                          candidates, start, step, table)
         except _compile_errors() as error:
             _numba_failed(error)
             choice = choose(requested)

@@ -17,24 +17,28 @@ keeps them from the frames where it was wide:
 Until both are known for a pair its outlines stay as they are. The blur, a property of the
 camera, is measured on the first ``BLUR_FRAMES`` frames that show a wide gap, then kept.
 Once the fit finds a pair touching, it is not fitted again while their outlines, refined
-one by one, overlap: the parts are held together (most of a grasp), and there is no gap.
+one by one, are under ``STILL_TOUCHING_PX`` apart: the parts are held together (most of a
+grasp), and there is no gap to measure.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from grasp_common.collision import polygons_overlap
+from grasp_common.collision import outline_distance
 from grasp_common.polygons import bounding_box, boxes_apart, points_in_polygon
 from grasp_vision_snakes.algorithm.gap_fit import (
     BLUR_CANDIDATES,
     MARGIN_PX,
     SEARCH_PX,
+    GridSearch,
     blur_errors,
     blur_from_errors,
     fit_gaps,
+    grid_best,
 )
 from grasp_vision_snakes.algorithm.subpixel import outward_steps
 
@@ -47,8 +51,13 @@ MAX_PROFILES = 10
 #: ... and only those less than this (px) further from it than the nearest: the rest
 #: cannot set the outlines' distance.
 BAND_PX = 2.0
+#: Each point's shift is the median of its own and this many neighbours' either way.
+MEDIAN_HALF_WIDTH = 1
 #: A gap fitted this narrow (px) is touching.
 TOUCH_PX = 0.05
+#: A pair found touching is not refitted while its outlines, refined one by one, are less
+#: than this apart (px): well under the contact threshold either way.
+STILL_TOUCHING_PX = 0.5
 #: Gaps this wide (px, as the outlines have them) show the gap's colour and the blur.
 WIDE_PX = 3.0
 #: How much of the gap's colour a frame keeps of the last.
@@ -67,6 +76,19 @@ _BLUR_PROFILES = 4
 _OFFSETS = np.arange(-MARGIN_PX, MARGIN_PX + int(np.ceil(NEAR_PX + SEARCH_PX)) + 1)
 
 
+Distances = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class NearContactKernels:
+    """The refit's two hot loops: the numpy references, or their compiled twins
+    (:mod:`gap_kernel`, chosen by :func:`greedy_backend.near_contact_kernels_for`)."""
+
+    distances: Distances  # (points, polygon, reach) → each point's distance, inf past reach
+    search: GridSearch = grid_best
+    outline_distance: Callable[[np.ndarray, np.ndarray], float] = outline_distance
+
+
 @dataclass
 class GapMemory:
     """What narrow gaps do not show, from the frames where they were wide."""
@@ -75,7 +97,7 @@ class GapMemory:
     blur_errors: np.ndarray | None = None
     blur_frames: int = 0  # frames the blur was measured on
     # Pairs the fit found touching on the last frame: while their outlines (as refined one
-    # by one) still overlap, there is no gap to fit, and the fit is skipped.
+    # by one) are still nearly touching, there is no gap to fit, and the fit is skipped.
     touching: set[tuple[str, str]] = field(default_factory=set)
 
     @property
@@ -124,13 +146,14 @@ def _ray_crossing(points: np.ndarray, steps: np.ndarray, polygon: np.ndarray) ->
     return np.where(hit, t, np.inf).min(axis=1)
 
 
-def _distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """(M,) distance of each point to the closed ``polygon``'s outline, over only its
-    segments that can be within NEAR_PX of the points' box (the rest are further)."""
+def _distances(points: np.ndarray, polygon: np.ndarray, reach: float) -> np.ndarray:
+    """(M,) distance of each point to the closed ``polygon``'s outline where it is under
+    ``reach`` (over only the segments that can be that near the points' box; inf where none
+    is)."""
     ends = np.roll(polygon, -1, axis=0)
     lengths = np.hypot(*(ends - polygon).T)
     box = bounding_box(points)
-    margin = NEAR_PX + 0.5 * lengths
+    margin = reach + 0.5 * lengths
     near = (_in_box(polygon, box, 0.0) | _in_box(ends, box, 0.0)
             | ((np.minimum(polygon[:, 0], ends[:, 0]) <= box[2] + margin)
                & (np.maximum(polygon[:, 0], ends[:, 0]) >= box[0] - margin)
@@ -147,6 +170,9 @@ def _distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     return np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
 
 
+NUMPY_KERNELS = NearContactKernels(_distances, grid_best)
+
+
 def _in_box(points: np.ndarray, box: tuple[float, float, float, float], margin: float
             ) -> np.ndarray:
     """Which points lie within ``margin`` of the box (x_min, y_min, x_max, y_max)."""
@@ -154,7 +180,8 @@ def _in_box(points: np.ndarray, box: tuple[float, float, float, float], margin: 
             & (points[:, 1] >= box[1] - margin) & (points[:, 1] <= box[3] + margin))
 
 
-def _with_samples_near(own: np.ndarray, other: np.ndarray) -> np.ndarray:
+def _with_samples_near(own: np.ndarray, other: np.ndarray, distances: Distances
+                       ) -> np.ndarray:
     """``own`` with points added on its segments every ``SAMPLE_PX`` where they come within
     ``NEAR_PX`` of ``other``: a straight side has its points far apart, and the gap's
     narrowest place can be anywhere between them."""
@@ -166,7 +193,8 @@ def _with_samples_near(own: np.ndarray, other: np.ndarray) -> np.ndarray:
     if not candidate.any():
         return own
     near_end = np.zeros(len(own), dtype=bool)
-    near_end[candidate] = _distances(own[candidate], other) < NEAR_PX + lengths.max() / 2
+    reach = NEAR_PX + lengths.max() / 2
+    near_end[candidate] = distances(own[candidate], other, reach) < reach
     split = (near_end | np.roll(near_end, -1)) & (lengths > SAMPLE_PX)
     if not split.any():
         return own
@@ -177,29 +205,29 @@ def _with_samples_near(own: np.ndarray, other: np.ndarray) -> np.ndarray:
     samples = own[owner] + fraction[:, None] * (ends - own)[owner]
     added = np.flatnonzero(fraction > 0)
     keep = fraction == 0
-    keep[added] = _distances(samples[added], other) < NEAR_PX
+    keep[added] = distances(samples[added], other, NEAR_PX) < NEAR_PX
     return samples[keep]
 
 
 def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
-              touching: set[tuple[str, str]]
+              touching: set[tuple[str, str]], kernels: NearContactKernels
               ) -> tuple[_Profiles | None, list[np.ndarray], set[tuple[str, str]]]:
     """The gap profiles of the points near another outline (the ``MAX_PROFILES`` nearest
     of each outline to each other), the outlines with points added where they are near
-    (:func:`_with_samples_near`), and the pairs left out: ``touching`` and their outlines
-    overlap."""
+    (:func:`_with_samples_near`), and the pairs left out: ``touching``, and their outlines
+    still under ``STILL_TOUCHING_PX`` apart."""
     height, width = rgb.shape[:2]
     boxes = [bounding_box(o) for o in outlines]
     still = {(i, j) for i in range(len(outlines)) for j in range(i + 1, len(outlines))
              if _pair_key(names[i], names[j]) in touching
-             and polygons_overlap(outlines[i], outlines[j])}
+             and kernels.outline_distance(outlines[i], outlines[j]) < STILL_TOUCHING_PX}
     close = [(i, j) for i in range(len(outlines)) for j in range(len(outlines))
              if i != j and not boxes_apart(boxes[i], boxes[j], NEAR_PX)
              and (min(i, j), max(i, j)) not in still]
     skipped = {_pair_key(names[i], names[j]) for i, j in still}
     outlines = list(outlines)
     for i, j in close:
-        outlines[i] = _with_samples_near(outlines[i], outlines[j])
+        outlines[i] = _with_samples_near(outlines[i], outlines[j], kernels.distances)
     found = []
     for i, j in close:
         own = outlines[i]
@@ -208,7 +236,7 @@ def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
         candidate = np.flatnonzero(_in_box(own, boxes[j], NEAR_PX))
         if not len(candidate):
             continue
-        distance[candidate] = _distances(own[candidate], outlines[j])
+        distance[candidate] = kernels.distances(own[candidate], outlines[j], NEAR_PX)
         inside = points_in_polygon(own[candidate], outlines[j])
         distance[candidate[inside]] *= -1.0
         index = np.flatnonzero((distance < NEAR_PX) & (distance < distance.min() + BAND_PX))
@@ -250,24 +278,30 @@ def _gap_colours(profiles: _Profiles) -> tuple[np.ndarray, np.ndarray]:
     return wide, np.where(wide[:, None], colour, np.nan)
 
 
-def _median_of_neighbours(values: np.ndarray, group: np.ndarray) -> np.ndarray:
-    """Each value the median of itself and its neighbours in its group (consecutive points
-    of one outline near one other): one profile's noise, or a pixel of texture, would
-    otherwise set the outlines' distance, which is a minimum over their points."""
-    before = np.concatenate(([-1], group[:-1])) == group
-    after = np.concatenate((group[1:], [-1])) == group
-    previous = np.where(before, np.roll(values, 1), values)
-    following = np.where(after, np.roll(values, -1), values)
-    both = before & after
-    middle = np.median(np.stack((previous, values, following)), axis=0)
-    return np.where(both, middle, values)
+def _median_of_neighbours(values: np.ndarray, group: np.ndarray,
+                          half: int = MEDIAN_HALF_WIDTH) -> np.ndarray:
+    """Each value the median of itself and its ``half`` neighbours either way in its group
+    (consecutive points of one outline near one other; fewer where the group ends): one
+    profile's noise, or a pixel of texture, would otherwise set the outlines' distance,
+    which is a minimum over their points."""
+    count = len(values)
+    index = np.arange(count)[:, None] + np.arange(-half, half + 1)[None]  # (P, 2h + 1)
+    inside = (index >= 0) & (index < count)
+    index = np.clip(index, 0, count - 1)
+    inside &= group[index] == group[:, None]
+    window = np.where(inside, values[index], np.nan)
+    return np.nanmedian(window, axis=1)
 
 
 def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
-                        memory: GapMemory) -> list[np.ndarray]:
+                        memory: GapMemory, kernels: NearContactKernels | None = None
+                        ) -> list[np.ndarray]:
     """``outlines`` (each (N, 2), object on the left) with every point near another
-    outline moved onto the edge fitted across the gap; ``memory`` is updated and used."""
-    profiles, outlines, memory.touching = _profiles(rgb, outlines, names, memory.touching)
+    outline moved onto the edge fitted across the gap; ``memory`` is updated and used.
+    ``kernels``: the numpy references by default (:data:`NUMPY_KERNELS`)."""
+    kernels = kernels or NUMPY_KERNELS
+    profiles, outlines, memory.touching = _profiles(rgb, outlines, names, memory.touching,
+                                                    kernels)
     if profiles is None:
         return outlines
     wide, colour = _gap_colours(profiles)
@@ -283,7 +317,7 @@ def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list
         sample = np.flatnonzero(clear)[:_BLUR_PROFILES]
         memory.add_blur_errors(blur_errors(
             profiles.colours[sample], profiles.start_a[sample], profiles.start_b[sample],
-            colour[sample], BLUR_CANDIDATES))
+            colour[sample], BLUR_CANDIDATES, kernels.search))
     sigma = memory.blur
     known = np.array([p in memory.gap_colour for p in profiles.pair])
     if sigma is None or not known.any():
@@ -291,7 +325,7 @@ def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list
     chosen = np.flatnonzero(known)
     gap = np.stack([memory.gap_colour[profiles.pair[k]] for k in chosen])
     a, b, _ = fit_gaps(profiles.colours[chosen], profiles.start_a[chosen],
-                       profiles.start_b[chosen], gap, sigma)
+                       profiles.start_b[chosen], gap, sigma, kernels.search)
     memory.touching |= {profiles.pair[k] for k in chosen[b - a < TOUCH_PX]}
     moved = [o.copy() for o in outlines]
     shift = _median_of_neighbours(a - profiles.start_a[chosen], profiles.group[chosen])

@@ -46,7 +46,7 @@ from grasp_vision_snakes.algorithm.features import (
 )
 from grasp_vision_snakes.algorithm.geometry import remove_folds, resample, split_curved_segments
 from grasp_vision_snakes.algorithm.greedy import GreedyParameters
-from grasp_vision_snakes.algorithm.greedy_backend import fit_snakes
+from grasp_vision_snakes.algorithm.greedy_backend import fit_snakes, near_contact_kernels_for
 from grasp_vision_snakes.algorithm.image_motion import (
     MotionParameters,
     estimate_motion,
@@ -77,9 +77,7 @@ class TrackerParameters:
     velocity_smoothing: float = 0.5  # weight of the newest displacement in the velocity
     subpixel_outline: bool = True  # publish the outline refined onto the edge (sub-pixel)
     # Refit the sides of two outlines that nearly touch across their gap (near_contact.py).
-    # Off by default: it costs 4-8 ms a frame while parts are near, in numpy (see
-    # docs/snake_algorithm.md, "Near contact"), which the busy-machine latency cannot afford.
-    near_contact_fit: bool = False
+    near_contact_fit: bool = True
     # Points are added to the published (refined) outline where it bends, until no chord is
     # further than this from the curve (8 px chords cut a fingertip of radius 16 px by 0.5 px).
     # 0: the snake's own points only.
@@ -599,8 +597,9 @@ class SnakeTracker:
             rgb, outlines, [maps.masks[i] for i, _, _ in chosen],
             [(maps.regions[i].x0, maps.regions[i].y0) for i, _, _ in chosen])
         if self.params.near_contact_fit and len(refined) > 1:
-            refined = refine_near_contact(rgb, refined, [name for _, name, _ in chosen],
-                                          self._gap_memory)
+            refined = refine_near_contact(
+                rgb, refined, [name for _, name, _ in chosen], self._gap_memory,
+                near_contact_kernels_for(self.params.greedy.kernel))
         for (_, name, _), outline in zip(chosen, refined, strict=True):
             results[name] = replace(results[name], polygon=outline)
 
