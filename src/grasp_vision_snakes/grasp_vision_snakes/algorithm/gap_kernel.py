@@ -61,6 +61,25 @@ def _interp(x: float, start: float, step: float, values: np.ndarray) -> float:
 
 
 @numba.njit(cache=True)
+def _weighted(out: np.ndarray, r: np.ndarray, line: np.ndarray, gap: np.ndarray, edge: float,
+              above: bool, start: float, step: float, table: np.ndarray) -> float:
+    """Fills ``out`` with one object's term, w_k (line_k − g) for every pixel and channel
+    (w the pixel's share below ``edge``, or above it), and returns |out|² − 2 r·out."""
+    length, channels = line.shape
+    sum_r, sum_square = 0.0, 0.0
+    for k in range(length):
+        w = _interp(edge - k, start, step, table)
+        if above:
+            w = 1.0 - w
+        for c in range(channels):
+            value = w * (line[k, c] - gap[c])
+            out[k * channels + c] = value
+            sum_r += r[k * channels + c] * value
+            sum_square += value * value
+    return sum_square - 2.0 * sum_r
+
+
+@numba.njit(cache=True)
 def grid_best(profiles: np.ndarray, line_a: np.ndarray, line_b: np.ndarray, gap: np.ndarray,
               a: np.ndarray, b: np.ndarray, start: float, step: float, table: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -85,25 +104,10 @@ def grid_best(profiles: np.ndarray, line_a: np.ndarray, line_b: np.ndarray, gap:
                 r[k * channels + c] = value
                 total += value * value
         for i in range(a.shape[1]):
-            sum_ru, sum_uu = 0.0, 0.0
-            for k in range(length):
-                w = _interp(a[p, i] - k, start, step, table)
-                for c in range(channels):
-                    value = w * (line_a[p, k, c] - gap[p, c])
-                    u[i, k * channels + c] = value
-                    sum_ru += r[k * channels + c] * value
-                    sum_uu += value * value
-            own[i] = sum_uu - 2.0 * sum_ru
+            own[i] = _weighted(u[i], r, line_a[p], gap[p], a[p, i], False, start, step, table)
         for j in range(b.shape[1]):
-            sum_rv, sum_vv = 0.0, 0.0
-            for k in range(length):
-                w = 1.0 - _interp(b[p, j] - k, start, step, table)
-                for c in range(channels):
-                    value = w * (line_b[p, k, c] - gap[p, c])
-                    v[j, k * channels + c] = value
-                    sum_rv += r[k * channels + c] * value
-                    sum_vv += value * value
-            other[j] = sum_vv - 2.0 * sum_rv
+            other[j] = _weighted(v[j], r, line_b[p], gap[p], b[p, j], True, start, step,
+                                 table)
         lowest, at_a, at_b = math.inf, 0, 0
         for i in range(a.shape[1]):
             for j in range(b.shape[1]):

@@ -4,7 +4,9 @@ Per frame: initialise the objects that ask for it (a polygon given by the user, 
 largest region of the object's colour), fit every snake with the greedy iteration (all
 snakes in one batch), resample them, judge each one (tracking, degraded or lost), and give
 its outline refined to sub-pixel precision (:mod:`~grasp_vision_snakes.algorithm.subpixel`; the
-snake tracked on to the next frame stays on whole pixels, as the greedy iteration wants). A lost
+snake tracked on to the next frame stays on whole pixels, as the greedy iteration wants; where
+two outlines nearly touch, their facing sides are refitted across the gap,
+:mod:`~grasp_vision_snakes.algorithm.near_contact`). A lost
 snake is re-initialised from its colour when ``auto_reinitialize`` is on; otherwise, and when
 its colour is nowhere to be seen, it is reported lost and no polygon is given for it.
 
