@@ -18,19 +18,16 @@ def test_the_compiled_loops_are_chosen_where_the_fit_runs_on_numba():
     assert near_contact_kernels_for('numba') is not near_contact.NUMPY_KERNELS
 
 
-def test_outline_distances_match_the_reference_where_they_are_near():
+def test_outline_distances_match_the_reference():
     rng = np.random.default_rng(5)
     for _ in range(20):
         angle = np.sort(rng.uniform(0, 2 * np.pi, rng.integers(5, 40)))
         radius = rng.uniform(5, 30)
         polygon = np.column_stack((radius * np.cos(angle), radius * np.sin(angle)))
         points = rng.uniform(-40, 40, (rng.integers(1, 30), 2))
-        reach = rng.uniform(2, 12)
-        reference = near_contact.NUMPY_KERNELS.distances(points, polygon, reach)
-        compiled = COMPILED.distances(points, polygon, reach)
-        near = reference < reach
-        assert np.allclose(compiled[near], reference[near], rtol=0, atol=1e-9)
-        assert np.all(compiled[~near] >= reach - 1e-9)
+        reference = near_contact.NUMPY_KERNELS.distances(points, polygon)
+        compiled = COMPILED.distances(points, polygon)
+        assert np.allclose(compiled, reference, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize('sigma', [0.0, 0.37, 0.6, 1.2])

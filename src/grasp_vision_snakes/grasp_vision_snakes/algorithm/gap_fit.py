@@ -191,7 +191,7 @@ def blur_errors(profiles: np.ndarray, start_a: np.ndarray, start_b: np.ndarray,
                 search: GridSearch = grid_best) -> np.ndarray:
     """The summed squared error of the best fit of every profile, for each candidate σ
     (len(candidates),): the smallest is the camera's blur, on profiles whose gap is wide
-    enough to show both edges apart (two pixels and more)."""
+    enough to show both edges apart (the caller takes 3.5 px and more)."""
     return np.array([fit_gaps(profiles, start_a, start_b, gap, s, search)[2].sum()
                      for s in candidates])
 

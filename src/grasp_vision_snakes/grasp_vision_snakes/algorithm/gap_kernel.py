@@ -5,8 +5,8 @@ points: 4-8 ms a frame while parts are near. These are its two loops as plain lo
 numba compiles, each tested against the reference it replaces (``test_gap_kernel.py``):
 
 - :func:`outline_distances`: each point's distance to a closed outline (point to segment,
-  the clamped projection), :func:`near_contact._distances`' values where that is under its
-  reach (beyond it the reference says inf, which no caller tells apart);
+  the clamped projection), as :func:`grasp_common.collision.point_to_segment_distances`
+  gives it (:func:`near_contact._distances`);
 - :func:`grid_best`: for each profile, the (a, b) of the candidate grid with the least
   squared error, :func:`gap_fit._grid_best` (the coverage of each pixel by linear
   interpolation in the same table, as ``np.interp`` does).

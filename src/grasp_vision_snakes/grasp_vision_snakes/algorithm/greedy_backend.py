@@ -160,7 +160,7 @@ def near_contact_kernels_for(requested: str) -> NearContactKernels:
     if choice.used != 'numba' or _COMPILED.gap is None:
         return NUMPY_KERNELS
 
-    def distances(points: np.ndarray, polygon: np.ndarray, reach: float) -> np.ndarray:
+    def distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
         kernel = _COMPILED.gap
         if kernel is not None:
             try:
@@ -169,7 +169,7 @@ def near_contact_kernels_for(requested: str) -> NearContactKernels:
             except _compile_errors() as error:
                 _numba_failed(error)
                 _say_once(choose(requested))
-        return NUMPY_KERNELS.distances(points, polygon, reach)
+        return NUMPY_KERNELS.distances(points, polygon)
 
     def search(profiles: np.ndarray, line_a: np.ndarray, line_b: np.ndarray,
                gap: np.ndarray, a: np.ndarray, b: np.ndarray, sigma: float

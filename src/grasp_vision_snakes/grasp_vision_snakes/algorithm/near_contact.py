@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grasp_common.collision import outline_distance
+from grasp_common.collision import outline_distance, point_to_segment_distances
 from grasp_common.polygons import bounding_box, boxes_apart, points_in_polygon
 from grasp_vision_snakes.algorithm.gap_fit import (
     BLUR_CANDIDATES,
@@ -76,7 +76,7 @@ _BLUR_PROFILES = 4
 _OFFSETS = np.arange(-MARGIN_PX, MARGIN_PX + int(np.ceil(NEAR_PX + SEARCH_PX)) + 1)
 
 
-Distances = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+Distances = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ class NearContactKernels:
     """The refit's two hot loops: the numpy references, or their compiled twins
     (:mod:`gap_kernel`, chosen by :func:`greedy_backend.near_contact_kernels_for`)."""
 
-    distances: Distances  # (points, polygon, reach) → each point's distance, inf past reach
+    distances: Distances  # (points, polygon) → each point's distance to the outline
     search: GridSearch = grid_best
     outline_distance: Callable[[np.ndarray, np.ndarray], float] = outline_distance
 
@@ -146,28 +146,9 @@ def _ray_crossing(points: np.ndarray, steps: np.ndarray, polygon: np.ndarray) ->
     return np.where(hit, t, np.inf).min(axis=1)
 
 
-def _distances(points: np.ndarray, polygon: np.ndarray, reach: float) -> np.ndarray:
-    """(M,) distance of each point to the closed ``polygon``'s outline where it is under
-    ``reach`` (over only the segments that can be that near the points' box; inf where none
-    is)."""
-    ends = np.roll(polygon, -1, axis=0)
-    lengths = np.hypot(*(ends - polygon).T)
-    box = bounding_box(points)
-    margin = reach + 0.5 * lengths
-    near = (_in_box(polygon, box, 0.0) | _in_box(ends, box, 0.0)
-            | ((np.minimum(polygon[:, 0], ends[:, 0]) <= box[2] + margin)
-               & (np.maximum(polygon[:, 0], ends[:, 0]) >= box[0] - margin)
-               & (np.minimum(polygon[:, 1], ends[:, 1]) <= box[3] + margin)
-               & (np.maximum(polygon[:, 1], ends[:, 1]) >= box[1] - margin)))
-    if not near.any():
-        return np.full(len(points), np.inf)
-    start, direction = polygon[near], (ends - polygon)[near]
-    offset = points[:, None] - start[None]  # (M, N, 2)
-    length2 = (direction ** 2).sum(axis=1)
-    t = np.clip((offset * direction).sum(axis=2) / np.where(length2 > 0, length2, 1.0),
-                0.0, 1.0)
-    gap = offset - t[..., None] * direction
-    return np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
+def _distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """(M,) distance of each point to the closed ``polygon``'s outline."""
+    return point_to_segment_distances(points, polygon).min(axis=1)
 
 
 NUMPY_KERNELS = NearContactKernels(_distances, grid_best)
@@ -194,7 +175,7 @@ def _with_samples_near(own: np.ndarray, other: np.ndarray, distances: Distances
         return own
     near_end = np.zeros(len(own), dtype=bool)
     reach = NEAR_PX + lengths.max() / 2
-    near_end[candidate] = distances(own[candidate], other, reach) < reach
+    near_end[candidate] = distances(own[candidate], other) < reach
     split = (near_end | np.roll(near_end, -1)) & (lengths > SAMPLE_PX)
     if not split.any():
         return own
@@ -205,7 +186,7 @@ def _with_samples_near(own: np.ndarray, other: np.ndarray, distances: Distances
     samples = own[owner] + fraction[:, None] * (ends - own)[owner]
     added = np.flatnonzero(fraction > 0)
     keep = fraction == 0
-    keep[added] = distances(samples[added], other, NEAR_PX) < NEAR_PX
+    keep[added] = distances(samples[added], other) < NEAR_PX
     return samples[keep]
 
 
@@ -236,7 +217,7 @@ def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
         candidate = np.flatnonzero(_in_box(own, boxes[j], NEAR_PX))
         if not len(candidate):
             continue
-        distance[candidate] = kernels.distances(own[candidate], outlines[j], NEAR_PX)
+        distance[candidate] = kernels.distances(own[candidate], outlines[j])
         inside = points_in_polygon(own[candidate], outlines[j])
         distance[candidate[inside]] *= -1.0
         index = np.flatnonzero((distance < NEAR_PX) & (distance < distance.min() + BAND_PX))

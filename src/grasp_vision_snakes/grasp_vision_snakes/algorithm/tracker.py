@@ -266,6 +266,7 @@ class SnakeTracker:
         self.params = params or TrackerParameters()
         self._previous_gray: np.ndarray | None = None
         self._gap_memory = GapMemory()  # gap colours and the blur, from wide gaps
+        self._near_contact_kernels = near_contact_kernels_for(self.params.greedy.kernel)
         self._states: dict[str, _ObjectState] = {}
         for spec in objects:
             if spec.polygon is None and spec.colour is None:
@@ -601,7 +602,7 @@ class SnakeTracker:
         if self.params.near_contact_fit and len(refined) > 1:
             refined = refine_near_contact(
                 rgb, refined, [name for _, name, _ in chosen], self._gap_memory,
-                near_contact_kernels_for(self.params.greedy.kernel))
+                self._near_contact_kernels)
         for (_, name, _), outline in zip(chosen, refined, strict=True):
             results[name] = replace(results[name], polygon=outline)
 
