@@ -12,6 +12,7 @@ from grasp_vision_snakes.algorithm.gap_fit import (
     blur_from_errors,
     coverage_below,
     fit_gaps,
+    locate_gaps,
 )
 from grasp_vision_snakes.algorithm.near_contact import GapMemory, refine_near_contact
 
@@ -63,6 +64,27 @@ def test_both_edges_are_found_across_a_narrow_gap(sigma, width):
         assert fb[0] - fa[0] == pytest.approx(width, abs=0.15)
 
 
+@pytest.mark.parametrize('sigma', [0.0, 0.6])
+@pytest.mark.parametrize(('off_a', 'off_b'), [(-2.5, 0.0), (1.2, 0.0), (0.0, 2.4),
+                                              (-2.0, 1.5)])
+def test_starts_pixels_off_are_located_first(sigma, off_a, off_b):
+    """An outline 1-3 px off (a snake on a fingertip's shaded rim, a gap's shadow taken for
+    the finger): the fit alone, searching 1.5 px, cannot reach the edge; located first, it
+    does. Starts already close are kept for the fine fit."""
+    a, b = 11.3, 13.3
+    profile = render_profile(a, b, sigma, length=28)[None]
+    start_a, start_b = np.array([a + off_a]), np.array([b + off_b])
+    alone, _, _ = fit_gaps(profile, start_a, start_b, GAP[None], sigma)
+    assert abs(alone[0] - a) > 0.3 or abs(off_a) < 1.5
+    located = locate_gaps(profile, start_a, start_b, GAP[None], sigma)
+    fa, fb, _ = fit_gaps(profile, *located, GAP[None], sigma)
+    assert fa[0] == pytest.approx(a, abs=0.1)
+    assert fb[0] == pytest.approx(b, abs=0.1)
+    near = (np.array([a + 0.4]), np.array([b - 0.5]))
+    kept = locate_gaps(profile, *near, GAP[None], sigma)
+    assert np.array_equal(kept[0], near[0]) and np.array_equal(kept[1], near[1])
+
+
 def test_touching_objects_fit_no_gap():
     profile = render_profile(7.3, 7.3, 0.6)[None]
     fa, fb, _ = fit_gaps(profile, np.array([7.0]), np.array([8.0]), GAP[None], 0.6)
@@ -100,21 +122,26 @@ def _circle(cx: float, cy: float, radius: float, count: int = 64) -> np.ndarray:
 
 def test_outlines_near_contact_are_moved_onto_the_gap_fitted_edges():
     """Two discs 1.5 px apart, then 0.7: the outlines given 0.6 px inside each disc
-    (as a shaded rim makes them) come out the true distance apart, once the gap's colour
+    (as a shaded rim makes them; at 0.7 px one of them 2.5 px inside, as a snake holding a
+    fingertip's rim) come out the true distance apart, once the gap's colour
     and the blur were seen on a wide gap; the memory is per pair and updated."""
     radius, memory = 16.0, GapMemory()
     names = ['left', 'right']
     for gap in (4.0, 3.8, 3.6, 1.5, 0.7):
         centres = [(40.2, 40.3), (40.2 + 2 * radius + gap, 40.3)]
         image = np.round(_disc_image(centres, radius, [FINGER, BOLT]))
-        outlines = [_circle(cx, cy, radius - 0.6) for cx, cy in centres]
+        # the last, narrowest gap with the left outline 2.5 px inside its disc
+        inset = 2.5 if gap < 1 else 0.6
+        outlines = [_circle(centres[0][0], centres[0][1], radius - inset),
+                    _circle(centres[1][0], centres[1][1], radius - 0.6)]
         refined = refine_near_contact(image, outlines, names, memory)
         assert refined[0].shape[0] >= outlines[0].shape[0]  # samples added where near
         seen = outline_distance(refined[0], refined[1])
         if gap <= 2:
             assert seen == pytest.approx(gap, abs=0.15)
-    assert memory.blur == pytest.approx(0.0, abs=0.15)
-    assert np.allclose(memory.gap_colour[('left', 'right')], GAP, atol=4)
+        else:  # measured on the wide gaps
+            assert memory.blur == pytest.approx(0.0, abs=0.15)
+            assert np.allclose(memory.gap_colour[('left', 'right')], GAP, atol=4)
 
 
 def test_far_apart_outlines_and_an_unmeasured_gap_are_left_as_they_are():

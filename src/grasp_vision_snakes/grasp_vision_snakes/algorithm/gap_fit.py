@@ -42,9 +42,14 @@ import math
 
 import numpy as np
 
-#: Pixels of a profile before the first object's edge and after the second's: three for
-#: each object's colour line, and room for the edge to be a pixel off and blurred.
-MARGIN_PX = 6
+#: The first pass (:func:`locate_gaps`) looks this far (px) either side of each start.
+LOCATE_PX = 3.0
+_LOCATE_STEP = 0.5
+#: ... and an edge it finds less than this (px) from its start stays there.
+LOCATE_KEEP_PX = 1.0
+#: Pixels of a profile before the first object's edge and after the second's: room for the
+#: first pass's colour lines, three pixels from two past its farthest edge.
+MARGIN_PX = int(2 + LOCATE_PX + 3 + 1)
 #: Each edge is searched this far (px) either side of where it starts.
 SEARCH_PX = 1.5
 _COARSE_STEP = 0.15
@@ -150,6 +155,49 @@ GridSearch = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarra
                        np.ndarray, float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
+def _reached(start_a: np.ndarray, start_b: np.ndarray, search: float, sigma: float,
+             length: int) -> tuple[int, int]:
+    """The pixels [low, high) of the profiles that edges searched ``search`` px from their
+    starts can reach through the blur: those well inside either object are seen as its
+    line whatever the edges, and add the same error to every (a, b)."""
+    reach = search + 3.0 * sigma + 1.0
+    low = max(int(np.floor(start_a.min() - reach)), 0)
+    high = min(int(np.ceil(start_b.max() + reach)) + 1, length)
+    return low, high
+
+
+def locate_gaps(profiles: np.ndarray, start_a: np.ndarray, start_b: np.ndarray,
+                gap: np.ndarray, sigma: float, search: GridSearch = grid_best
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Starts (a, b) for :func:`fit_gaps` where the outlines were up to ``LOCATE_PX`` off.
+
+    :func:`fit_gaps` takes each object's colour line two pixels inside where its edge
+    starts and searches ``SEARCH_PX`` round it: that fails where an outline is wrong by
+    more, as when a narrow gap's shadow reads as part of the finger beside it (its colour is
+    the finger's, darkened), or a snake holds the shaded rim inside a fingertip. This first
+    pass fits the same model (module docstring) with the lines ``LOCATE_PX`` deeper inside
+    and each edge searched ``LOCATE_PX`` either way on a 0.5 px grid. An edge it finds
+    ``LOCATE_KEEP_PX`` or more from its start moves there; the others keep theirs, where
+    the second pass, with the lines close to the edges, is more precise.
+    """
+    profiles = np.asarray(profiles, dtype=np.float64)
+    start_a = np.asarray(start_a, dtype=np.float64)
+    start_b = np.maximum(np.asarray(start_b, dtype=np.float64), start_a)
+    gap = np.asarray(gap, dtype=np.float64)
+    line_a = _colour_lines(profiles, np.floor(start_a - 2.0 - LOCATE_PX).astype(np.intp), -1)
+    line_b = _colour_lines(profiles, np.ceil(start_b + 2.0 + LOCATE_PX).astype(np.intp), +1)
+    low, high = _reached(start_a, start_b, LOCATE_PX, sigma, profiles.shape[1])
+    profiles, line_a, line_b = (x[:, low:high] for x in (profiles, line_a, line_b))
+    offsets = np.arange(-LOCATE_PX, LOCATE_PX + _LOCATE_STEP / 2, _LOCATE_STEP)
+    found_a, found_b, _ = search(profiles, line_a, line_b, gap,
+                                 start_a[:, None] - low + offsets,
+                                 start_b[:, None] - low + offsets, sigma)
+    found_a, found_b = found_a + low, found_b + low
+    moved_a = np.where(np.abs(found_a - start_a) >= LOCATE_KEEP_PX, found_a, start_a)
+    moved_b = np.where(np.abs(found_b - start_b) >= LOCATE_KEEP_PX, found_b, start_b)
+    return moved_a, np.maximum(moved_b, moved_a)
+
+
 def fit_gaps(profiles: np.ndarray, start_a: np.ndarray, start_b: np.ndarray,
              gap: np.ndarray, sigma: float, search: GridSearch = grid_best
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -170,11 +218,7 @@ def fit_gaps(profiles: np.ndarray, start_a: np.ndarray, start_b: np.ndarray,
     inner_b = np.ceil(start_b + 2.0).astype(np.intp)
     line_a = _colour_lines(profiles, inner_a, -1)
     line_b = _colour_lines(profiles, inner_b, +1)
-    # Pixels well inside either object (seen as its line whatever the edges) add the same
-    # error to every (a, b): only those the edges can reach are fitted.
-    reach = SEARCH_PX + _FINE_HALF + 3.0 * sigma + 1.0
-    low = max(int(np.floor(start_a.min() - reach)), 0)
-    high = min(int(np.ceil(start_b.max() + reach)) + 1, profiles.shape[1])
+    low, high = _reached(start_a, start_b, SEARCH_PX + _FINE_HALF, sigma, profiles.shape[1])
     profiles, line_a, line_b = (x[:, low:high] for x in (profiles, line_a, line_b))
     start_a, start_b = start_a - low, start_b - low
     offsets = np.arange(-SEARCH_PX, SEARCH_PX + _COARSE_STEP / 2, _COARSE_STEP)

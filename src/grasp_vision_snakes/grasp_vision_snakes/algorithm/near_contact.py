@@ -4,9 +4,11 @@ After :mod:`~grasp_vision_snakes.algorithm.subpixel` has put every outline on it
 by one, each point of one object's outline within ``NEAR_PX`` of another's is looked at
 again along its image axis (the one its outward normal is closest to, as there): the pixels
 from inside its object, across the gap, into the other, fitted whole by
-:func:`~grasp_vision_snakes.algorithm.gap_fit.fit_gaps`. The point moves to the fitted edge
-of its own object. The fit needs two things a narrow gap does not show; :class:`GapMemory`
-keeps them from the frames where it was wide:
+:func:`~grasp_vision_snakes.algorithm.gap_fit.fit_gaps`, from the starts
+:func:`~grasp_vision_snakes.algorithm.gap_fit.locate_gaps` gives where an outline was more
+than a pixel off (a gap's shadow taken for the finger beside it). The point moves to the
+fitted edge of its own object. The fit needs two things a narrow gap does not show;
+:class:`GapMemory` keeps them from the frames where it was wide:
 
 - the gap's colour, per pair of objects: the median, over the profiles where it is three
   pixels and more, of the pixel at its middle, followed with a decay (a cast shadow makes
@@ -39,11 +41,14 @@ from grasp_vision_snakes.algorithm.gap_fit import (
     blur_from_errors,
     fit_gaps,
     grid_best,
+    locate_gaps,
 )
 from grasp_vision_snakes.algorithm.subpixel import outward_steps
 
-#: Points this close (px) to another object's outline are refitted across the gap.
-NEAR_PX = 5.0
+#: Points this close (px) to another object's outline are refitted across the gap: wider
+#: than the contact threshold by a few pixels, for the snakes that far off on a fingertip's
+#: shaded rim (``gap_fit.locate_gaps`` finds the edges from there).
+NEAR_PX = 6.0
 #: Where a segment comes near another outline, it is sampled this often (px).
 SAMPLE_PX = 1.0
 #: At most this many points of an outline are refitted against another (the nearest).
@@ -305,8 +310,10 @@ def refine_near_contact(rgb: np.ndarray, outlines: list[np.ndarray], names: list
         return outlines
     chosen = np.flatnonzero(known)
     gap = np.stack([memory.gap_colour[profiles.pair[k]] for k in chosen])
-    a, b, _ = fit_gaps(profiles.colours[chosen], profiles.start_a[chosen],
-                       profiles.start_b[chosen], gap, sigma, kernels.search)
+    colours = profiles.colours[chosen]
+    start_a, start_b = locate_gaps(colours, profiles.start_a[chosen],
+                                   profiles.start_b[chosen], gap, sigma, kernels.search)
+    a, b, _ = fit_gaps(colours, start_a, start_b, gap, sigma, kernels.search)
     memory.touching |= {profiles.pair[k] for k in chosen[b - a < TOUCH_PX]}
     moved = [o.copy() for o in outlines]
     shift = _median_of_neighbours(a - profiles.start_a[chosen], profiles.group[chosen])
