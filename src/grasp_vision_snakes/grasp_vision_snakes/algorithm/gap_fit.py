@@ -32,6 +32,10 @@ g and σ are not fitted per profile: a gap under two pixels does not tell its ow
 its width. g is the colour seen in the gap where it is wide (the tracker remembers it per
 pair); σ is measured on such wide gaps (:func:`blur_errors`, the error of the best fit for
 each candidate σ, summed over profiles and frames by the tracker).
+
+Each edge is searched 1.5 px round where it starts, with its object's line two pixels inside
+that. Where an outline can be pixels off, :func:`locate_gaps` first fits the same model on a
+coarser grid 3 px either way, with the lines 3 px deeper, and gives the starts.
 """
 
 from __future__ import annotations
