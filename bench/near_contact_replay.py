@@ -14,7 +14,10 @@ snakes' distance with the truth's on the same frame and prints:
   frames from the truth's crossing to the snakes' nearest one (negative: early).
 
 The bag's frames are what the tracker saw live only when the demo ran with ``--record-raw``;
-its default JPEG stream (quality 90) is harder on narrow gaps (about twice the error).
+its default JPEG stream (quality 90) is harder on narrow gaps (about twice the error). The
+flat look's replays err several times more than its live runs even on raw frames (the live
+tracker is set up from the scenario file, not from the true outlines; not chased): compare
+realistic-look bags.
 """
 
 from __future__ import annotations
