@@ -5,8 +5,9 @@
 Each bag is a demo run (``runs/<run>/<scenario>_<look>/bag``): its camera frames are tracked
 again, offline, by ``SnakeTracker`` with its default parameters, every object started from
 its true outline on the first frame (realistic look: the histogram model, as the demo gives
-it; flat look: the scenario's colour ranges). For every finger-object pair it compares the
-snakes' distance with the truth's on the same frame and prints:
+it; flat look: the scenario's colour ranges). For every pair whose true outlines come
+within 3 px (a finger and the object it grasps) it compares the snakes' distance with the
+truth's on the same frame and prints:
 
 - the error (snakes − truth, px) where the true distance is between 0.3 and 3 px: the frames
   on which contact is decided; mean, standard deviation and largest;
@@ -78,14 +79,15 @@ def _specs(data, objects: list[str], stamp: int) -> list[ObjectSpec]:
 
 
 def replay(bag: Path, params: TrackerParameters) -> list[PairTrace]:
-    """Every finger-object pair's distances over ``bag``, tracked again."""
+    """The distances of every pair that comes near over ``bag``, tracked again."""
     data = load_run(bag)
     if data.camera_topic is None:
         raise SystemExit(f'{bag}: no camera frames')
     objects = list(data.truth)
-    pairs = [(f, o) for f in objects if f.startswith('finger')
-             for o in objects if not o.startswith('finger')]
-    truth = {p: true_distances(data, *p) for p in pairs}
+    truth = {(a, b): true_distances(data, a, b) for i, a in enumerate(objects)
+             for b in objects[i + 1:]}
+    truth = {p: d for p, d in truth.items() if min(d.values(), default=np.inf) < NEAR_RANGE_PX[1]}
+    pairs = list(truth)
     tracker = None
     rows: list[list[tuple[float, float]]] = []
     for stamp, _, rgb in iter_images(bag, data.camera_topic):

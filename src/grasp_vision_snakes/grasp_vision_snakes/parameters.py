@@ -132,8 +132,8 @@ SPECS: tuple[ParameterSpec, ...] = (
     _tuning('subpixel_outline', 'tracker', 'publish each outline refined onto the edge '
                   'to a fraction of a pixel (beyond the paper); tracking stays on whole pixels'),
     _tuning('near_contact_fit', 'tracker', 'refit the sides of two outlines that nearly '
-                  'touch across the gap between them (both edges, the blur and the gap\'s '
-                  'colour at once; beyond the paper)'),
+                  'touch across the gap between them, both edges at once, with the camera\'s blur '
+                  'and the gap\'s colour measured where it was wide (beyond the paper)'),
     _tuning('outline_max_sagitta_px', 'tracker', 'points are added to the refined '
                   'outline where it bends, until no chord is further than this from the curve '
                   '(0 = none added), px', 0.0, 10.0),

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from grasp_common.collision import outline_distance
+from grasp_common.contact_pairs import pair_key
 from grasp_vision_snakes.algorithm.gap_fit import (
     blur_errors,
     blur_from_errors,
@@ -141,7 +142,7 @@ def test_outlines_near_contact_are_moved_onto_the_gap_fitted_edges():
             assert seen == pytest.approx(gap, abs=0.15)
         else:  # measured on the wide gaps
             assert memory.blur == pytest.approx(0.0, abs=0.15)
-            assert np.allclose(memory.gap_colour[('left', 'right')], GAP, atol=4)
+            assert np.allclose(memory.gap_colour[pair_key('left', 'right')], GAP, atol=4)
 
 
 def test_far_apart_outlines_and_an_unmeasured_gap_are_left_as_they_are():
@@ -165,11 +166,11 @@ def test_a_pair_found_touching_is_not_refitted_while_its_outlines_overlap():
         image = np.round(_disc_image(centres, radius, [FINGER, BOLT]))
         refine_near_contact(image, [_circle(cx, cy, radius - 0.6) for cx, cy in centres],
                             ['left', 'right'], memory)
-    assert memory.touching == {('left', 'right')}
+    assert memory.touching == {pair_key('left', 'right')}
     overlapping = [_circle(40.2, 40.3, radius + 0.5), _circle(40.2 + 2 * radius, 40.3, radius)]
     kept = refine_near_contact(image, overlapping, ['left', 'right'], memory)
     assert all(np.array_equal(x, y) for x, y in zip(kept, overlapping, strict=True))
-    assert memory.touching == {('left', 'right')}
+    assert memory.touching == {pair_key('left', 'right')}
     # Apart again: fitted, and no longer touching.
     centres = [(40.2, 40.3), (40.2 + 2 * radius + 2.0, 40.3)]
     image = np.round(_disc_image(centres, radius, [FINGER, BOLT]))

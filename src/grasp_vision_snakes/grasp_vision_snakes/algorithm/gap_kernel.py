@@ -8,7 +8,7 @@ numba compiles, each tested against the reference it replaces (``test_gap_kernel
   the clamped projection), as :func:`grasp_common.collision.point_to_segment_distances`
   gives it (:func:`near_contact._distances`);
 - :func:`grid_best`: for each profile, the (a, b) of the candidate grid with the least
-  squared error, :func:`gap_fit._grid_best` (the coverage of each pixel by linear
+  squared error, :func:`gap_fit.grid_best` (the coverage of each pixel by linear
   interpolation in the same table, as ``np.interp`` does).
 
 Compiled on first use and cached on disk like :mod:`greedy_kernel`; ``make build`` and the

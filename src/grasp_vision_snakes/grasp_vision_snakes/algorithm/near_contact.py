@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grasp_common.collision import outline_distance, point_to_segment_distances
+from grasp_common.contact_pairs import pair_key
 from grasp_common.polygons import bounding_box, boxes_apart, points_in_polygon
 from grasp_vision_snakes.algorithm.gap_fit import (
     BLUR_CANDIDATES,
@@ -98,12 +99,12 @@ class NearContactKernels:
 class GapMemory:
     """What narrow gaps do not show, from the frames where they were wide."""
 
-    gap_colour: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
+    gap_colour: dict[frozenset[str], np.ndarray] = field(default_factory=dict)
     blur_errors: np.ndarray | None = None
     blur_frames: int = 0  # frames the blur was measured on
     # Pairs the fit found touching on the last frame: while their outlines (as refined one
     # by one) are still nearly touching, there is no gap to fit, and the fit is skipped.
-    touching: set[tuple[str, str]] = field(default_factory=set)
+    touching: set[frozenset[str]] = field(default_factory=set)
 
     @property
     def blur(self) -> float | None:
@@ -125,16 +126,11 @@ class _Profiles:
     outline: np.ndarray  # (P,) index of the outline the point is on
     group: np.ndarray  # (P,) which (outline, other outline) the profile is of
     point: np.ndarray  # (P,) the point's index in it
-    pair: list[tuple[str, str]]  # the pair of objects (sorted names), per profile
+    pair: list[frozenset[str]]  # the pair of objects (its pair_key), per profile
     step: np.ndarray  # (P, 2) the point's axis, outwards
     colours: np.ndarray  # (P, K, 3)
     start_a: np.ndarray  # (P,) the point, in profile pixels
     start_b: np.ndarray  # (P,) where the other outline crosses the axis
-
-
-def _pair_key(first: str, second: str) -> tuple[str, str]:
-    """The pair's key in :class:`GapMemory`: its names in order."""
-    return (first, second) if first <= second else (second, first)
 
 
 def _ray_crossing(points: np.ndarray, steps: np.ndarray, polygon: np.ndarray) -> np.ndarray:
@@ -196,8 +192,8 @@ def _with_samples_near(own: np.ndarray, other: np.ndarray, distances: Distances
 
 
 def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
-              touching: set[tuple[str, str]], kernels: NearContactKernels
-              ) -> tuple[_Profiles | None, list[np.ndarray], set[tuple[str, str]]]:
+              touching: set[frozenset[str]], kernels: NearContactKernels
+              ) -> tuple[_Profiles | None, list[np.ndarray], set[frozenset[str]]]:
     """The gap profiles of the points near another outline (the ``MAX_PROFILES`` nearest
     of each outline to each other), the outlines with points added where they are near
     (:func:`_with_samples_near`), and the pairs left out: ``touching``, and their outlines
@@ -205,12 +201,12 @@ def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
     height, width = rgb.shape[:2]
     boxes = [bounding_box(o) for o in outlines]
     still = {(i, j) for i in range(len(outlines)) for j in range(i + 1, len(outlines))
-             if _pair_key(names[i], names[j]) in touching
+             if pair_key(names[i], names[j]) in touching
              and kernels.outline_distance(outlines[i], outlines[j]) < STILL_TOUCHING_PX}
     close = [(i, j) for i in range(len(outlines)) for j in range(len(outlines))
              if i != j and not boxes_apart(boxes[i], boxes[j], NEAR_PX)
              and (min(i, j), max(i, j)) not in still]
-    skipped = {_pair_key(names[i], names[j]) for i, j in still}
+    skipped = {pair_key(names[i], names[j]) for i, j in still}
     outlines = list(outlines)
     for i, j in close:
         outlines[i] = _with_samples_near(outlines[i], outlines[j], kernels.distances)
@@ -242,7 +238,7 @@ def _profiles(rgb: np.ndarray, outlines: list[np.ndarray], names: list[str],
     point = np.concatenate([f[2] for f in found])
     step = np.concatenate([f[3] for f in found])
     t_other = np.concatenate([f[4] for f in found])
-    pair = [_pair_key(names[i], names[j]) for i, j, index, _, _ in found for _ in index]
+    pair = [pair_key(names[i], names[j]) for i, j, index, _, _ in found for _ in index]
     points = np.stack([outlines[o][p] for o, p in zip(outline, point, strict=True)])
     base = np.rint(points)
     along = ((points - base) * step).sum(axis=1)  # the point's offset on its axis

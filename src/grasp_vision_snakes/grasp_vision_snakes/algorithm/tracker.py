@@ -292,6 +292,8 @@ class SnakeTracker:
 
     def set_parameters(self, params: TrackerParameters) -> None:
         self.params = params
+        # The near-contact loops follow the greedy fit's kernel, which may have changed.
+        self._near_contact_kernels = near_contact_kernels_for(params.greedy.kernel)
 
     def set_polygon(self, name: str, polygon) -> None:
         """(Re)initialise ``name`` from a polygon on the next frame (any winding).
